@@ -1,0 +1,74 @@
+"""Named checks on user input: shapes, finiteness and ranges.
+
+Public functions validate with these; private fast paths do not. No
+``assert`` is used on user input.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptTypeError, ShapeError
+
+FloatArray = NDArray[np.float64]
+
+
+def as_array(value: ArrayLike, shape: tuple[int, ...], name: str, *, finite: bool = True) -> FloatArray:
+    """Return ``value`` as a float64 array of exactly ``shape``.
+
+    Raises:
+        ShapeError: the shape differs (message names ``name`` and both shapes).
+        NonFiniteError: ``finite`` and the array holds NaN or inf.
+        PinadaptTypeError: the value is not numeric.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise PinadaptTypeError(f"{name}: expected a numeric array of shape {shape}: {exc}") from None
+    if arr.shape != shape:
+        raise ShapeError(name, tuple(arr.shape), shape)
+    if finite and not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name}: expected finite values, got {arr.tolist()}")
+    return arr
+
+
+def positive(value: float, name: str) -> float:
+    """Return ``value`` as float, raising DesignConstantError unless finite and > 0."""
+    v = _as_float(value, name)
+    if not (math.isfinite(v) and v > 0.0):
+        raise DesignConstantError(name, value, "> 0")
+    return v
+
+
+def nonnegative(value: float, name: str) -> float:
+    """Return ``value`` as float, raising DesignConstantError unless finite and >= 0."""
+    v = _as_float(value, name)
+    if not (math.isfinite(v) and v >= 0.0):
+        raise DesignConstantError(name, value, ">= 0")
+    return v
+
+
+def positive_vector(value: float | Sequence[float] | FloatArray, size: int, name: str) -> FloatArray:
+    """Broadcast a scalar or a length-``size`` sequence to a positive vector of shape (size,)."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise ShapeError(name, tuple(arr.shape), (size,))
+    for i, v in enumerate(arr):
+        if not (math.isfinite(v) and v > 0.0):
+            raise DesignConstantError(f"{name}[{i}]", float(v), "> 0")
+    return arr
+
+
+def _as_float(value: object, name: str) -> float:
+    if isinstance(value, bool):
+        raise PinadaptTypeError(f"{name}: expected a number, got bool {value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise PinadaptTypeError(f"{name}: expected a number, got {value!r}") from None

@@ -1,0 +1,353 @@
+"""The plant: a fixed-base arm loaded with Pinocchio from URDF or example-robot-data.
+
+In the paper's form (1) with y = q (the joint angles, rad) and r_i = 2:
+
+    q̈ = f(x) + B(x) u,   f(x) = ABA(q, q̇, τ = 0),   B(x) = M(q)⁻¹,   u = τ [N·m].
+
+The controller never sees this object: it is used to simulate the closed
+loop and, offline, to estimate the bounds the design needs.
+
+Joint coordinates: ``q`` is always one angle (or displacement) per degree of
+freedom, shape (m,), in the order of ``joint_names``. A continuous joint,
+which Pinocchio stores as (cos θ, sin θ), is converted inside this class.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from pinadapt._validate import as_array
+from pinadapt.errors import RobotModelError
+
+FloatArray = NDArray[np.float64]
+
+#: Robots shipped with pinadapt (URDF files in the ``pinadapt.robots`` package).
+SHIPPED_ROBOTS = ("two_link",)
+
+#: Joints locked by default when a robot is loaded by name (grippers are not controlled).
+DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
+    "panda": ("panda_finger_joint1", "panda_finger_joint2"),
+}
+
+
+def shipped_urdf(name: str) -> Path:
+    """Path of a URDF shipped with pinadapt, e.g. ``shipped_urdf("two_link")``."""
+    if name not in SHIPPED_ROBOTS:
+        raise RobotModelError(f"no shipped robot {name!r}; shipped: {', '.join(SHIPPED_ROBOTS)}")
+    try:
+        return Path(str(resources.files("pinadapt.robots").joinpath(f"{name}.urdf")))
+    except ModuleNotFoundError:  # running from a source checkout that is not installed
+        return Path(__file__).resolve().parent.parent / "robots" / f"{name}.urdf"
+
+
+@dataclass(frozen=True)
+class _JointSlot:
+    name: str
+    idx_q: int
+    idx_v: int
+    continuous: bool
+
+
+class RobotModel:
+    """A fixed-base arm with m one-degree-of-freedom joints, as a plant.
+
+    Build it with :meth:`load` (a name or a path), :meth:`from_urdf` or
+    :meth:`from_example_robot_data`.
+
+    Attributes:
+        name: the robot's name.
+        source: where it came from (path or ``example-robot-data:NAME``).
+        model: the Pinocchio model (after locking joints).
+        visual_model: its visual geometry (for meshcat), or None.
+        collision_model: its collision geometry, or None.
+        locked: names of the joints locked at load time.
+        urdf_path: path of the URDF the model was built from.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        name: str,
+        source: str,
+        visual_model: Any = None,
+        collision_model: Any = None,
+        locked: Sequence[str] = (),
+        urdf_path: Path | None = None,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.name = name
+        self.source = source
+        self.visual_model = visual_model
+        self.collision_model = collision_model
+        self.locked = tuple(locked)
+        self.urdf_path = urdf_path
+        slots = []
+        for jid in range(1, model.njoints):
+            joint = model.joints[jid]
+            jname = model.names[jid]
+            if joint.nv != 1 or joint.nq not in (1, 2):
+                raise RobotModelError(
+                    f"joint {jname!r} ({joint.shortname()}) has nq={joint.nq}, nv={joint.nv}: "
+                    "pinadapt controls fixed-base arms whose joints each have one degree of freedom"
+                )
+            slots.append(_JointSlot(jname, joint.idx_q, joint.idx_v, joint.nq == 2))
+        if not slots:
+            raise RobotModelError(f"robot {name!r} has no movable joint")
+        self._slots = tuple(slots)
+        self._has_continuous = any(s.continuous for s in slots)
+        self._zero = np.zeros(model.nv)
+        lower = np.full(self.m, -np.pi)
+        upper = np.full(self.m, np.pi)
+        for i, s in enumerate(slots):
+            if not s.continuous:
+                lo, hi = model.lowerPositionLimit[s.idx_q], model.upperPositionLimit[s.idx_q]
+                if np.isfinite(lo) and np.isfinite(hi) and hi > lo:
+                    lower[i], upper[i] = lo, hi
+        self.lower_limit: FloatArray = lower
+        self.upper_limit: FloatArray = upper
+        self.velocity_limit: FloatArray = np.array([model.velocityLimit[s.idx_v] for s in slots])
+        self.effort_limit: FloatArray = np.array([model.effortLimit[s.idx_v] for s in slots])
+
+    # ------------------------------------------------------------ loading
+    @classmethod
+    def load(cls, spec: str | Path, *, lock: Sequence[str] | None = None, gravity: bool = True) -> RobotModel:
+        """Load a robot from a name or a URDF path.
+
+        Args:
+            spec: ``"two_link"`` (shipped), an example-robot-data name such as
+                ``"ur5"`` or ``"panda"``, or a path to a ``.urdf`` file.
+            lock: joint names to lock at their reference position; ``None``
+                uses the defaults (Panda: its two finger joints).
+            gravity: keep the model's gravity (True) or zero it.
+
+        Raises:
+            RobotModelError: unknown name, missing or malformed file, unknown
+                joint to lock, or a joint that is not one-degree-of-freedom.
+        """
+        text = str(spec)
+        if text.endswith(".urdf") or os.sep in text or Path(text).is_file():
+            return cls.from_urdf(text, lock=lock or (), gravity=gravity)
+        if text in SHIPPED_ROBOTS:
+            return cls.from_urdf(shipped_urdf(text), lock=lock or (), gravity=gravity, name=text)
+        locks = DEFAULT_LOCKS.get(text, ()) if lock is None else tuple(lock)
+        return cls.from_example_robot_data(text, lock=locks, gravity=gravity)
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        *,
+        lock: Sequence[str] = (),
+        gravity: bool = True,
+        package_dirs: Sequence[str | Path] = (),
+        name: str | None = None,
+    ) -> RobotModel:
+        """Build from a URDF file (meshes resolved through ``package_dirs``)."""
+        p = Path(path)
+        if not p.is_file():
+            raise RobotModelError(f"URDF file not found: {p}")
+        try:
+            root = ET.parse(p).getroot()
+        except ET.ParseError as exc:
+            raise RobotModelError(f"malformed URDF {p}: {exc}") from None
+        if root.tag != "robot":
+            raise RobotModelError(f"malformed URDF {p}: root element is <{root.tag}>, expected <robot>")
+        dirs = [str(d) for d in package_dirs] or [str(p.parent)]
+        with _captured_stderr() as captured:
+            try:
+                model = pin.buildModelFromUrdf(str(p))
+            except Exception as exc:  # pinocchio raises ValueError/RuntimeError
+                detail = captured.read().strip().splitlines()
+                hint = f" ({detail[0].strip()})" if detail else ""
+                raise RobotModelError(f"malformed URDF {p}: {exc}{hint}") from None
+            visual = collision = None
+            with contextlib.suppress(Exception):  # missing meshes: dynamics still usable
+                visual = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
+                collision = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.COLLISION, package_dirs=dirs)
+        robot = cls._assemble(
+            model, visual, collision, pin.neutral(model), lock, gravity, name or root.get("name") or p.stem, str(p)
+        )
+        robot.urdf_path = p
+        return robot
+
+    @classmethod
+    def from_example_robot_data(cls, name: str, *, lock: Sequence[str] = (), gravity: bool = True) -> RobotModel:
+        """Load ``name`` from example-robot-data (e.g. ``"ur5"``, ``"panda"``)."""
+        try:
+            import example_robot_data as erd
+        except ImportError:  # pragma: no cover - a dependency
+            raise RobotModelError(
+                "example-robot-data is not installed: pip install example-robot-data example-robot-data-loaders"
+            ) from None
+        with _captured_stderr():
+            try:
+                wrapper = erd.load(name)
+            except ValueError:
+                raise RobotModelError(
+                    f"unknown robot {name!r}: give a shipped name ({', '.join(SHIPPED_ROBOTS)}), "
+                    "an example-robot-data name (e.g. ur5, panda) or a path to a .urdf file"
+                ) from None
+        q_ref = getattr(wrapper, "q0", None)
+        if q_ref is None or len(q_ref) != wrapper.model.nq:
+            q_ref = pin.neutral(wrapper.model)
+        urdf = getattr(wrapper, "urdf", None)
+        robot = cls._assemble(
+            wrapper.model,
+            wrapper.visual_model,
+            wrapper.collision_model,
+            np.asarray(q_ref, dtype=np.float64),
+            lock,
+            gravity,
+            name,
+            f"example-robot-data:{name}",
+        )
+        robot.urdf_path = Path(urdf) if isinstance(urdf, str) else None
+        return robot
+
+    @classmethod
+    def _assemble(
+        cls,
+        model: pin.Model,
+        visual: Any,
+        collision: Any,
+        q_ref: FloatArray,
+        lock: Sequence[str],
+        gravity: bool,
+        name: str,
+        source: str,
+    ) -> RobotModel:
+        lock = tuple(lock)
+        if lock:
+            names = list(model.names)
+            missing = [j for j in lock if j not in names]
+            if missing:
+                movable = ", ".join(names[1:])
+                raise RobotModelError(f"cannot lock unknown joint(s) {', '.join(missing)}; joints: {movable}")
+            ids = [model.getJointId(j) for j in lock]
+            if visual is not None and collision is not None:
+                model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q_ref)
+            else:
+                model = pin.buildReducedModel(model, ids, q_ref)
+        if not gravity:
+            model.gravity = pin.Motion.Zero()
+        return cls(model, name=name, source=source, visual_model=visual, collision_model=collision, locked=lock)
+
+    # ------------------------------------------------------------ description
+    @property
+    def m(self) -> int:
+        """Number of controlled joints (= nv)."""
+        return len(self._slots)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names in the order of q."""
+        return tuple(s.name for s in self._slots)
+
+    @property
+    def gravity(self) -> FloatArray:
+        """Gravity vector of the model, m/s²."""
+        return np.asarray(self.model.gravity.linear).copy()
+
+    def describe(self) -> dict[str, Any]:
+        """Plain-data description for summaries (names, limits, units)."""
+        return {
+            "name": self.name,
+            "source": self.source,
+            "dof": self.m,
+            "joint_names": list(self.joint_names),
+            "locked_joints": list(self.locked),
+            "gravity_m_s2": self.gravity.tolist(),
+            "lower_limit_rad": self.lower_limit.tolist(),
+            "upper_limit_rad": self.upper_limit.tolist(),
+            "velocity_limit_rad_s": self.velocity_limit.tolist(),
+            "effort_limit_Nm": self.effort_limit.tolist(),
+        }
+
+    # ------------------------------------------------------------ coordinates
+    def pin_configuration(self, q: FloatArray) -> FloatArray:
+        """Pinocchio's configuration vector (size nq) for joint angles q (m,)."""
+        if not self._has_continuous:
+            return q
+        out = np.empty(self.model.nq)
+        for i, s in enumerate(self._slots):
+            if s.continuous:
+                out[s.idx_q] = np.cos(q[i])
+                out[s.idx_q + 1] = np.sin(q[i])
+            else:
+                out[s.idx_q] = q[i]
+        return out
+
+    # ------------------------------------------------------------ dynamics
+    def forward_dynamics(self, q: FloatArray, qdot: FloatArray, tau: FloatArray) -> FloatArray:
+        """q̈ = ABA(q, q̇, τ) = f(x) + B(x) τ, shape (m,) [rad/s²]. No checks (fast path)."""
+        return np.asarray(pin.aba(self.model, self.data, self.pin_configuration(q), qdot, tau))
+
+    def f(self, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
+        """f(x) = ABA(q, q̇, 0), shape (m,) [rad/s²].
+
+        Args:
+            q: joint angles, shape (m,), rad.
+            qdot: joint velocities, shape (m,), rad/s.
+        """
+        qa = as_array(q, (self.m,), "q")
+        va = as_array(qdot, (self.m,), "qdot")
+        return self.forward_dynamics(qa, va, self._zero)
+
+    def B(self, q: ArrayLike) -> FloatArray:
+        """B(x) = M(q)⁻¹, shape (m, m) [1/(kg·m²)], symmetric."""
+        qa = as_array(q, (self.m,), "q")
+        Minv = np.asarray(pin.computeMinverse(self.model, self.data, self.pin_configuration(qa)))
+        return np.triu(Minv) + np.triu(Minv, 1).T
+
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
+        """M(q) by CRBA, shape (m, m) [kg·m²], symmetric."""
+        qa = as_array(q, (self.m,), "q")
+        M = np.asarray(pin.crba(self.model, self.data, self.pin_configuration(qa)))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def bias(self, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
+        """C(q, q̇)q̇ + g(q) = RNEA(q, q̇, 0), shape (m,) [N·m]."""
+        qa = as_array(q, (self.m,), "q")
+        va = as_array(qdot, (self.m,), "qdot")
+        return np.asarray(pin.rnea(self.model, self.data, self.pin_configuration(qa), va, self._zero))
+
+    def inverse_dynamics(self, q: FloatArray, qdot: FloatArray, qddot: FloatArray) -> FloatArray:
+        """τ = RNEA(q, q̇, q̈), shape (m,) [N·m]. No checks (fast path)."""
+        return np.asarray(pin.rnea(self.model, self.data, self.pin_configuration(q), qdot, qddot))
+
+
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[Any]:
+    """Capture the C-level stderr (urdfdom prints parse errors there)."""
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+") as tmp:
+        try:
+            os.dup2(tmp.fileno(), 2)
+            yield _Reader(tmp)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+
+
+class _Reader:
+    def __init__(self, handle: Any) -> None:
+        self._handle = handle
+
+    def read(self) -> str:
+        self._handle.flush()
+        self._handle.seek(0)
+        return str(self._handle.read())

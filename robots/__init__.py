@@ -1,0 +1,1 @@
+"""URDF files shipped with pinadapt (installed as ``pinadapt.robots``)."""
