@@ -1,0 +1,15 @@
+"""Reproduce the paper's Section 4: both cases on the shipped two-link URDF.
+
+Run:  python examples/paper_reproduction.py   (writes ./paper-case-1 and ./paper-case-2)
+"""
+
+from pinadapt.experiment import run_tracking, write_outputs
+
+for case, bound in ((1, 1.0), (2, 0.5)):
+    run = run_tracking(robot="two_link", bound_deg=bound)
+    s = run.summary
+    c = s["params"]["controller"]["constants"]
+    print(f"case {case}: bound ±{bound}°, λ = {c['lambdas']}, Φ = {c['Phi']}, k_s = {c['k_s']}")
+    print(f"  max |e| over {s['window_s']} s: {[round(v, 3) for v in s['max_abs_error_deg']]} deg, met: {s['met']}")
+    print(f"  peak |τ|: {[round(v, 1) for v in s['peak_torque_Nm']]} N·m")
+    write_outputs(run, f"paper-case-{case}")

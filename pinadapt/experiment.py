@@ -1,0 +1,186 @@
+"""One tracking experiment end to end: robot → constants → controller → simulation → summary.
+
+:func:`run_tracking` is the library function behind ``pinadapt run``; it
+writes nothing. :func:`write_outputs` writes a run's files (summary.json,
+timeseries.npz, figures) into a directory.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pinadapt.constants import DesignConstants
+from pinadapt.controller import RobustAdaptiveController
+from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.layout import OutputLayout
+from pinadapt.networks import Networks
+from pinadapt.placement import DEFAULTS as PLACEMENT_DEFAULTS
+from pinadapt.placement import default_networks
+from pinadapt.result import SimulationResult
+from pinadapt.robot import RobotModel
+from pinadapt.scenarios import paper_constants
+from pinadapt.simulation import simulate
+from pinadapt.summary import summarize
+from pinadapt.trajectory import Trajectory, paper_trajectory
+
+#: Solver settings of ``pinadapt run`` (printed with every result).
+RUN_DEFAULTS: dict[str, Any] = {
+    "t_final": 2.0,
+    "mode": "continuous",
+    "rate_hz": 5000.0,
+    "substeps": 4,
+    "method": "LSODA",
+    "rtol": 1e-6,
+    "atol": 1e-8,
+    "max_step": 1e-3,
+    "output_dt": 1e-3,
+}
+
+
+@dataclass
+class TrackingRun:
+    """A finished experiment: the plant, the controller, the time series and the summary."""
+
+    robot: RobotModel
+    controller: RobustAdaptiveController
+    trajectory: Trajectory
+    result: SimulationResult
+    summary: dict[str, Any]
+
+
+def run_tracking(
+    *,
+    robot: str | RobotModel = "two_link",
+    bound_deg: float = 1.0,
+    constants: DesignConstants | None = None,
+    overrides: dict[str, Any] | None = None,
+    trajectory: Trajectory | None = None,
+    networks: Networks | None = None,
+    mu_kind: str = PLACEMENT_DEFAULTS["mu_kind"],
+    t_final: float = RUN_DEFAULTS["t_final"],
+    window: tuple[float, float] | None = None,
+    mode: str = RUN_DEFAULTS["mode"],
+    rate_hz: float = RUN_DEFAULTS["rate_hz"],
+    substeps: int = RUN_DEFAULTS["substeps"],
+    method: str = RUN_DEFAULTS["method"],
+    rtol: float = RUN_DEFAULTS["rtol"],
+    atol: float = RUN_DEFAULTS["atol"],
+    max_step: float = RUN_DEFAULTS["max_step"],
+    output_dt: float = RUN_DEFAULTS["output_dt"],
+    q0: ArrayLike | None = None,
+    lock: list[str] | None = None,
+) -> TrackingRun:
+    """Run the robust adaptive controller on a robot and check the spec.
+
+    Args:
+        robot: a :class:`RobotModel` or a name/path for :meth:`RobotModel.load`.
+        bound_deg: the spec |e_i| <= bound in the window [deg]; 1.0 and 0.5
+            select the paper's cases 1 and 2 when ``constants`` is None.
+        constants: design constants; default the paper's case for ``bound_deg``.
+        overrides: constants to change (names of :class:`DesignConstants`).
+        trajectory: y_d(t); default the paper's (87) for the two-link arm.
+        networks: RBF layout; default :func:`~pinadapt.placement.default_networks`.
+        mu_kind: ``"structured"`` or ``"direct"`` for the default networks.
+        t_final: duration [s]. window: steady-state window [s]; default [t_final/2, t_final].
+        mode, rate_hz, substeps, method, rtol, atol, max_step, output_dt: see
+            :func:`~pinadapt.simulation.simulate`.
+        q0: initial joint positions [rad]; default zeros (the paper's rest at q = 0).
+        lock: joints to lock when loading by name.
+
+    Raises:
+        RobotModelError: the robot cannot be loaded or has no default set-up.
+        DesignConstantError: a constant or setting is out of range.
+    """
+    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
+    if trajectory is None:
+        if plant.m != 2:
+            raise RobotModelError(
+                f"robot {plant.name!r} has {plant.m} joints; `pinadapt run` has a default trajectory and design "
+                "only for the two-link arm so far: pass trajectory= and constants= from Python"
+            )
+        trajectory = paper_trajectory()
+    if trajectory.m != plant.m:
+        raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {plant.m}")
+    if constants is None:
+        constants = paper_constants(bound_deg)
+    if overrides:
+        unknown = sorted(set(overrides) - set(constants.to_dict()))
+        if unknown:
+            raise DesignConstantError("overrides", unknown, f"names of design constants {sorted(constants.to_dict())}")
+        constants = constants.replace(**overrides)
+    nets = networks or default_networks(trajectory, mu_kind=mu_kind)
+    controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(plant.m))
+    guaranteed = controller.metric.error_bound(constants.Phi)
+    if window is None:
+        window = (t_final / 2.0, t_final)
+    result = simulate(
+        plant=plant,
+        controller=controller,
+        trajectory=trajectory,
+        t_final=t_final,
+        q0=q0,
+        mode=mode,
+        rate_hz=rate_hz,
+        substeps=substeps,
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        max_step=max_step,
+        output_dt=output_dt,
+    )
+    params = {
+        "controller": controller.describe(),
+        "guaranteed_bound_deg": np.degrees(guaranteed).tolist(),
+        "trajectory": trajectory.describe(),
+        "network_defaults": dict(PLACEMENT_DEFAULTS) if networks is None else "user networks",
+        "seed": None,
+    }
+    summary = summarize(
+        result, bound_deg=bound_deg, window=window, robot=plant.describe(), params=params, Phi=constants.Phi
+    )
+    summary["robot"] = plant.name
+    return TrackingRun(plant, controller, trajectory, result, summary)
+
+
+def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True) -> list[Path]:
+    """Write summary.json, timeseries.npz and (optionally) the PNG figures into ``out_dir``.
+
+    Every file is written under a temporary name and renamed when complete;
+    summary.json is written last, so its presence means the set is complete.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [run.result.save_npz(out / "timeseries.npz")]
+    if figures:
+        from pinadapt.figures import write_figures
+
+        s = run.summary
+        written += write_figures(
+            run.result,
+            out,
+            bound_deg=s["bound_deg"],
+            window=tuple(s["window_s"]),
+            joint_names=run.robot.joint_names,
+            effort_limit=run.robot.effort_limit.tolist(),
+            title=run.robot.name,
+        )
+    path = out / "summary.json"
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(json.dumps(run.summary, indent=2, default=_json_default) + "\n")
+    tmp.replace(path)
+    written.append(path)
+    return written
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return str(value)

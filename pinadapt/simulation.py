@@ -1,0 +1,318 @@
+"""Closed-loop simulation of a second-order plant under the robust adaptive law.
+
+Two modes:
+
+* ``"continuous"``: the paper's setting. The ODE state is z = [q, q̇, θ]
+  (the weights are part of it) and ``scipy.integrate.solve_ivp`` integrates
+  it with error control. The default method is LSODA, which switches to a
+  stiff (BDF) method when the soft-projection phase of (54b) makes the
+  weight dynamics stiff (NOTES.md: rates of order 1e6/s right after t = 0).
+* ``"sampled"``: a digital loop. A :class:`~pinadapt.digital.DigitalController`
+  is called every T = 1/rate seconds; its torque is held (zero-order hold)
+  while the plant is integrated over [t_k, t_k + T) by ``substeps`` classical
+  Runge-Kutta (RK4) steps.
+
+The plant is any object with ``forward_dynamics(q, q̇, τ)`` and ``m``
+(:mod:`pinadapt.plant`). The controller sees only x = [q_1, q̇_1, ...] and
+the desired sample.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.integrate import solve_ivp
+
+from pinadapt._validate import as_array, positive
+from pinadapt.controller import ControlTerms, RobustAdaptiveController
+from pinadapt.digital import DigitalController
+from pinadapt.errors import DesignConstantError, PinadaptError
+from pinadapt.layout import manipulator_state
+from pinadapt.plant import Plant
+from pinadapt.result import SimulationResult
+from pinadapt.trajectory import Trajectory
+
+FloatArray = NDArray[np.float64]
+Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
+
+MODES = ("continuous", "sampled")
+
+
+def simulate(
+    *,
+    plant: Plant,
+    controller: RobustAdaptiveController,
+    trajectory: Trajectory,
+    t_final: float,
+    q0: ArrayLike | None = None,
+    qdot0: ArrayLike | None = None,
+    mode: str = "continuous",
+    rate_hz: float = 1000.0,
+    substeps: int = 4,
+    method: str = "LSODA",
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_step: float = 1e-3,
+    output_dt: float = 1e-3,
+    torque_limit: ArrayLike | None = None,
+    disturbance: Disturbance | None = None,
+    weights0: ArrayLike | None = None,
+) -> SimulationResult:
+    """Run the closed loop from rest (or q0, q̇0) for t_final seconds.
+
+    Args:
+        plant: q̈ = plant.forward_dynamics(q, q̇, τ).
+        controller: the law; its layout must be a manipulator's (r_i = 2).
+        trajectory: y_d(t) with order >= 2.
+        t_final: duration [s].
+        q0: initial joint positions, shape (m,) [rad]; default zeros.
+        qdot0: initial joint velocities, shape (m,) [rad/s]; default zeros.
+        mode: ``"continuous"`` or ``"sampled"``.
+        rate_hz: control rate in sampled mode [Hz].
+        substeps: RK4 steps per control period in sampled mode.
+        method, rtol, atol, max_step: solve_ivp settings (continuous mode).
+        output_dt: spacing of the recorded samples in continuous mode [s];
+            in sampled mode every control sample is recorded.
+        torque_limit: per-joint |τ| limit [N·m], shape (m,); None = no limit.
+        disturbance: τ_ext(t, q, q̇) [N·m] added to the torque at the plant.
+        weights0: initial θ; default zero.
+
+    Returns:
+        A :class:`SimulationResult`; ``completed`` is False (with ``failure``)
+        if the state left the finite range or the solver failed.
+    """
+    m = plant.m
+    layout = controller.layout
+    if layout.relative_degrees != (2,) * m:
+        raise DesignConstantError("controller layout", layout.relative_degrees, f"a manipulator's (2,)*{m}")
+    if trajectory.m != m or trajectory.order < 2:
+        raise DesignConstantError("trajectory", f"m={trajectory.m}, order={trajectory.order}", f"m={m}, order>=2")
+    if mode not in MODES:
+        raise DesignConstantError("mode", mode, f"one of {MODES}")
+    t_final = positive(t_final, "t_final")
+    q_init = np.zeros(m) if q0 is None else as_array(q0, (m,), "q0")
+    v_init = np.zeros(m) if qdot0 is None else as_array(qdot0, (m,), "qdot0")
+    w_init = (
+        controller.initial_weights() if weights0 is None else as_array(weights0, (controller.n_weights,), "weights0")
+    )
+    limit = None if torque_limit is None else as_array(torque_limit, (m,), "torque_limit")
+    started = time.perf_counter()
+    if mode == "continuous":
+        out = _continuous(
+            plant,
+            controller,
+            trajectory,
+            t_final,
+            q_init,
+            v_init,
+            w_init,
+            method,
+            rtol,
+            atol,
+            positive(max_step, "max_step"),
+            positive(output_dt, "output_dt"),
+            limit,
+            disturbance,
+        )
+    else:
+        if int(substeps) < 1:
+            raise DesignConstantError("substeps", substeps, ">= 1")
+        out = _sampled(
+            plant,
+            controller,
+            trajectory,
+            t_final,
+            q_init,
+            v_init,
+            w_init,
+            positive(rate_hz, "rate_hz"),
+            int(substeps),
+            limit,
+            disturbance,
+        )
+    out.info["wall_time_s"] = time.perf_counter() - started
+    out.info["sim_time_s"] = float(out.t[-1]) if out.t.size else 0.0
+    out.info["t_final_s"] = t_final
+    out.info["q0_rad"] = q_init.tolist()
+    out.info["qdot0_rad_s"] = v_init.tolist()
+    out.info["torque_limit_Nm"] = None if limit is None else limit.tolist()
+    out.info["disturbance"] = None if disturbance is None else getattr(disturbance, "__name__", repr(disturbance))
+    return out
+
+
+def _apply(u: FloatArray, limit: FloatArray | None) -> FloatArray:
+    return u if limit is None else np.clip(u, -limit, limit)
+
+
+def _continuous(
+    plant: Plant,
+    ctl: RobustAdaptiveController,
+    traj: Trajectory,
+    t_final: float,
+    q0: FloatArray,
+    v0: FloatArray,
+    w0: FloatArray,
+    method: str,
+    rtol: float,
+    atol: float,
+    max_step: float,
+    output_dt: float,
+    limit: FloatArray | None,
+    disturbance: Disturbance | None,
+) -> SimulationResult:
+    m = plant.m
+
+    def rhs(t: float, z: FloatArray) -> FloatArray:
+        q, v, w = z[:m], z[m : 2 * m], z[2 * m :]
+        u, dw = ctl.weight_rate(manipulator_state(q, v), traj.sample(t), w)
+        tau = _apply(u, limit)
+        if disturbance is not None:
+            tau = tau + disturbance(t, q, v)
+        out = np.empty_like(z)
+        out[:m] = v
+        out[m : 2 * m] = plant.forward_dynamics(q, v, tau)
+        out[2 * m :] = dw
+        return out
+
+    n_out = math.floor(t_final / output_dt + 1e-9) + 1
+    t_eval = np.linspace(0.0, (n_out - 1) * output_dt, n_out)
+    z0 = np.concatenate([q0, v0, w0])
+    failure: str | None = None
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            sol = solve_ivp(
+                rhs, (0.0, t_eval[-1]), z0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step
+            )
+        if not sol.success:
+            failure = f"solver {method} failed at t={sol.t[-1] if sol.t.size else 0.0:.6g} s: {sol.message}"
+        ts, zs = sol.t, sol.y.T
+        nfev = int(sol.nfev)
+    except (FloatingPointError, PinadaptError, ValueError) as exc:
+        failure = f"integration stopped: {exc}"
+        ts, zs, nfev = np.zeros(0), np.zeros((0, z0.size)), 0
+    if ts.size == 0:
+        ts, zs = np.zeros(1), z0[None, :]
+    result = _record(ctl, traj, ts, zs[:, :m], zs[:, m : 2 * m], zs[:, 2 * m :], limit)
+    result.info.update(
+        {
+            "mode": "continuous",
+            "solver": {"method": method, "rtol": rtol, "atol": atol, "max_step_s": max_step},
+            "output_dt_s": output_dt,
+            "nfev": nfev,
+        }
+    )
+    result.completed = failure is None
+    result.failure = failure
+    return result
+
+
+def _record(
+    ctl: RobustAdaptiveController,
+    traj: Trajectory,
+    ts: FloatArray,
+    qs: FloatArray,
+    vs: FloatArray,
+    ws: FloatArray,
+    limit: FloatArray | None,
+) -> SimulationResult:
+    """Re-evaluate the law at the recorded states (continuous mode)."""
+    terms: list[ControlTerms] = []
+    desired = []
+    for t, q, v, w in zip(ts, qs, vs, ws, strict=False):
+        d = traj.sample(float(t))
+        desired.append(d)
+        terms.append(ctl._evaluate(manipulator_state(q, v), d, w)[0])
+    return _assemble(ts, qs, vs, np.stack(desired), terms, ws[-1].copy(), limit)
+
+
+def _assemble(
+    ts: FloatArray,
+    qs: FloatArray,
+    vs: FloatArray,
+    desired: FloatArray,
+    terms: list[ControlTerms],
+    w_final: FloatArray,
+    limit: FloatArray | None,
+) -> SimulationResult:
+    u = np.stack([_apply(tm.u, limit) for tm in terms])
+    return SimulationResult(
+        t=np.asarray(ts, dtype=np.float64),
+        q=qs,
+        qdot=vs,
+        q_d=desired[:, :, 0],
+        qdot_d=desired[:, :, 1],
+        e=qs - desired[:, :, 0],
+        S=np.stack([tm.S for tm in terms]),
+        norm_S=np.array([tm.norm_S for tm in terms]),
+        u=u,
+        rho=np.array([tm.rho for tm in terms]),
+        mu_hat=np.array([tm.mu_hat for tm in terms]),
+        f_hat=np.stack([tm.f_hat for tm in terms]),
+        weights_final=w_final,
+        info={},
+    )
+
+
+def _sampled(
+    plant: Plant,
+    ctl: RobustAdaptiveController,
+    traj: Trajectory,
+    t_final: float,
+    q0: FloatArray,
+    v0: FloatArray,
+    w0: FloatArray,
+    rate_hz: float,
+    substeps: int,
+    limit: FloatArray | None,
+    disturbance: Disturbance | None,
+) -> SimulationResult:
+    T = 1.0 / rate_hz
+    n = math.floor(t_final * rate_hz + 1e-9) + 1
+    digital = DigitalController(ctl, T, weights=w0)
+    h = T / substeps
+    q, v = q0.copy(), v0.copy()
+    ts = np.arange(n, dtype=np.float64) * T
+    qs, vs = np.empty((n, plant.m)), np.empty((n, plant.m))
+    desired = np.empty((n, plant.m, traj.order + 1))
+    terms: list[ControlTerms] = []
+    failure: str | None = None
+    fd = plant.forward_dynamics
+
+    for k in range(n):
+        t = ts[k]
+        qs[k], vs[k] = q, v
+        d = traj.sample(t)
+        desired[k] = d
+        tau = _apply(digital._step(manipulator_state(q, v), d), limit)
+        terms.append(digital.last)  # type: ignore[arg-type]  # set by _step
+        if k == n - 1:
+            break
+        for j in range(substeps):  # RK4 with the torque held
+            tj = t + j * h
+            tau_j = tau if disturbance is None else tau + disturbance(tj, q, v)
+            k1v = fd(q, v, tau_j)
+            k2v = fd(q + 0.5 * h * v, v + 0.5 * h * k1v, tau_j)
+            k3v = fd(q + 0.5 * h * (v + 0.5 * h * k1v), v + 0.5 * h * k2v, tau_j)
+            k4v = fd(q + h * (v + 0.5 * h * k2v), v + h * k3v, tau_j)
+            q = q + h * v + (h * h / 6.0) * (k1v + k2v + k3v)
+            v = v + (h / 6.0) * (k1v + 2 * k2v + 2 * k3v + k4v)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            failure = f"state not finite after t={t + T:.6g} s"
+            n = k + 1
+            break
+    result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit)
+    result.info.update(
+        {
+            "mode": "sampled",
+            "rate_hz": rate_hz,
+            "sample_time_s": T,
+            "plant_integrator": {"method": "RK4, zero-order-hold torque", "substeps": substeps, "step_s": h},
+        }
+    )
+    result.completed = failure is None
+    result.failure = failure
+    return result
