@@ -1,0 +1,153 @@
+"""``pinadapt run``: simulate the controller on an arm and check the steady-state bound."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from pinadapt.cli import finite_float, positive_float
+from pinadapt.experiment import RUN_DEFAULTS
+
+#: CLI option -> DesignConstants field, for ``run``'s overrides.
+CONSTANT_OPTIONS = {
+    "b_lower": "b_lower",
+    "psi_f": "psi_f",
+    "psi_mu": "psi_mu",
+    "delta_mu": "delta_mu",
+    "Delta": "Delta",
+    "phi": "Phi",
+    "lam": "lambdas",
+    "k_s": "k_s",
+    "sigma_v": "sigma_v",
+    "sigma_f": "sigma_f",
+    "sigma_mu": "sigma_mu",
+    "k_f": "k_f",
+    "k_mu": "k_mu",
+}
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``run`` on the subparsers ``sub``."""
+    run = sub.add_parser("run", help="simulate the controller on an arm and check the error bound")
+    run.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
+    run.add_argument(
+        "--bound",
+        type=positive_float,
+        default=1.0,
+        metavar="DEG",
+        help="steady-state bound |e_i| <= DEG; 1 and 0.5 are the paper's cases (default 1)",
+    )
+    run.add_argument("--mode", choices=["continuous", "sampled"], default=RUN_DEFAULTS["mode"])
+    run.add_argument(
+        "--rate",
+        type=positive_float,
+        default=RUN_DEFAULTS["rate_hz"],
+        metavar="HZ",
+        help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g})",
+    )
+    run.add_argument("--t-final", type=positive_float, default=RUN_DEFAULTS["t_final"], metavar="S")
+    run.add_argument(
+        "--window",
+        type=finite_float,
+        nargs=2,
+        metavar=("T0", "T1"),
+        help="steady-state window [s] (default: the second half of the run)",
+    )
+    run.add_argument(
+        "--mu-network",
+        choices=["structured", "direct"],
+        default="structured",
+        help="μ̂ form: Remark 5's structured form (default) or (47b) on X = [x, y_d]",
+    )
+    run.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    run.add_argument("--out", default="pinadapt-out", metavar="DIR", help="output directory (default ./pinadapt-out)")
+    run.add_argument("--json", action="store_true", help="print summary.json to stdout instead of the report")
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    grp = run.add_argument_group("design constants (override the paper's values)")
+    grp.add_argument("--b-lower", type=positive_float, metavar="B")
+    grp.add_argument("--psi-f", type=finite_float, metavar="F")
+    grp.add_argument("--psi-mu", type=finite_float, metavar="M")
+    grp.add_argument("--delta-mu", type=finite_float, metavar="D")
+    grp.add_argument("--Delta", type=finite_float, metavar="D")
+    grp.add_argument("--phi", type=finite_float, metavar="PHI")
+    grp.add_argument("--lambda", dest="lam", type=finite_float, metavar="L")
+    grp.add_argument("--k-s", type=finite_float, metavar="K")
+    grp.add_argument("--sigma-v", type=finite_float, metavar="S")
+    grp.add_argument("--sigma-f", type=finite_float, metavar="S")
+    grp.add_argument("--sigma-mu", type=finite_float, metavar="S")
+    grp.add_argument("--k-f", type=finite_float, metavar="K")
+    grp.add_argument("--k-mu", type=finite_float, metavar="K")
+    run.set_defaults(handler=run_command)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    from pinadapt.experiment import run_tracking, write_outputs
+    from pinadapt.scenarios import PAPER_CASES, paper_constants
+
+    overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
+    bound = float(args.bound)
+    base = paper_constants(bound if bound in PAPER_CASES else 1.0)
+    window = tuple(args.window) if args.window else None
+    run = run_tracking(
+        robot=args.robot,
+        bound_deg=bound,
+        constants=base,
+        overrides=overrides,
+        mu_kind=args.mu_network,
+        t_final=args.t_final,
+        window=window,
+        mode=args.mode,
+        rate_hz=args.rate,
+        lock=args.lock,
+    )
+    write_outputs(run, args.out, figures=not args.no_figures)
+    s = run.summary
+    if args.json:
+        print(json.dumps(s, indent=2, default=str))
+    else:
+        _print_report(s, args.out)
+    return 0 if s["met"] else 1
+
+
+def _print_report(s: dict[str, Any], out: str) -> None:
+    p = s["params"]
+    c = p["controller"]["constants"]
+    sim = p["simulation"]
+    print(f"pinadapt run: robot {s['robot']} ({s['dof']} joints: {', '.join(s['joint_names'] or [])})")
+    print("  design constants: " + ", ".join(f"{k}={v}" for k, v in c.items()))
+    print(f"  guaranteed steady-state bound λ^(1-r)Φ: {_fmt(p['guaranteed_bound_deg'])} deg")
+    nets = p["controller"]["networks"]
+    print(
+        f"  networks: f̂ {nets['f']['nodes']} nodes on x; μ̂ {nets['mu']['kind']} "
+        f"({nets['mu']['weights']} weights); weights start at zero"
+    )
+    if sim["mode"] == "continuous":
+        solver = sim["solver"]
+        print(
+            f"  simulation: continuous, solve_ivp {solver['method']} rtol={solver['rtol']} atol={solver['atol']} "
+            f"max_step={solver['max_step_s']} s, {sim['nfev']} evaluations; seed: none (deterministic)"
+        )
+    else:
+        print(
+            f"  simulation: sampled at {sim['rate_hz']:g} Hz (zero-order hold), plant RK4 with "
+            f"{sim['plant_integrator']['substeps']} substeps; seed: none (deterministic)"
+        )
+    print(f"  steady-state window: {s['window_s'][0]:g}-{s['window_s'][1]:g} s, bound ±{_fmt(s['bound_deg'])} deg")
+    print(f"  max |e| in window: {_fmt(s['max_abs_error_deg'])} deg  ->  spec {'MET' if s['met'] else 'NOT met'}")
+    if s["reason"]:
+        print(f"  reason: {s['reason']}")
+    print(f"  peak |τ|: {_fmt(s['peak_torque_Nm'], 1)} N·m, RMS τ: {_fmt(s['rms_torque_Nm'], 1)} N·m")
+    last = s["adaptation_last_active_s"]
+    print(
+        f"  adaptation (S_Φ > 0) last active at t = {last:.3g} s; ρ final {s['rho_final']:.3g}, "
+        f"{s['rho_switches_in_window']} switches of ρ in the window (in the dead zone, where ρ has no effect)"
+    )
+    print(f"  simulated {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
+    print(f"  wrote {out}/summary.json, timeseries.npz and figures")
+
+
+def _fmt(values: Any, digits: int = 3) -> str:
+    if values is None:
+        return "n/a"
+    return "[" + ", ".join("n/a" if v is None else f"{v:.{digits}f}" for v in values) + "]"
