@@ -122,6 +122,14 @@ def _print_report(s: dict[str, Any], out: str) -> None:
         f"  networks: f̂ {nets['f']['nodes']} nodes on x; μ̂ {nets['mu']['kind']} "
         f"({nets['mu']['weights']} weights); weights start at zero"
     )
+    f_sig = ", ".join(f"{v:.3g}" for v in nets["f"]["sigma"])
+    b_sig = ", ".join(f"{v:.3g}" for v in nets["mu"]["layer"]["sigma"])
+    rule = p.get("network_defaults")
+    if isinstance(rule, dict):
+        print(
+            f"  centres along the desired trajectory (n_f={rule['n_f']}, n_b={rule['n_b']}, width_fraction="
+            f"{rule['width_fraction']}); σ f̂ [{f_sig}], σ μ̂ [{b_sig}] (all centres in summary.json)"
+        )
     if sim["mode"] == "continuous":
         solver = sim["solver"]
         print(

@@ -105,6 +105,7 @@ class RBFLayer:
             "sigma": self.sigma.tolist(),
             "centre_min": self.centres.min(axis=0).tolist(),
             "centre_max": self.centres.max(axis=0).tolist(),
+            "centres": self.centres.tolist(),
         }
 
 
