@@ -9,8 +9,19 @@ Data flows one way: robot → bounds → design constants → controller →
 simulation (or your own loop) → results → figures and summaries.
 """
 
+from pinadapt.approximation import ApproximationFit, OperatingRegion, estimate_psi, load_weights, save_weights
+from pinadapt.bounds import (
+    BBounds,
+    Workspace,
+    box_workspace,
+    estimate_b_bounds,
+    per_sample,
+    robot_b_bounds,
+    symmetric_part_eigenvalues,
+)
 from pinadapt.constants import DesignConstants
 from pinadapt.controller import ControlTerms, RobustAdaptiveController
+from pinadapt.design import DesignReport, Inequality, check_design, deltas, design_constants
 from pinadapt.digital import DigitalController
 from pinadapt.errors import (
     AssumptionError,
@@ -34,16 +45,22 @@ from pinadapt.trajectory import Sinusoid, paper_trajectory
 __version__ = "0.1.0"
 
 __all__ = [
+    "ApproximationFit",
     "AssumptionError",
+    "AutoDesign",
+    "BBounds",
     "CallablePlant",
     "ControlTerms",
     "DesignConstantError",
     "DesignConstants",
+    "DesignReport",
     "DigitalController",
     "DirectMu",
+    "Inequality",
     "InfeasibleDesignError",
     "Networks",
     "NonFiniteError",
+    "OperatingRegion",
     "OutputLayout",
     "PinadaptError",
     "PinadaptTypeError",
@@ -55,18 +72,35 @@ __all__ = [
     "Sinusoid",
     "StructuredMu",
     "TrajectoryError",
+    "Workspace",
     "__version__",
+    "auto_design",
+    "box_workspace",
+    "check_design",
     "default_networks",
+    "deltas",
+    "design_constants",
+    "estimate_b_bounds",
+    "estimate_psi",
+    "load_weights",
     "manipulator_desired",
     "manipulator_state",
     "paper_constants",
     "paper_trajectory",
+    "per_sample",
+    "robot_b_bounds",
+    "save_weights",
+    "symmetric_part_eigenvalues",
 ]
 
 
-def __getattr__(name: str):  # RobotModel imports pinocchio: load it only when asked for
+def __getattr__(name: str):  # these import pinocchio: load them only when asked for
     if name == "RobotModel":
         from pinadapt.robot import RobotModel
 
         return RobotModel
+    if name in ("AutoDesign", "auto_design"):
+        from pinadapt import autodesign
+
+        return getattr(autodesign, name)
     raise AttributeError(f"module 'pinadapt' has no attribute {name!r}")

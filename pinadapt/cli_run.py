@@ -7,6 +7,7 @@ import json
 from typing import Any
 
 from pinadapt.cli import finite_float, positive_float
+from pinadapt.errors import RobotModelError
 from pinadapt.experiment import RUN_DEFAULTS
 
 #: CLI option -> DesignConstants field, for ``run``'s overrides.
@@ -37,6 +38,12 @@ def add_parser(sub: Any) -> None:
         default=1.0,
         metavar="DEG",
         help="steady-state bound |e_i| <= DEG; 1 and 0.5 are the paper's cases (default 1)",
+    )
+    run.add_argument(
+        "--design",
+        choices=["paper", "auto"],
+        default="paper",
+        help="constants: the paper's Section 4 set (default), or auto: bounds -> design procedure for --bound",
     )
     run.add_argument("--mode", choices=["continuous", "sampled"], default=RUN_DEFAULTS["mode"])
     run.add_argument(
@@ -87,13 +94,40 @@ def run_command(args: argparse.Namespace) -> int:
 
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     bound = float(args.bound)
+    case = 2 if bound == 0.5 else 1
     base = paper_constants(bound if bound in PAPER_CASES else 1.0)
+    sources = {name: f"paper Section 4, case {case}" for name in base.to_dict()}
+    sources.update({name: "pinadapt default (not in the paper)" for name in ("k_f", "k_mu")})
+    sources.update({field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides})
+    robot: Any = args.robot
+    design = None
+    if args.design == "auto":
+        from pinadapt.autodesign import auto_design
+        from pinadapt.experiment import default_trajectory
+        from pinadapt.robot import RobotModel
+
+        robot = RobotModel.load(args.robot, lock=args.lock)
+        trajectory = default_trajectory(robot)
+        if trajectory is None:
+            raise RobotModelError(f"--design auto: no default trajectory for {robot.name} ({robot.m} joints) yet")
+        given = {name: f"option {_flag(opt)}" for opt, name in CONSTANT_OPTIONS.items() if name in overrides}
+        auto = auto_design(
+            robot=robot,
+            trajectory=trajectory,
+            bound_deg=bound,
+            mu_kind=args.mu_network,
+            given=overrides,
+            given_sources=given,
+        )
+        base, overrides, sources, design = auto.constants, {}, auto.sources, auto.to_dict()
     window = tuple(args.window) if args.window else None
     run = run_tracking(
-        robot=args.robot,
+        robot=robot,
         bound_deg=bound,
         constants=base,
         overrides=overrides,
+        sources=sources,
+        design=design,
         mu_kind=args.mu_network,
         t_final=args.t_final,
         window=window,
@@ -110,6 +144,10 @@ def run_command(args: argparse.Namespace) -> int:
     return 0 if s["met"] else 1
 
 
+def _flag(opt: str) -> str:
+    return "--lambda" if opt == "lam" else "--" + opt.replace("_", "-")
+
+
 def _print_report(s: dict[str, Any], out: str) -> None:
     p = s["params"]
     c = p["controller"]["constants"]
@@ -117,6 +155,15 @@ def _print_report(s: dict[str, Any], out: str) -> None:
     print(f"pinadapt run: robot {s['robot']} ({s['dof']} joints: {', '.join(s['joint_names'] or [])})")
     print("  design constants: " + ", ".join(f"{k}={v}" for k, v in c.items()))
     print(f"  guaranteed steady-state bound λ^(1-r)Φ: {_fmt(p['guaranteed_bound_deg'])} deg")
+    if "design" in p:
+        d, src = p["design"], p["constants_source"]
+        procedure = d["procedure"]
+        n_ok = sum(i["holds"] for i in procedure["inequalities"])
+        print(
+            f"  design auto: b̲ from {src['b_lower']['source']}; ψ_f, ψ_μ from {src['psi_f']['source']}; "
+            f"δ_1..3 = {', '.join(f'{v:.4g}' for v in procedure['deltas'].values())} (65a-c); "
+            f"{n_ok} of {len(procedure['inequalities'])} conditions hold (every source in summary.json)"
+        )
     nets = p["controller"]["networks"]
     print(
         f"  networks: f̂ {nets['f']['nodes']} nodes on x; μ̂ {nets['mu']['kind']} "

@@ -8,6 +8,7 @@ timeseries.npz, figures) into a directory.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,16 @@ RUN_DEFAULTS: dict[str, Any] = {
 }
 
 
+def default_trajectory(plant: RobotModel) -> Trajectory | None:
+    """The default y_d(t) for a robot, or None if it has none yet.
+
+    Now: the paper's (87) for any 2-joint arm. The hook for per-robot
+    defaults: :func:`run_tracking`, ``pinadapt run --design auto`` and
+    ``pinadapt bounds`` (for ψ_f, ψ_μ) all take the trajectory from here.
+    """
+    return paper_trajectory() if plant.m == 2 else None
+
+
 @dataclass
 class TrackingRun:
     """A finished experiment: the plant, the controller, the time series and the summary."""
@@ -75,6 +86,8 @@ def run_tracking(
     output_dt: float = RUN_DEFAULTS["output_dt"],
     q0: ArrayLike | None = None,
     lock: list[str] | None = None,
+    sources: Mapping[str, str] | None = None,
+    design: dict[str, Any] | None = None,
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
 
@@ -92,6 +105,11 @@ def run_tracking(
             :func:`~pinadapt.simulation.simulate`.
         q0: initial joint positions [rad]; default zeros (the paper's rest at q = 0).
         lock: joints to lock when loading by name.
+        sources: where each design constant came from (constant name -> text),
+            recorded in ``params["constants_source"]``; unnamed constants are
+            "paper Section 4 case k", "override" or "given by the caller".
+        design: the design chain's record (``pinadapt run --design auto``),
+            stored as ``params["design"]``.
 
     Raises:
         RobotModelError: the robot cannot be loaded or has no default set-up.
@@ -99,16 +117,18 @@ def run_tracking(
     """
     plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
     if trajectory is None:
-        if plant.m != 2:
+        trajectory = default_trajectory(plant)
+        if trajectory is None:
             raise RobotModelError(
                 f"robot {plant.name!r} has {plant.m} joints; `pinadapt run` has a default trajectory and design "
                 "only for the two-link arm so far: pass trajectory= and constants= from Python"
             )
-        trajectory = paper_trajectory()
     if trajectory.m != plant.m:
         raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {plant.m}")
+    base_source = "given by the caller"
     if constants is None:
         constants = paper_constants(bound_deg)
+        base_source = f"paper Section 4, case {1 if float(bound_deg) == 1.0 else 2}"
     if overrides:
         unknown = sorted(set(overrides) - set(constants.to_dict()))
         if unknown:
@@ -140,7 +160,16 @@ def run_tracking(
         "trajectory": trajectory.describe(),
         "network_defaults": dict(PLACEMENT_DEFAULTS) if networks is None else "user networks",
         "seed": None,
+        "constants_source": {
+            name: {
+                "value": value,
+                "source": (sources or {}).get(name) or ("override" if name in (overrides or {}) else base_source),
+            }
+            for name, value in constants.to_dict().items()
+        },
     }
+    if design is not None:
+        params["design"] = design
     summary = summarize(
         result, bound_deg=bound_deg, window=window, robot=plant.describe(), params=params, Phi=constants.Phi
     )

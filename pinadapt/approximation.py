@@ -1,0 +1,300 @@
+"""ψ_f and ψ_μ of Assumption 5, estimated by an offline least-squares fit.
+
+Assumption 5 asks for weights Θ with
+
+    sup_{x ∈ Ω} |f_i(x) - f_i^a(x)| ≤ ψ_f                                  (25a)
+    sup_{X ∈ Ω×Ω_d} |μ(X) - μ^a(X)| ≤ ψ_μ                                   (25b)
+
+for the controller's networks. pinadapt fits the weights of a given
+:class:`~pinadapt.networks.Networks` (by default the controller's
+:func:`~pinadapt.placement.default_networks`) by linear least squares on
+samples of the operating region, and reports the largest absolute residual
+on a separate set of *held-out* samples. Least squares minimises the mean
+square, not the sup of (24a-b), so the estimate is an upper estimate of the
+optimal weights' error on the samples, and a sampled estimate of the sup.
+
+**The operating region** (:class:`OperatingRegion`) is the tube that the
+default networks were placed for: y_d = x_d(t) with t uniform over one
+period, and x = y_d + δ with δ_k uniform in [-ρ_k, ρ_k], ρ_k the distance at
+which an f̂ node's activation falls to one half along input k (the
+placement's w·span_k). The transient from rest (e(0) = -y_d(0)) starts
+outside it.
+
+**μ.** For an arm μ(X) = S_eᵀ B(q) S_e with S_e = S/‖S‖ (Lemma 1).
+
+* Structured μ̂ (Remark 5, the default): each b̂_ij is fitted to the entry
+  b_ij of ½(B+Bᵀ) over the sampled q; then d_μ = S_eᵀ D(q) S_e with
+  D = ½(B+Bᵀ) - B̂, and sup over unit S_e of |d_μ| is the largest |eigenvalue|
+  of D(q), computed exactly for every held-out q. No direction is sampled.
+* Direct μ̂ (47b): μ(X) is fitted over samples of X = [x, y_d], S_e taken
+  from S = A_S (x - y_d), which needs λ_i (``lambdas``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pinadapt._validate import as_array, positive
+from pinadapt.bounds import symmetric_part_eigenvalues
+from pinadapt.errors import DesignConstantError, ShapeError
+from pinadapt.layout import OutputLayout
+from pinadapt.networks import Networks, StructuredMu
+from pinadapt.placement import trajectory_span
+from pinadapt.plant import Plant
+from pinadapt.trajectory import Trajectory, sample_many
+
+FloatArray = NDArray[np.float64]
+
+#: Defaults of :func:`estimate_psi` (printed with every result).
+PSI_DEFAULTS: dict[str, Any] = {"fit_samples": 5_000, "held_out_samples": 20_000, "seed": 0}
+
+
+@dataclass(frozen=True)
+class OperatingRegion:
+    """Ω × Ω_d: the tube of half-widths ``radius`` around a desired trajectory.
+
+    Args:
+        trajectory: y_d(t) of an arm (order >= 2).
+        t_span: the time span [s] y_d is sampled over (one period).
+        radius: ρ_k, shape (2m,) in x order [rad, rad/s].
+    """
+
+    trajectory: Trajectory
+    t_span: float
+    radius: FloatArray
+
+    def __post_init__(self) -> None:
+        positive(self.t_span, "t_span")
+        rad = as_array(self.radius, (2 * self.trajectory.m,), "radius")
+        if np.any(rad < 0):
+            raise DesignConstantError("radius", rad.tolist(), ">= 0 for every component")
+        object.__setattr__(self, "radius", rad)
+
+    @classmethod
+    def around(
+        cls, trajectory: Trajectory, networks: Networks, *, t_span: float | None = None, scale: float = 1.0
+    ) -> OperatingRegion:
+        """The tube the networks were placed for: ρ_k = ``scale`` × half-activation distance of f̂'s nodes."""
+        layer = networks.f_layer
+        r = 2 * trajectory.m
+        if layer.inputs.tolist() != list(range(r)):
+            raise DesignConstantError("networks.f_layer.inputs", layer.inputs.tolist(), f"all of x, 0..{r - 1}")
+        half = np.sqrt(np.log(2.0) / np.pi) / np.maximum(layer.sigma, 1e-300)  # exp(-π σ² ρ²) = 1/2
+        return cls(trajectory, trajectory_span(trajectory, t_span), positive(scale, "scale") * half)
+
+    def sample(self, n: int, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+        """n samples (x, y_d), each shape (n, 2m) in x order [rad, rad/s]."""
+        ts = rng.uniform(0.0, self.t_span, int(n))
+        y_d = sample_many(self.trajectory, ts)[:, :, :2].reshape(int(n), -1)
+        return y_d + rng.uniform(-1.0, 1.0, y_d.shape) * self.radius, y_d
+
+    def describe(self) -> dict[str, Any]:
+        """Plain data: the trajectory, the time span and the tube's half-widths."""
+        return {
+            "kind": "tube around the desired trajectory",
+            "t_span_s": self.t_span,
+            "radius_x_order": self.radius.tolist(),
+            "trajectory": self.trajectory.describe(),
+        }
+
+
+@dataclass(frozen=True)
+class ApproximationFit:
+    """Fitted weights and the held-out error bounds of (25a-b).
+
+    Attributes:
+        psi_f: max over outputs and held-out samples of |f_i - f̂_i| [rad/s²].
+        psi_f_per_output: the same per output, shape (m,).
+        psi_mu: max over held-out samples (and, structured, all unit S_e) of |μ - μ̂|.
+        rms_f, rms_mu: held-out RMS errors (for comparison).
+        theta_f: Θ_f, shape (m, l_f). theta_0: θ_0, shape (l_0,).
+        mu_kind: ``"structured"`` or ``"direct"``.
+        fit_samples, held_out_samples, seed: the sample counts and the RNG seed.
+        region: the operating region sampled.
+    """
+
+    psi_f: float
+    psi_f_per_output: FloatArray
+    psi_mu: float
+    rms_f: float
+    rms_mu: float
+    theta_f: FloatArray
+    theta_0: FloatArray
+    mu_kind: str
+    fit_samples: int
+    held_out_samples: int
+    seed: int
+    region: OperatingRegion
+
+    @property
+    def weights(self) -> FloatArray:
+        """θ = [vec(Θ_f), θ_0] in the controller's layout (a warm start; the default start is zero)."""
+        return np.concatenate([self.theta_f.ravel(), self.theta_0])
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON-ready), without the weights."""
+        return {
+            "psi_f": self.psi_f,
+            "psi_f_per_output": self.psi_f_per_output.tolist(),
+            "psi_mu": self.psi_mu,
+            "rms_f_held_out": self.rms_f,
+            "rms_mu_held_out": self.rms_mu,
+            "mu_kind": self.mu_kind,
+            "fit_samples": self.fit_samples,
+            "held_out_samples": self.held_out_samples,
+            "seed": self.seed,
+            "method": "linear least squares (numpy.linalg.lstsq); psi = max |residual| on held-out samples",
+            "region": self.region.describe(),
+        }
+
+
+def plant_f_and_B(plant: Plant, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """f(x) (N, m) [rad/s²] and B(x) (N, m, m) from q̈ = forward_dynamics(q, q̇, τ) for x shape (N, 2m).
+
+    f = q̈(τ = 0); column j of B is q̈(τ = e_j) - f (q̈ is affine in τ, (1)).
+    """
+    n, m = x.shape[0], plant.m
+    if x.shape != (n, 2 * m):
+        raise ShapeError("x", tuple(x.shape), (n, 2 * m))
+    eye, zero = np.eye(m), np.zeros(m)
+    f = np.empty((n, m))
+    B = np.empty((n, m, m))
+    for k in range(n):
+        q, qd = x[k, 0::2], x[k, 1::2]
+        f[k] = plant.forward_dynamics(q, qd, zero)
+        for j in range(m):
+            B[k, :, j] = plant.forward_dynamics(q, qd, eye[j]) - f[k]
+    return f, B
+
+
+def estimate_psi(
+    *,
+    plant: Plant,
+    networks: Networks,
+    region: OperatingRegion,
+    fit_samples: int = PSI_DEFAULTS["fit_samples"],
+    held_out_samples: int = PSI_DEFAULTS["held_out_samples"],
+    seed: int = PSI_DEFAULTS["seed"],
+    lambdas: ArrayLike | None = None,
+) -> ApproximationFit:
+    """Fit the networks' weights to the plant on ``region`` and bound the held-out errors (25a-b).
+
+    Args:
+        plant: the arm (only used offline, here).
+        networks: the controller's network layout.
+        region: the operating region Ω × Ω_d (:meth:`OperatingRegion.around`).
+        fit_samples, held_out_samples: sample counts of the fit and of the held-out check.
+        seed: seed of ``numpy.random.default_rng`` (fit and held-out sets are independent draws).
+        lambdas: λ_i, shape (m,) or scalar [1/s]; needed only for direct μ̂ (S_e depends on λ).
+    """
+    m = plant.m
+    if region.trajectory.m != m:
+        raise DesignConstantError("region.trajectory.m", region.trajectory.m, f"= plant dof {m}")
+    n_fit, n_test = int(fit_samples), int(held_out_samples)
+    for name, value in (("fit_samples", n_fit), ("held_out_samples", n_test)):
+        if value < 1:
+            raise DesignConstantError(name, value, ">= 1")
+    rng = np.random.default_rng(int(seed))
+    x_fit, yd_fit = region.sample(n_fit, rng)
+    x_test, yd_test = region.sample(n_test, rng)
+    f_fit, B_fit = plant_f_and_B(plant, x_fit)
+    f_test, B_test = plant_f_and_B(plant, x_test)
+
+    # f̂ (47a): one shared layer, Θ_f (m, l_f)
+    theta_f = np.asarray(np.linalg.lstsq(networks.f_layer.features_batch(x_fit), f_fit, rcond=None)[0].T, np.float64)
+    d_f = f_test - networks.f_layer.features_batch(x_test) @ theta_f.T
+    psi_f_out = np.abs(d_f).max(axis=0)
+
+    mu = networks.mu
+    if isinstance(mu, StructuredMu):
+        theta_0, d_mu = _fit_structured(mu, x_fit, B_fit, x_test, B_test)
+    else:
+        if lambdas is None:
+            raise DesignConstantError("lambdas", None, "given for direct μ̂ (S_e = S/‖S‖ depends on λ)")
+        A_S = _metric_matrix(m, lambdas)
+        theta_0, d_mu = _fit_direct(mu.layer, A_S, (x_fit, yd_fit, B_fit), (x_test, yd_test, B_test))
+    return ApproximationFit(
+        psi_f=float(psi_f_out.max()),
+        psi_f_per_output=psi_f_out,
+        psi_mu=float(np.abs(d_mu).max()),
+        rms_f=float(np.sqrt(np.mean(d_f**2))),
+        rms_mu=float(np.sqrt(np.mean(d_mu**2))),
+        theta_f=theta_f,
+        theta_0=theta_0,
+        mu_kind=mu.kind,
+        fit_samples=n_fit,
+        held_out_samples=n_test,
+        seed=int(seed),
+        region=region,
+    )
+
+
+def _fit_structured(
+    mu: StructuredMu, x_fit: FloatArray, B_fit: FloatArray, x_test: FloatArray, B_test: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Fit b̂_ij to ½(B+Bᵀ)_ij; d_μ on held-out q: the largest |eigenvalue| of ½(B+Bᵀ) - B̂ (sup over unit S_e)."""
+    iu, ju = np.triu_indices(mu.m)
+    sym_fit = 0.5 * (B_fit + np.swapaxes(B_fit, 1, 2))
+    W = np.linalg.lstsq(mu.layer.features_batch(x_fit), sym_fit[:, iu, ju], rcond=None)[0]  # (l, pairs)
+    theta_0 = np.asarray(W.T.ravel(), dtype=np.float64)  # block (i, j) = weights of b̂_ij, the layout of StructuredMu
+    vals = mu.layer.features_batch(x_test) @ W
+    D = 0.5 * (B_test + np.swapaxes(B_test, 1, 2))
+    D[:, iu, ju] -= vals
+    D[:, ju, iu] = D[:, iu, ju]
+    lam = symmetric_part_eigenvalues(D)
+    return theta_0, np.maximum(np.abs(lam[:, 0]), np.abs(lam[:, -1]))
+
+
+def _fit_direct(
+    layer: Any, A_S: FloatArray, fit: tuple[FloatArray, ...], test: tuple[FloatArray, ...]
+) -> tuple[FloatArray, FloatArray]:
+    """Fit μ̂(X) = θ_0ᵀ ζ_0(X) to μ(X) = S_eᵀ B S_e over samples of X = [x, y_d]; residuals on the test set."""
+
+    def mu_and_X(x: FloatArray, y_d: FloatArray, B: FloatArray) -> tuple[FloatArray, FloatArray]:
+        S = (x - y_d) @ A_S.T
+        S_e = S / np.maximum(np.linalg.norm(S, axis=1, keepdims=True), 1e-300)
+        return np.einsum("ni,nij,nj->n", S_e, B, S_e), np.hstack([x, y_d])
+
+    mu_fit, X_fit = mu_and_X(*fit)
+    mu_test, X_test = mu_and_X(*test)
+    theta_0 = np.asarray(np.linalg.lstsq(layer.features_batch(X_fit), mu_fit, rcond=None)[0], dtype=np.float64)
+    return theta_0, np.asarray(mu_test - layer.features_batch(X_test) @ theta_0, dtype=np.float64)
+
+
+def _metric_matrix(m: int, lambdas: ArrayLike) -> FloatArray:
+    from pinadapt.error_metric import ErrorMetric
+
+    lam = np.broadcast_to(np.asarray(lambdas, dtype=np.float64), (m,))
+    return np.asarray(ErrorMetric(OutputLayout.manipulator(m), lam).A_S)
+
+
+def save_weights(path: str | Path, fit: ApproximationFit, networks: Networks) -> Path:
+    """Write the fitted θ (controller layout) with its provenance to ``path`` (.npz), atomically.
+
+    Keys: ``weights`` (θ = [vec(Θ_f), θ_0]), ``theta_f`` (m, l_f), ``theta_0`` (l_0,), ``info`` (JSON).
+    """
+    p = Path(path)
+    tmp = p.with_name(p.name + ".part")
+    info = {**fit.to_dict(), "networks": networks.describe(), "layout": "weights = [Theta_f.ravel(), theta_0]"}
+    with open(tmp, "wb") as fh:
+        np.savez(fh, weights=fit.weights, theta_f=fit.theta_f, theta_0=fit.theta_0, info=np.array(json.dumps(info)))
+    tmp.replace(p)
+    return p
+
+
+def load_weights(path: str | Path, *, n_weights: int) -> FloatArray:
+    """θ from a file of :func:`save_weights`, checked against the controller's ``n_weights``.
+
+    Pass it as ``weights0`` to :func:`~pinadapt.simulation.simulate` for a warm start.
+    """
+    with np.load(path, allow_pickle=False) as data:
+        weights = np.asarray(data["weights"], dtype=np.float64)
+    if weights.shape != (int(n_weights),) or not np.all(np.isfinite(weights)):
+        raise ShapeError(f"weights in {path}", tuple(weights.shape), (int(n_weights),))
+    return weights
