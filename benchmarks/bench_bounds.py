@@ -21,8 +21,9 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from pinadapt.bounds import estimate_b_bounds, robot_input_matrices, robot_workspace, symmetric_part_eigenvalues
+from pinadapt.bounds import estimate_b_bounds, symmetric_part_eigenvalues
 from pinadapt.robot import RobotModel
+from pinadapt.workspace import robot_input_matrices, robot_workspace
 
 
 def best_rate(fn, n: int, repeats: int) -> float:

@@ -10,15 +10,7 @@ simulation (or your own loop) → results → figures and summaries.
 """
 
 from pinadapt.approximation import ApproximationFit, OperatingRegion, estimate_psi, load_weights, save_weights
-from pinadapt.bounds import (
-    BBounds,
-    Workspace,
-    box_workspace,
-    estimate_b_bounds,
-    per_sample,
-    robot_b_bounds,
-    symmetric_part_eigenvalues,
-)
+from pinadapt.bounds import BBounds, estimate_b_bounds, robot_b_bounds, symmetric_part_eigenvalues
 from pinadapt.constants import DesignConstants
 from pinadapt.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.design import DesignReport, Inequality, check_design, deltas, design_constants
@@ -41,6 +33,7 @@ from pinadapt.plant import CallablePlant
 from pinadapt.result import SimulationResult
 from pinadapt.scenarios import paper_constants
 from pinadapt.trajectory import Sinusoid, paper_trajectory
+from pinadapt.workspace import Workspace, box_workspace, per_sample
 
 __version__ = "0.1.0"
 

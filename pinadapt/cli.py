@@ -38,6 +38,17 @@ def positive_float(text: str) -> float:
     return value
 
 
+def whole_number(text: str, least: int = 1) -> int:
+    """argparse type: an int >= ``least`` (default 1)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < least:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {least}, got {text!r}")
+    return value
+
+
 def finite_float(text: str) -> float:
     try:
         value = float(text)

@@ -13,35 +13,27 @@ from typing import Any
 
 from pinadapt.approximation import PSI_DEFAULTS
 from pinadapt.bounds import BOUNDS_DEFAULTS
-from pinadapt.cli import finite_float, positive_float
+from pinadapt.cli import finite_float, positive_float, whole_number
 from pinadapt.design import DESIGN_DEFAULTS
 from pinadapt.errors import DesignConstantError, RobotModelError
 
 
-def _whole(text: str, least: int) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < least:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= {least}, got {text!r}")
-    return value
-
-
-def _count(text: str) -> int:
-    return _whole(text, 1)
-
-
 def _starts(text: str) -> int:
-    return _whole(text, 0)
+    return whole_number(text, least=0)
 
 
 def add_parser(sub: Any) -> None:
     """Register ``bounds`` on the subparsers ``sub``."""
     p = sub.add_parser("bounds", help="estimate b̲, sgn(μ), ψ_f, ψ_μ for a robot (Assumptions 1 and 5)")
     p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
-    p.add_argument("--samples", type=_count, default=BOUNDS_DEFAULTS["samples"], metavar="N")
-    p.add_argument("--seed", type=int, default=BOUNDS_DEFAULTS["seed"], metavar="S")
+    p.add_argument(
+        "--samples",
+        type=whole_number,
+        default=BOUNDS_DEFAULTS["samples"],
+        metavar="N",
+        help=f"uniform workspace samples (default {BOUNDS_DEFAULTS['samples']})",
+    )
+    p.add_argument("--seed", type=int, default=BOUNDS_DEFAULTS["seed"], metavar="S", help="RNG seed (default 0)")
     p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
     p.add_argument(
         "--range",
@@ -50,11 +42,29 @@ def add_parser(sub: Any) -> None:
         metavar=("JOINT", "LO", "HI"),
         help="sample JOINT over [LO, HI] rad instead of its URDF limits (repeatable)",
     )
-    p.add_argument("--refine-starts", type=_starts, default=BOUNDS_DEFAULTS["refine_starts"], metavar="K")
+    p.add_argument(
+        "--refine-starts",
+        type=_starts,
+        default=BOUNDS_DEFAULTS["refine_starts"],
+        metavar="K",
+        help=f"local searches from the K best samples (default {BOUNDS_DEFAULTS['refine_starts']}; 0: none)",
+    )
     grp = p.add_argument_group("ψ_f, ψ_μ (only for robots with a default trajectory)")
-    grp.add_argument("--mu-network", choices=["structured", "direct"], default="structured")
-    grp.add_argument("--fit-samples", type=_count, default=PSI_DEFAULTS["fit_samples"], metavar="N")
-    grp.add_argument("--held-out-samples", type=_count, default=PSI_DEFAULTS["held_out_samples"], metavar="N")
+    grp.add_argument("--mu-network", choices=["structured", "direct"], default="structured", help="μ̂ form to fit")
+    grp.add_argument(
+        "--fit-samples",
+        type=whole_number,
+        default=PSI_DEFAULTS["fit_samples"],
+        metavar="N",
+        help=f"samples the weights are fitted on (default {PSI_DEFAULTS['fit_samples']})",
+    )
+    grp.add_argument(
+        "--held-out-samples",
+        type=whole_number,
+        default=PSI_DEFAULTS["held_out_samples"],
+        metavar="N",
+        help=f"independent samples ψ is measured on (default {PSI_DEFAULTS['held_out_samples']})",
+    )
     grp.add_argument(
         "--tube-scale",
         type=positive_float,

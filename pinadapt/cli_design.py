@@ -12,43 +12,19 @@ import unicodedata
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli import finite_float, positive_float
+from pinadapt.cli import finite_float, positive_float, whole_number
+from pinadapt.cli_run import CONSTANT_OPTIONS
 from pinadapt.design import DESIGN_DEFAULTS, DesignReport
 from pinadapt.errors import DesignConstantError, PinadaptError
 
-#: option dest -> DesignConstants field
-OPTION_FIELDS = {
-    "b_lower": "b_lower",
-    "psi_f": "psi_f",
-    "psi_mu": "psi_mu",
-    "delta_mu": "delta_mu",
-    "Delta": "Delta",
-    "phi": "Phi",
-    "lam": "lambdas",
-    "k_s": "k_s",
-    "sigma_v": "sigma_v",
-    "sigma_f": "sigma_f",
-    "sigma_mu": "sigma_mu",
-    "k_f": "k_f",
-    "k_mu": "k_mu",
-    "mu_sign": "mu_sign",
-}
+#: option dest -> DesignConstants field (those of ``run``, and sgn(μ))
+OPTION_FIELDS = {**CONSTANT_OPTIONS, "mu_sign": "mu_sign"}
 REQUIRED_FOR_DESIGN = ("b_lower", "psi_f", "psi_mu", "dof", "bound")
 CHECKED = ("b_lower", "psi_f", "psi_mu", "delta_mu", "Delta", "Phi", "lambdas", "k_s", "sigma_v", "sigma_f", "sigma_mu")
 
 
 class MissingOptionError(PinadaptError, ValueError):
     """A value the command needs was given neither as an option nor in the file."""
-
-
-def _dof(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return value
 
 
 def add_parser(sub: Any) -> None:
@@ -64,7 +40,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--b-lower", type=positive_float, metavar="B", help="b̲ of (7) (from `pinadapt bounds`)")
     p.add_argument("--psi-f", type=positive_float, metavar="F", help="ψ_f of (25a) [rad/s²]")
     p.add_argument("--psi-mu", type=positive_float, metavar="M", help="ψ_μ of (25b)")
-    p.add_argument("--dof", type=_dof, metavar="m", help="number of joints m")
+    p.add_argument("--dof", type=whole_number, metavar="m", help="number of joints m")
     p.add_argument("--bound", type=positive_float, metavar="DEG", help="steady-state bound |e_i| <= DEG")
     p.add_argument("--lambda", dest="lam", type=positive_float, metavar="L", help="λ [1/s] (default 20)")
     for flag, dest, meta in (

@@ -159,10 +159,11 @@ def _print_report(s: dict[str, Any], out: str) -> None:
         d, src = p["design"], p["constants_source"]
         procedure = d["procedure"]
         n_ok = sum(i["holds"] for i in procedure["inequalities"])
+        for name, symbol in (("b_lower", "b̲"), ("psi_f", "ψ_f"), ("psi_mu", "ψ_μ")):
+            print(f"  design auto: {symbol} = {src[name]['value']:.6g} from {src[name]['source']}")
         print(
-            f"  design auto: b̲ from {src['b_lower']['source']}; ψ_f, ψ_μ from {src['psi_f']['source']}; "
-            f"δ_1..3 = {', '.join(f'{v:.4g}' for v in procedure['deltas'].values())} (65a-c); "
-            f"{n_ok} of {len(procedure['inequalities'])} conditions hold (every source in summary.json)"
+            f"  design auto: δ_1..3 = {', '.join(f'{v:.4g}' for v in procedure['deltas'].values())} (65a-c); "
+            f"{n_ok} of {len(procedure['inequalities'])} conditions hold (every constant's source in summary.json)"
         )
     nets = p["controller"]["networks"]
     print(
