@@ -15,10 +15,9 @@ optimal weights' error on the samples, and a sampled estimate of the sup.
 
 **The operating region** (:class:`OperatingRegion`) is the tube that the
 default networks were placed for: y_d = x_d(t) with t uniform over one
-period, and x = y_d + δ with δ_k uniform in [-ρ_k, ρ_k], ρ_k the distance at
-which an f̂ node's activation falls to one half along input k (the
-placement's w·span_k). The transient from rest (e(0) = -y_d(0)) starts
-outside it.
+period, and x = y_d + δ with δ_k uniform in [-ρ_k, ρ_k], ρ_k the placement's
+tube half-width w·span_k (``Networks.tube_radius``). The transient from rest
+(e(0) = -y_d(0)) starts outside it.
 
 **μ.** For an arm μ(X) = S_eᵀ B(q) S_e with S_e = S/‖S‖ (Lemma 1).
 
@@ -52,7 +51,22 @@ from pinadapt.trajectory import Trajectory, sample_many
 FloatArray = NDArray[np.float64]
 
 #: Defaults of :func:`estimate_psi` (printed with every result).
-PSI_DEFAULTS: dict[str, Any] = {"fit_samples": 5_000, "held_out_samples": 20_000, "seed": 0}
+PSI_DEFAULTS: dict[str, Any] = {"fit_samples": 5_000, "held_out_samples": 20_000, "seed": 0, "ridge": 1e-8}
+
+
+def ridge_lstsq(Z: FloatArray, Y: FloatArray, ridge: float) -> FloatArray:
+    """argmin_W ‖Z W - Y‖² + ridge·N‖W‖², N = len(Z): the least-squares fit with a small ridge.
+
+    Plain least squares overfits the nodes at the edge of the region (large
+    weights of opposite sign), which shows in the *held-out* maximum error;
+    a ridge of 1e-8 per sample removes that without changing the fit inside.
+    ``ridge = 0`` is plain least squares (exact for a representable plant).
+    """
+    if ridge <= 0.0:
+        return np.asarray(np.linalg.lstsq(Z, Y, rcond=None)[0], dtype=np.float64)
+    n = Z.shape[1]
+    A = Z.T @ Z + ridge * Z.shape[0] * np.eye(n)
+    return np.asarray(np.linalg.solve(A, Z.T @ Y), dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -80,7 +94,14 @@ class OperatingRegion:
     def around(
         cls, trajectory: Trajectory, networks: Networks, *, t_span: float | None = None, scale: float = 1.0
     ) -> OperatingRegion:
-        """The tube the networks were placed for: ρ_k = ``scale`` × half-activation distance of f̂'s nodes."""
+        """The tube the networks were placed for: ρ_k = ``scale`` × ``networks.tube_radius``.
+
+        For networks without a tube (user layouts), ρ_k is the half-activation
+        distance of f̂'s nodes along input k.
+        """
+        if networks.tube_radius is not None:
+            radius = as_array(networks.tube_radius, (2 * trajectory.m,), "networks.tube_radius")
+            return cls(trajectory, trajectory_span(trajectory, t_span), positive(scale, "scale") * radius)
         layer = networks.f_layer
         r = 2 * trajectory.m
         if layer.inputs.tolist() != list(range(r)):
@@ -117,6 +138,7 @@ class ApproximationFit:
         mu_kind: ``"structured"`` or ``"direct"``.
         fit_samples, held_out_samples, seed: the sample counts and the RNG seed.
         region: the operating region sampled.
+        ridge: the ridge of the fits.
     """
 
     psi_f: float
@@ -131,6 +153,7 @@ class ApproximationFit:
     held_out_samples: int
     seed: int
     region: OperatingRegion
+    ridge: float = PSI_DEFAULTS["ridge"]
 
     @property
     def weights(self) -> FloatArray:
@@ -149,7 +172,8 @@ class ApproximationFit:
             "fit_samples": self.fit_samples,
             "held_out_samples": self.held_out_samples,
             "seed": self.seed,
-            "method": "linear least squares (numpy.linalg.lstsq); psi = max |residual| on held-out samples",
+            "ridge": self.ridge,
+            "method": "linear least squares with a ridge (ridge_lstsq); psi = max |residual| on held-out samples",
             "region": self.region.describe(),
         }
 
@@ -182,6 +206,7 @@ def estimate_psi(
     held_out_samples: int = PSI_DEFAULTS["held_out_samples"],
     seed: int = PSI_DEFAULTS["seed"],
     lambdas: ArrayLike | None = None,
+    ridge: float = PSI_DEFAULTS["ridge"],
 ) -> ApproximationFit:
     """Fit the networks' weights to the plant on ``region`` and bound the held-out errors (25a-b).
 
@@ -192,6 +217,7 @@ def estimate_psi(
         fit_samples, held_out_samples: sample counts of the fit and of the held-out check.
         seed: seed of ``numpy.random.default_rng`` (fit and held-out sets are independent draws).
         lambdas: λ_i, shape (m,) or scalar [1/s]; needed only for direct μ̂ (S_e depends on λ).
+        ridge: ridge per sample of the least-squares fits (:func:`ridge_lstsq`).
     """
     m = plant.m
     if region.trajectory.m != m:
@@ -207,18 +233,18 @@ def estimate_psi(
     f_test, B_test = plant_f_and_B(plant, x_test)
 
     # f̂ (47a): one shared layer, Θ_f (m, l_f)
-    theta_f = np.asarray(np.linalg.lstsq(networks.f_layer.features_batch(x_fit), f_fit, rcond=None)[0].T, np.float64)
+    theta_f = ridge_lstsq(networks.f_layer.features_batch(x_fit), f_fit, ridge).T
     d_f = f_test - networks.f_layer.features_batch(x_test) @ theta_f.T
     psi_f_out = np.abs(d_f).max(axis=0)
 
     mu = networks.mu
     if isinstance(mu, StructuredMu):
-        theta_0, d_mu = _fit_structured(mu, x_fit, B_fit, x_test, B_test)
+        theta_0, d_mu = _fit_structured(mu, x_fit, B_fit, x_test, B_test, ridge)
     else:
         if lambdas is None:
             raise DesignConstantError("lambdas", None, "given for direct μ̂ (S_e = S/‖S‖ depends on λ)")
         A_S = _metric_matrix(m, lambdas)
-        theta_0, d_mu = _fit_direct(mu.layer, A_S, (x_fit, yd_fit, B_fit), (x_test, yd_test, B_test))
+        theta_0, d_mu = _fit_direct(mu.layer, A_S, (x_fit, yd_fit, B_fit), (x_test, yd_test, B_test), ridge)
     return ApproximationFit(
         psi_f=float(psi_f_out.max()),
         psi_f_per_output=psi_f_out,
@@ -232,16 +258,17 @@ def estimate_psi(
         held_out_samples=n_test,
         seed=int(seed),
         region=region,
+        ridge=float(ridge),
     )
 
 
 def _fit_structured(
-    mu: StructuredMu, x_fit: FloatArray, B_fit: FloatArray, x_test: FloatArray, B_test: FloatArray
+    mu: StructuredMu, x_fit: FloatArray, B_fit: FloatArray, x_test: FloatArray, B_test: FloatArray, ridge: float
 ) -> tuple[FloatArray, FloatArray]:
     """Fit b̂_ij to ½(B+Bᵀ)_ij; d_μ on held-out q: the largest |eigenvalue| of ½(B+Bᵀ) - B̂ (sup over unit S_e)."""
     iu, ju = np.triu_indices(mu.m)
     sym_fit = 0.5 * (B_fit + np.swapaxes(B_fit, 1, 2))
-    W = np.linalg.lstsq(mu.layer.features_batch(x_fit), sym_fit[:, iu, ju], rcond=None)[0]  # (l, pairs)
+    W = ridge_lstsq(mu.layer.features_batch(x_fit), sym_fit[:, iu, ju], ridge)  # (l, pairs)
     theta_0 = np.asarray(W.T.ravel(), dtype=np.float64)  # block (i, j) = weights of b̂_ij, the layout of StructuredMu
     vals = mu.layer.features_batch(x_test) @ W
     D = 0.5 * (B_test + np.swapaxes(B_test, 1, 2))
@@ -252,7 +279,7 @@ def _fit_structured(
 
 
 def _fit_direct(
-    layer: Any, A_S: FloatArray, fit: tuple[FloatArray, ...], test: tuple[FloatArray, ...]
+    layer: Any, A_S: FloatArray, fit: tuple[FloatArray, ...], test: tuple[FloatArray, ...], ridge: float
 ) -> tuple[FloatArray, FloatArray]:
     """Fit μ̂(X) = θ_0ᵀ ζ_0(X) to μ(X) = S_eᵀ B S_e over samples of X = [x, y_d]; residuals on the test set."""
 
@@ -263,7 +290,7 @@ def _fit_direct(
 
     mu_fit, X_fit = mu_and_X(*fit)
     mu_test, X_test = mu_and_X(*test)
-    theta_0 = np.asarray(np.linalg.lstsq(layer.features_batch(X_fit), mu_fit, rcond=None)[0], dtype=np.float64)
+    theta_0 = ridge_lstsq(layer.features_batch(X_fit), mu_fit, ridge)
     return theta_0, np.asarray(mu_test - layer.features_batch(X_test) @ theta_0, dtype=np.float64)
 
 

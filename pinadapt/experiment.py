@@ -36,7 +36,7 @@ RUN_DEFAULTS: dict[str, Any] = {
     "mode": "continuous",
     "rate_hz": 5000.0,
     "substeps": 4,
-    "method": "LSODA",
+    "method": "RK45",
     "rtol": 1e-6,
     "atol": 1e-8,
     "max_step": 1e-3,

@@ -207,13 +207,20 @@ class Networks:
     Args:
         f_layer: layer shared by f̂_1..f̂_m, evaluated on x (shape (r,)).
         mu: :class:`StructuredMu` (default) or :class:`DirectMu`.
+        tube_radius: half-widths ρ_k of the tube around the desired trajectory
+            that the nodes were placed for, shape (r,) in x order; the operating
+            region of :mod:`pinadapt.approximation`. None for user layouts.
     """
 
     f_layer: RBFLayer
     mu: DirectMu | StructuredMu
+    tube_radius: FloatArray | None = None
 
     def describe(self) -> dict[str, object]:
-        return {"f": self.f_layer.describe(), "mu": self.mu.describe()}
+        out: dict[str, object] = {"f": self.f_layer.describe(), "mu": self.mu.describe()}
+        if self.tube_radius is not None:
+            out["tube_radius_x_order"] = np.asarray(self.tube_radius).tolist()
+        return out
 
 
 def grid_centres(lower: ArrayLike, upper: ArrayLike, counts: ArrayLike) -> FloatArray:

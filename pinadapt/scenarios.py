@@ -5,8 +5,13 @@ Case 1 (eq. (88), |e_i| <= 1°): b̲ = 0.152, ψ_f = 1, ψ_μ = 0.01,
 Case 2 (eq. (90), |e_i| <= 0.5°): the same with λ = 30, Φ = 0.26.
 
 The paper does not give the adaptive gains k_f, k_μ; pinadapt uses
-k_fi = k_μ = 1 (README: the steady-state error changed by less than 0.06°
-over k_f, k_μ ∈ [0.1, 10] in continuous time, so the middle value was kept).
+k_fi = 1 and k_μ = 0.01. The steady-state error is insensitive to both
+(case 1: 0.74-0.80° over k_f, k_μ ∈ [0.1, 10] with the first networks;
+0.761-0.768° on joint 1 for k_μ ∈ {0.001, 0.01, 1} with the default ones),
+but k_μ sets the stiffness of the soft projection in (54b): with k_μ = 1 the
+closed loop needed 1.49 M right-hand-side evaluations with RK45 (113 s),
+with k_μ = 0.01 it needs 31 k (2.2 s). NOTES.md found k_μ ≈ 5e-4 .. 5e-3
+workable at 0.2 ms steps; 0.01 keeps the paper's cases met at 5 kHz too.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from pinadapt.errors import DesignConstantError
 
 #: Adaptive gains chosen by pinadapt (not in the paper).
 DEFAULT_K_F = 1.0
-DEFAULT_K_MU = 1.0
+DEFAULT_K_MU = 0.01
 
 PAPER_CASES: dict[float, dict[str, float]] = {
     1.0: {"Phi": 0.3, "lambdas": 20.0},

@@ -4,9 +4,12 @@ Two modes:
 
 * ``"continuous"``: the paper's setting. The ODE state is z = [q, q̇, θ]
   (the weights are part of it) and ``scipy.integrate.solve_ivp`` integrates
-  it with error control. The default method is LSODA, which switches to a
-  stiff (BDF) method when the soft-projection phase of (54b) makes the
-  weight dynamics stiff (NOTES.md: rates of order 1e6/s right after t = 0).
+  it with error control. The soft-projection phase of (54b) is stiff
+  (NOTES.md: rates of order k_μ·1e6/s right after t = 0). With the default
+  k_μ = 0.01 an explicit error-controlled method (RK45, the default of
+  ``pinadapt run``) is fastest: 31 k evaluations for the paper's 2 s case.
+  With large k_μ use ``method="LSODA"`` or ``"BDF"`` (stiff; their
+  finite-difference Jacobian costs one evaluation per state, ~900 here).
 * ``"sampled"``: a digital loop. A :class:`~pinadapt.digital.DigitalController`
   is called every T = 1/rate seconds; its torque is held (zero-order hold)
   while the plant is integrated over [t_k, t_k + T) by ``substeps`` classical
@@ -53,7 +56,7 @@ def simulate(
     mode: str = "continuous",
     rate_hz: float = 1000.0,
     substeps: int = 4,
-    method: str = "LSODA",
+    method: str = "RK45",
     rtol: float = 1e-6,
     atol: float = 1e-8,
     max_step: float = 1e-3,

@@ -47,9 +47,9 @@ def _representable_plant(networks, rng):
 def test_exactly_representable_plant_has_zero_psi_and_the_controller_layout(setup):
     _, networks, region = setup
     plant = _representable_plant(networks, np.random.default_rng(0))
-    fit = estimate_psi(plant=plant, networks=networks, region=region, fit_samples=800, held_out_samples=400)
+    fit = estimate_psi(plant=plant, networks=networks, region=region, fit_samples=2000, held_out_samples=400, ridge=0.0)
     assert fit.psi_f < 1e-6 and fit.psi_mu < 1e-6
-    assert (fit.fit_samples, fit.held_out_samples) == (800, 400)
+    assert (fit.fit_samples, fit.held_out_samples) == (2000, 400)
     # the weights, in the controller's layout, reproduce f and μ = S_eᵀ B S_e
     controller = RobustAdaptiveController(paper_constants(1.0), networks, OutputLayout.manipulator(2))
     rng = np.random.default_rng(1)
@@ -81,8 +81,8 @@ def test_weights_file_round_trip_and_layout_check(tmp_path, setup):
     n = 2 * networks.f_layer.size + networks.mu.n_weights
     np.testing.assert_array_equal(load_weights(path, n_weights=n), fit.weights)
     assert not list(tmp_path.glob("*.part"))
-    with pytest.raises(ShapeError, match=r"expected shape \(96,\), got \(95,\)"):
-        load_weights(path, n_weights=96)
+    with pytest.raises(ShapeError, match=rf"expected shape \({n + 1},\), got \({n},\)"):
+        load_weights(path, n_weights=n + 1)
 
 
 def test_direct_mu_needs_lambda(two_link):

@@ -30,7 +30,7 @@ def test_run_writes_summary_timeseries_and_figures(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "spec MET" in text and "k_s=20.0" in text and "LSODA" in text
+    assert "spec MET" in text and "k_s=20.0" in text and "RK45" in text
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) >= SUMMARY_KEYS
     assert summary["robot"] == "two_link" and summary["dof"] == 2 and summary["met"] is True

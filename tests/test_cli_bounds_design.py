@@ -8,7 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pinadapt import load_weights
+from pinadapt import (
+    OutputLayout,
+    RobustAdaptiveController,
+    default_networks,
+    load_weights,
+    paper_constants,
+    paper_trajectory,
+)
 from pinadapt.cli import main
 
 PAPER_SET = Path(__file__).resolve().parent.parent / "examples" / "paper_case1_constants.json"
@@ -26,7 +33,10 @@ def test_bounds_json_for_the_two_link_arm(tmp_path, capsys):
     assert round(r["b_lower_refined"], 5) == 0.15199 and r["b_lower_refined"] <= r["b_lower_sampled"]
     assert r["psi_f"] > 0 and r["psi_mu"] > 0 and (r["fit_samples"], r["held_out_samples"]) == (400, 400)
     assert r["rate_per_s"] > 0 and len(r["argmin_q"]) == 2
-    assert load_weights(weights, n_weights=95).shape == (95,)
+    n = RobustAdaptiveController(
+        paper_constants(1.0), default_networks(paper_trajectory()), OutputLayout.manipulator(2)
+    ).n_weights
+    assert load_weights(weights, n_weights=n).shape == (n,)
 
 
 def test_bounds_report_for_a_robot_without_a_default_trajectory(capsys):
@@ -125,11 +135,22 @@ def test_run_design_auto_records_where_each_constant_came_from(tmp_path, capsys)
     assert s["params"]["controller"]["constants"]["k_s"] == src["k_s"]["value"]
 
 
-def test_run_design_auto_with_the_estimated_psi_names_step_1(tmp_path, capsys):
-    # the default networks sit on the path: over the tube they were placed for, ψ_μ ≈ 5.9 > b̲/3 (README)
-    assert main(["run", "--design", "auto", "--no-figures", "--out", str(tmp_path / "o")]) == 2
+def test_run_design_auto_with_the_estimated_psi_meets_the_spec(tmp_path):
+    # bounds -> design -> run with every constant from the tools: b̲ and ψ's estimated, the rest designed
+    out = tmp_path / "o"
+    assert main(["run", "--design", "auto", "--no-figures", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["met"] and max(s["params"]["guaranteed_bound_deg"]) <= 1.0
+    src = s["params"]["constants_source"]
+    assert src["b_lower"]["source"].startswith("bounds (refined)")
+    assert src["psi_mu"]["source"].startswith("least-squares fit") and src["psi_mu"]["value"] < 0.152 / 3
+    assert src["k_s"]["source"].startswith("design")
+
+
+def test_run_design_auto_with_too_large_psi_mu_names_step_1(tmp_path, capsys):
+    assert main(["run", "--design", "auto", "--psi-mu", "0.06", "--no-figures", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
-    assert "step (1) b̲ > 3ψ_μ fails: 0.151988 vs" in err and "--psi-mu overrides it" in err
+    assert "step (1) b̲ > 3ψ_μ fails: 0.151988 vs 0.18" in err
     assert len(err.splitlines()) == 1 and not (tmp_path / "o").exists()
 
 
