@@ -25,6 +25,7 @@ from pinadapt.errors import (
     RobotModelError,
     ShapeError,
     TrajectoryError,
+    ViewerError,
 )
 from pinadapt.layout import OutputLayout, manipulator_desired, manipulator_state
 from pinadapt.networks import DirectMu, Networks, RBFLayer, StructuredMu
@@ -65,6 +66,7 @@ __all__ = [
     "Sinusoid",
     "StructuredMu",
     "TrajectoryError",
+    "ViewerError",
     "Workspace",
     "__version__",
     "auto_design",

@@ -81,5 +81,9 @@ class AssumptionError(PinadaptError, ValueError):
     """An assumption of the paper does not hold (for example Assumption 1)."""
 
 
+class ViewerError(PinadaptError, RuntimeError):
+    """The 3D viewer (meshcat) cannot be started or a recording cannot be made."""
+
+
 class PinadaptTypeError(PinadaptError, TypeError):
     """An argument has the wrong type."""
