@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
+from pathlib import Path
 from typing import Any
 
 from pinadapt.cli import finite_float, positive_float
@@ -71,6 +74,17 @@ def add_parser(sub: Any) -> None:
     run.add_argument("--out", default="pinadapt-out", metavar="DIR", help="output directory (default ./pinadapt-out)")
     run.add_argument("--json", action="store_true", help="print summary.json to stdout instead of the report")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument(
+        "--view",
+        action="store_true",
+        help="after the run, play it in meshcat in real time (server on 127.0.0.1; open the printed URL)",
+    )
+    run.add_argument(
+        "--record",
+        type=html_path,
+        metavar="FILE.html",
+        help="write the run as one standalone HTML page (meshcat animation; plays offline in any browser)",
+    )
     grp = run.add_argument_group("design constants (override the paper's values)")
     grp.add_argument("--b-lower", type=positive_float, metavar="B")
     grp.add_argument("--psi-f", type=finite_float, metavar="F")
@@ -92,6 +106,10 @@ def run_command(args: argparse.Namespace) -> int:
     from pinadapt.experiment import run_tracking, write_outputs
     from pinadapt.scenarios import PAPER_CASES, paper_constants
 
+    if args.record or args.view:  # fail before the run, not after it
+        from pinadapt.meshcat_server import require_meshcat
+
+        require_meshcat()
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     bound = float(args.bound)
     case = 2 if bound == 0.5 else 1
@@ -141,11 +159,49 @@ def run_command(args: argparse.Namespace) -> int:
         print(json.dumps(s, indent=2, default=str))
     else:
         _print_report(s, args.out)
+    if args.record or args.view:
+        _view_and_record(run, record=args.record, view=args.view, report=sys.stderr if args.json else sys.stdout)
     return 0 if s["met"] else 1
 
 
 def _flag(opt: str) -> str:
     return "--lambda" if opt == "lam" else "--" + opt.replace("_", "-")
+
+
+def html_path(text: str) -> Path:
+    """argparse type of --record: FILE.html whose directory exists or can be made (as --out's)."""
+    path = Path(text).expanduser()
+    if path.suffix.lower() not in (".html", ".htm"):
+        raise argparse.ArgumentTypeError(f"expected a file name ending in .html, got {text!r}")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"expected a file, got the directory {text!r}")
+    base = path.absolute().parent
+    while not base.exists():
+        base = base.parent
+    if not base.is_dir():
+        raise argparse.ArgumentTypeError(f"cannot make a directory for {text!r}: {str(base)!r} is a file")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"directory {str(base)!r} is not writable, needed for {text!r}")
+    return path
+
+
+def _view_and_record(run: Any, *, record: Path | None, view: bool, report: Any) -> None:
+    """--record writes the HTML page (reported on ``report``); --view plays the run in meshcat (stderr)."""
+    from pinadapt.viewer import record_html, view_live
+
+    r = run.result
+    motion = {"t": r.t, "q": r.q, "q_d": r.q_d}
+    if record is not None:
+        rec = record_html(run.robot, **motion)
+        record.parent.mkdir(parents=True, exist_ok=True)
+        rec.save(record)
+        print(
+            f"  recorded {record}: {rec.frames} frames at {rec.fps:g} fps over {rec.duration_s:g} s, "
+            f"{rec.size_bytes / 1e6:.2f} MB (standalone HTML, opens offline in any browser)",
+            file=report,
+        )
+    if view:
+        view_live(run.robot, **motion, log=lambda line: print(line, file=sys.stderr, flush=True))
 
 
 def _print_report(s: dict[str, Any], out: str) -> None:

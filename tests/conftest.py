@@ -45,3 +45,55 @@ def two_link():
     from pinadapt.robot import RobotModel
 
     return RobotModel.load("two_link")
+
+
+# ---------------------------------------------------------------- headless browser
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",  # software WebGL: Chromium no longer falls back to it silently
+    "--disable-background-networking",
+    "--no-first-run",
+    "--disable-component-update",
+    "--disable-sync",
+    "--hide-scrollbars",
+    "--mute-audio",
+)
+
+
+@pytest.fixture(scope="session")
+def chromium():
+    """Path of Debian's chromium; skips only when it is absent AND PINADAPT_REQUIRE_BROWSER is unset."""
+    import os
+    import shutil
+
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if path is None:
+        if os.environ.get("PINADAPT_REQUIRE_BROWSER"):
+            pytest.fail("PINADAPT_REQUIRE_BROWSER is set but chromium is not installed (apt-get install chromium)")
+        pytest.skip("chromium not installed (apt-get install chromium); set PINADAPT_REQUIRE_BROWSER=1 to fail instead")
+    return path
+
+
+@pytest.fixture
+def screenshot(chromium, tmp_path_factory):
+    """shot(url, virtual_ms=, timeout_ms=) -> RGB array (H, W, 3) in 0..255: headless chromium, fresh profile."""
+    import subprocess
+
+    from matplotlib.image import imread
+
+    def shot(url: str, *, virtual_ms: int | None = None, timeout_ms: int | None = None) -> np.ndarray:
+        work = tmp_path_factory.mktemp("chromium")
+        png = work / "shot.png"
+        args = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={work / 'profile'}", "--window-size=800,600"]
+        args.append(f"--screenshot={png}")
+        if virtual_ms is not None:
+            args.append(f"--virtual-time-budget={virtual_ms}")
+        if timeout_ms is not None:
+            args.append(f"--timeout={timeout_ms}")
+        proc = subprocess.run([*args, url], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0 and png.exists(), proc.stderr[-2000:]
+        return np.rint(imread(png)[..., :3] * 255).astype(int)
+
+    return shot
