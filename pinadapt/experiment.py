@@ -187,7 +187,7 @@ def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True
     out.mkdir(parents=True, exist_ok=True)
     written = [run.result.save_npz(out / "timeseries.npz")]
     if figures:
-        from pinadapt.figures import write_figures
+        from pinadapt.figures import true_mu, write_figures
 
         s = run.summary
         written += write_figures(
@@ -198,6 +198,8 @@ def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True
             joint_names=run.robot.joint_names,
             effort_limit=run.robot.effort_limit.tolist(),
             title=run.robot.name,
+            constants=run.controller.constants,
+            mu_true=true_mu(run.robot.B, run.result.q, run.result.S),  # the plant's μ, for mu.png only
         )
     path = out / "summary.json"
     tmp = path.with_name(path.name + ".part")

@@ -35,7 +35,7 @@ def test_run_writes_summary_timeseries_and_figures(tmp_path, capsys):
     assert set(summary) >= SUMMARY_KEYS
     assert summary["robot"] == "two_link" and summary["dof"] == 2 and summary["met"] is True
     assert summary["params"]["controller"]["constants"]["Phi"] == 0.3
-    for name in ("timeseries.npz", "tracking_error.png", "rho.png", "torque.png"):
+    for name in ("timeseries.npz", "tracking_error.png", "rho.png", "torque.png", "norm_S.png", "mu.png"):
         assert (out / name).stat().st_size > 0
     assert not list(out.glob("*.part*"))
 
