@@ -156,7 +156,7 @@ class MeshcatScene:
             node.set_transform(tf.translation_matrix(shift))
         pts = pts + shift
         reach = max(float(np.linalg.norm(pts, axis=-1).max()), 0.2) * 1.1 + 0.05  # m, with the links' width
-        distance = reach / math.tan(math.radians(CAMERA_FOV_DEG) / 2.0)
+        distance = reach / math.sin(math.radians(CAMERA_FOV_DEG) / 2.0)  # the sphere of radius reach fits
         planar = float(np.ptp(pts[..., 2])) < 0.2 * reach
         el = math.radians(CAMERA_ELEVATION_DEG["planar" if planar else "spatial"])
         az = math.radians(CAMERA_AZIMUTH_DEG)

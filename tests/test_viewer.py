@@ -27,8 +27,9 @@ COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+
 def coloured_pixels(image: np.ndarray, threshold: int = 60) -> int:
     """Pixels whose channels differ by more than ``threshold``: the arm, its ghost and the path.
 
-    The viewer's background gradient and grid are grey (equal channels), so a
-    blank page scores 0 and the empty scene (axes and path only) about 1500.
+    The viewer's background gradient and grid are grey (equal channels). At
+    800x600, measured: a blank page 0; the paper's scene without the arm (axes
+    and path only) 963; with the arm and its ghost about 5000.
     """
     return int(((image.max(axis=-1) - image.min(axis=-1)) > threshold).sum())
 
@@ -101,9 +102,11 @@ def test_recording_of_a_2s_run_plays_in_headless_chromium(tmp_path, capsys, scre
             assert track["keys"][-1]["time"] == 120
 
     early = screenshot(page.as_uri(), virtual_ms=300)
-    late = screenshot(page.as_uri(), virtual_ms=1500)
-    assert coloured_pixels(early) > 4000 and coloured_pixels(late) > 4000  # the arm is drawn
-    assert int((np.abs(early - late).sum(axis=-1) > 30).sum()) > 3000  # and it moves
+    late = screenshot(page.as_uri(), virtual_ms=800)  # half a period of q_d later: the arm is elsewhere
+    drawn = coloured_pixels(early), coloured_pixels(late)
+    assert min(drawn) > 2500, drawn  # the arm is drawn
+    moved = int((np.abs(early - late).sum(axis=-1) > 30).sum())
+    assert moved > 3000, moved  # and it moves
 
 
 def test_recording_save_is_atomic(tmp_path):
@@ -200,7 +203,7 @@ def test_live_view_serves_on_localhost_plays_and_shuts_down(tmp_path, screenshot
         assert len(addresses) == 2 and all(a.startswith("127.0.0.1:") for a in addresses), addresses
 
         image = screenshot(url, timeout_ms=2500)  # the page connects, then the run plays (0.3 s)
-        assert coloured_pixels(image) > 4000
+        assert coloured_pixels(image) > 2500, coloured_pixels(image)
 
         stdout, stderr = proc.communicate(timeout=60)  # stdin is closed: it ends after playback
     finally:
@@ -214,3 +217,23 @@ def test_live_view_serves_on_localhost_plays_and_shuts_down(tmp_path, screenshot
     while Path(f"/proc/{server}").exists() and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not Path(f"/proc/{server}").exists(), "the meshcat server outlived pinadapt"
+
+
+def test_meshcat_server_exits_when_pinadapt_is_killed():
+    code = (
+        "import os, signal, sys; from pinadapt.meshcat_server import LocalMeshcatServer\n"
+        "server = LocalMeshcatServer().__enter__(); print(server.pid, flush=True); os.kill(os.getpid(), signal.SIGKILL)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == -9, proc.stderr
+    status = Path(f"/proc/{int(proc.stdout)}/status")
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        try:
+            state = status.read_text().split("State:")[1].split()[0]
+        except (OSError, IndexError):
+            state = "gone"
+        if state in ("Z", "X", "gone"):  # exited (a zombie until init reaps it)
+            break
+        time.sleep(0.05)
+    assert state in ("Z", "X", "gone"), f"the meshcat server is still running (state {state})"
