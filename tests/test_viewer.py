@@ -89,6 +89,7 @@ def test_recording_of_a_2s_run_plays_in_headless_chromium(tmp_path, capsys, scre
     html = page.read_text()
     assert page.stat().st_size < 2_000_000
     assert "<script src" not in html and "<link" not in html  # viewer inlined: nothing to fetch
+    assert set(re.findall(r"https?://[\w./-]+", html)) <= {"http://www.w3.org/1999/xhtml"}  # an XML namespace
     commands = page_commands(html)
     assert commands[-1]["type"] == "set_animation"  # after every object it moves
     clips = commands[-1]["animations"]
