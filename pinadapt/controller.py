@@ -35,7 +35,9 @@ class ControlTerms(NamedTuple):
 
     u: control (52), shape (m,) [N·m]; S: error metric (8), shape (m,);
     norm_S: ‖S‖; s_phi: S_Φ (28); v: (10), shape (m,); f_hat: f̂(x), shape (m,);
-    mu_hat: μ̂(X); u_bar: ū (61); u0: u_0 (53); u_prime: u' (55); rho: ρ (56).
+    mu_hat: μ̂(X); u_bar: ū (61); u0: u_0 (53); u_prime: u' (55); rho: ρ (56);
+    mu_law: the μ̂ that (53) used, = mu_hat except where the sampled-data step
+    limits the loop gain (:mod:`pinadapt.digital`).
     """
 
     u: FloatArray
@@ -49,6 +51,7 @@ class ControlTerms(NamedTuple):
     u0: float
     u_prime: float
     rho: float
+    mu_law: float
 
 
 class RobustAdaptiveController:
@@ -142,7 +145,7 @@ class RobustAdaptiveController:
         u_p = law.u_prime(mu_hat, ubar, c.delta_mu)  # (55)
         rho = law.rho(mu_hat, c.b_lower, c.psi_mu, c.Delta)  # (56)
         u = S1 * u_0  # (52)
-        terms = ControlTerms(u, S, norm_S, sphi, v, f_hat, mu_hat, ubar, u_0, u_p, rho)
+        terms = ControlTerms(u, S, norm_S, sphi, v, f_hat, mu_hat, ubar, u_0, u_p, rho, mu_hat)
         return terms, zeta_f, zeta_0
 
     def _rate(self, terms: ControlTerms, zeta_f: FloatArray, zeta_0: FloatArray) -> FloatArray:

@@ -1,51 +1,95 @@
-"""The controller in a real loop: ``step(t, x, desired) -> u`` at a fixed sample time.
+"""The controller in a real loop: ``step(t, x, desired) -> u`` at a fixed sample time T.
 
-:class:`DigitalController` holds the mutable working state (the weights θ)
-of a :class:`~pinadapt.controller.RobustAdaptiveController` and integrates
-the adaptive laws (54a-b) itself between samples, so a user can call
-``step`` from a 1 kHz loop with the measured state and the desired sample.
+:class:`DigitalController` holds the mutable working state (the weights θ,
+the gain estimate B̂, the torque history) of a
+:class:`~pinadapt.controller.RobustAdaptiveController` and integrates the
+adaptive laws (54a-b) itself between samples, so a user can call ``step``
+from a 1 kHz loop with the measured state and the desired sample. The torque
+u_k it returns is held (zero-order hold) over [t_k, t_k + T).
 
-Weight update over one sample period T (θ_k → θ_{k+1}), with the torque
-u_k = S_1 u_0 held (zero-order hold) over [t_k, t_k + T) and, like the
-torque, the measured x, S, ζ held over the period:
+1. Weight update over one sample period (θ_k → θ_{k+1}), with the measured
+   x, S, ζ held over the period like the torque:
 
-* (54a), Θ_f: forward Euler, Θ_f += T Θ̇_f (not stiff: no 1/(μ̂² + δ_μ)).
-* (54b), θ_0: the rate is a scalar times the regressor, θ̇_0 = (g + p) ζ_0(X),
-  so θ_0 moves along ζ_0 only and μ̂ = θ_0ᵀζ_0 obeys, with ū (61) held
-  (ū does not depend on μ̂), the scalar autonomous ODE
+   * (54a), Θ_f: forward Euler, Θ_f += T Θ̇_f (not stiff: no 1/(μ̂² + δ_μ)).
+   * (54b), θ_0: the rate is a scalar times the regressor, θ̇_0 = (g + p) ζ_0(X),
+     so θ_0 moves along ζ_0 only and μ̂ = θ_0ᵀζ_0 obeys, with ū (61) held
+     (ū does not depend on μ̂), the scalar autonomous ODE
 
-      dμ̂/dt = F(μ̂) = k_μ S_Φ ‖ζ_0‖² [μ̂ ū + ρ(μ̂) σ_μ sgn(μ) |ū| (|μ̂| + 1)] / (μ̂² + δ_μ)
+         dμ̂/dt = F(μ̂) = k_μ S_Φ ‖ζ_0‖² [μ̂ ū + ρ(μ̂) σ_μ sgn(μ) |ū| (|μ̂| + 1)] / (μ̂² + δ_μ)
 
-  which is stiff right after t = 0 (NOTES.md: rates of order 1e6/s), so
-  forward Euler overshoots μ̂ by orders of magnitude at 1 ms. The update
-  takes one backward-Euler step of this ODE instead,
+     which is stiff right after t = 0 (NOTES.md: rates of order 1e6/s), so
+     forward Euler overshoots μ̂ by orders of magnitude at 1 ms. The update
+     takes one backward-Euler step of this ODE instead,
 
-      μ̂_{k+1} = μ̂_k + T F(μ̂_{k+1}),   θ_{0,k+1} = θ_{0,k} + (μ̂_{k+1} - μ̂_k) ζ_0/‖ζ_0‖²,
+         μ̂_{k+1} = μ̂_k + T F(μ̂_{k+1}),   θ_{0,k+1} = θ_{0,k} + (μ̂_{k+1} - μ̂_k) ζ_0/‖ζ_0‖²,
 
-  solved on the scalar by bracketed secant/bisection. Backward Euler is
-  L-stable and, for a scalar autonomous ODE, cannot step across an
-  equilibrium of F, so μ̂ settles on the soft projection's quasi-equilibrium
-  (ρ ∈ (0, 1) with μ̂ near b̲ - ψ_μ - Δ) as the continuous law does, instead
-  of overshooting it. For T F' small it agrees with forward Euler to O(T²).
+     solved on the scalar by bracketed regula falsi. Backward Euler is
+     L-stable and, for a scalar autonomous ODE, cannot step across an
+     equilibrium of F, so μ̂ settles on the soft projection's quasi-equilibrium
+     (ρ ∈ (0, 1) with μ̂ near b̲ - ψ_μ - Δ) as the continuous law does, instead
+     of overshooting it. For T F' small it agrees with forward Euler to O(T²).
+
+2. The zero-order-hold gain limit (replaces μ̂ by μ̂* in (53) and (55);
+   ``gain_limit=True``, the default). Inside the boundary layer, S_1 = S/Φ
+   (27) and, for μ̂² ≫ δ_μ, u = S_1 u_0 ≈ (S/Φ) ū/μ̂. By (11) the plant answers
+   along S_e = S/‖S‖ with μ(X) = S_eᵀBS_e (Lemma 1), so ‖S‖ sees the loop gain
+
+       K = μ(X) |ū| / (Φ |μ̂|)   [1/s].
+
+   With the torque held over T the sampled error obeys ε_{k+1} = (1 - T K) ε_k:
+   stable for T K < 2, without overshoot for T K <= 1, and with one sample of
+   computational delay (ε_{k+1} = ε_k - T K ε_{k-1}) stable for T K < 1. The
+   step keeps T K <= κ (κ = 1/2 by default, half the limit with one sample of
+   delay) by using in (53), (55)
+
+       μ̂* = sgn(μ) max(sgn(μ) μ̂, μ̂_T),   μ̂_T = T max(|μ̂_B|, b̲) |ū| / (κ Φ),
+
+   where μ̂_B = S_eᵀ B̂(x) S_e is the plant's gain along S_e measured from the
+   sampled response (:mod:`pinadapt.gain_estimator`) and b̲ the lower bound of
+   |μ| (7), which holds before anything is measured. Outside the layer the
+   loop gain is at most the one at its edge, so μ̂_T (with Φ, not ‖S‖) is
+   conservative there. sgn(μ) is known (Assumption 1), so an estimate of the
+   wrong sign counts as too small: it is replaced by sgn(μ) μ̂_T rather than
+   pushing S the wrong way for a whole period. μ̂_T → 0 as T → 0: for
+   sgn(μ) μ̂ > 0 the law (51) is recovered exactly (a wrong-signed μ̂ then gives
+   u → 0 instead of a wrong-signed u). The limit changes the torque only; (54a-b) integrate the
+   networks' own μ̂ as in item 1. Why it is needed: (54b) drives μ̂ down to
+   b̲ - ψ_μ - Δ ≈ 0.14 in every direction, while μ reaches 7.66 on the paper's
+   two-link arm, so T K reaches ~50 T |ū|/Φ, which at 1 ms diverges.
+
+3. ``input_delay`` d >= 0: the number of samples between computing a torque
+   and the plant receiving it (the loop's latency). It does not change the
+   torque; it tells the gain estimator which torque was applied over each
+   period (the one computed d samples earlier).
 
 An optional ``on_nonfinite`` policy decides what a NaN/inf measurement does:
 ``"raise"`` (default, :class:`~pinadapt.errors.NonFiniteError`) or
-``"hold"`` (return the last finite torque, weights untouched).
+``"hold"`` (return the last finite torque, weights untouched, the gain
+estimator's sample history forgotten).
 """
 
 from __future__ import annotations
 
-import math
+from collections import deque
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pinadapt import control_law as law
 from pinadapt._validate import as_array, positive
-from pinadapt.control_law import rho
 from pinadapt.controller import ControlTerms, RobustAdaptiveController
+from pinadapt.error_metric import s1
 from pinadapt.errors import DesignConstantError, NonFiniteError
+from pinadapt.gain_estimator import IncrementalGainEstimator, default_estimator_layer
+from pinadapt.mu_step import implicit_mu_step, mu_rate_factor
+
+__all__ = ["DEFAULT_KAPPA", "DigitalController", "implicit_mu_step", "mu_rate_factor", "zoh_mu_floor"]
 
 FloatArray = NDArray[np.float64]
+
+#: κ of the ZOH gain limit: T K <= κ (module docstring, item 2).
+DEFAULT_KAPPA = 0.5
 
 
 class DigitalController:
@@ -56,9 +100,18 @@ class DigitalController:
         sample_time: T [s], e.g. 1e-3 for a 1 kHz loop.
         weights: initial θ, shape (n_weights,); default zero.
         on_nonfinite: ``"raise"`` or ``"hold"`` for a NaN/inf measurement.
+        gain_limit: apply the zero-order-hold gain limit (module docstring,
+            item 2); False gives the paper's law evaluated at the samples.
+        kappa: κ in T K <= κ, 0 < κ < 2.
+        estimator: the gain estimator B̂; default an
+            :class:`~pinadapt.gain_estimator.IncrementalGainEstimator` on μ̂'s
+            layer (or f̂'s, for a direct μ̂) when ``gain_limit`` is on.
+        input_delay: samples between computing a torque and its reaching the
+            plant (your loop's latency), >= 0.
 
     Attributes:
         weights: θ, updated by every :meth:`step`.
+        estimator: the gain estimator (None with ``gain_limit=False``).
         last: the :class:`ControlTerms` of the last step (None before).
     """
 
@@ -69,12 +122,28 @@ class DigitalController:
         *,
         weights: ArrayLike | None = None,
         on_nonfinite: str = "raise",
+        gain_limit: bool = True,
+        kappa: float = DEFAULT_KAPPA,
+        estimator: IncrementalGainEstimator | None = None,
+        input_delay: int = 0,
     ) -> None:
         self.controller = controller
         self.sample_time = positive(sample_time, "sample_time")
         if on_nonfinite not in ("raise", "hold"):
             raise DesignConstantError("on_nonfinite", on_nonfinite, "'raise' or 'hold'")
         self.on_nonfinite = on_nonfinite
+        self.gain_limit = bool(gain_limit)
+        self.kappa = positive(kappa, "kappa")
+        if self.kappa >= 2.0:
+            raise DesignConstantError("kappa", kappa, "< 2 (the ZOH stability limit T K < 2)")
+        if isinstance(input_delay, bool) or int(input_delay) != input_delay or input_delay < 0:
+            raise DesignConstantError("input_delay", input_delay, "an integer >= 0 (samples)")
+        self.input_delay = int(input_delay)
+        if estimator is None and self.gain_limit:
+            estimator = IncrementalGainEstimator(
+                default_estimator_layer(controller.networks), controller.layout, self.sample_time
+            )
+        self.estimator = estimator
         self._initial = (
             controller.initial_weights()
             if weights is None
@@ -83,12 +152,21 @@ class DigitalController:
         self.weights = self._initial.copy()
         self.last: ControlTerms | None = None
         self._u_hold = np.zeros(controller.layout.m)
+        self._pending: deque[FloatArray] = deque()
+        self._reset_pending()
+
+    def _reset_pending(self) -> None:
+        m = self.controller.layout.m
+        self._pending = deque(np.zeros(m) for _ in range(self.input_delay))
 
     def reset(self) -> None:
-        """Back to the initial weights and zero held torque."""
+        """Back to the initial weights, zero held torque, no gain measured."""
         self.weights = self._initial.copy()
         self.last = None
         self._u_hold = np.zeros(self.controller.layout.m)
+        self._reset_pending()
+        if self.estimator is not None:
+            self.estimator.reset()
 
     def step(self, t: float, x: ArrayLike, desired: ArrayLike) -> FloatArray:
         """One sample: the torque to hold until the next call, and the weight update.
@@ -106,6 +184,9 @@ class DigitalController:
         da = as_array(desired, ctl.layout.desired_shape, "desired", finite=False)
         if not (np.all(np.isfinite(xa)) and np.all(np.isfinite(da))):
             if self.on_nonfinite == "hold":
+                if self.estimator is not None:
+                    self.estimator.break_history()
+                self._applied(self._u_hold)
                 return self._u_hold.copy()
             raise NonFiniteError(f"step at t={t}: measurement or desired sample is not finite: x={xa.tolist()}")
         return self._step(xa, da)
@@ -115,6 +196,10 @@ class DigitalController:
         c = ctl.constants
         T = self.sample_time
         terms, zeta_f, zeta_0 = ctl._evaluate(x, desired, self.weights)
+        if self.estimator is not None:
+            zeta_b = self.estimator.update(x)
+            if self.gain_limit:
+                terms = self._limit_gain(terms, x, zeta_b)
         self.last = terms
         if terms.s_phi > 0.0:
             n_f = ctl.n_f
@@ -138,64 +223,45 @@ class DigitalController:
         u = terms.u
         if np.all(np.isfinite(u)):
             self._u_hold = u
+        self._applied(u)
         return u
 
-
-def mu_rate_factor(
-    mu: float, ubar: float, sigma_mu: float, sign: int, delta_mu: float, b_lower: float, psi_mu: float, Delta: float
-) -> float:
-    """[μ̂ ū + ρ(μ̂) σ_μ sgn(μ) |ū| (|μ̂| + 1)] / (μ̂² + δ_μ): F(μ̂) / (k_μ S_Φ ‖ζ_0‖²)."""
-    return (mu * ubar + rho(mu, b_lower, psi_mu, Delta) * sigma_mu * sign * abs(ubar) * (abs(mu) + 1.0)) / (
-        mu * mu + delta_mu
-    )
-
-
-def implicit_mu_step(
-    mu0: float,
-    ubar: float,
-    h: float,
-    sigma_mu: float,
-    sign: int,
-    delta_mu: float,
-    b_lower: float,
-    psi_mu: float,
-    Delta: float,
-    *,
-    tol: float = 1e-12,
-    max_iter: int = 100,
-) -> float:
-    """Solve μ = μ0 + h G(μ), G = :func:`mu_rate_factor`, h = T k_μ S_Φ ‖ζ_0‖² >= 0.
-
-    G is continuous and bounded, |G| <= |ū| ((1 + σ_μ)/(2√δ_μ) + σ_μ/δ_μ), so
-    [μ0, μ0 ± h·bound] brackets a root; the Illinois variant of regula falsi
-    finds it while keeping the bracket. Returns μ0 when h = 0.
-    """
-    if h <= 0.0 or ubar == 0.0:
-        return mu0
-    args = (ubar, sigma_mu, sign, delta_mu, b_lower, psi_mu, Delta)
-
-    def resid(mu: float) -> float:
-        return mu - mu0 - h * mu_rate_factor(mu, *args)
-
-    r0 = resid(mu0)
-    if r0 == 0.0:
-        return mu0
-    # |G(μ)| <= |ū| (|μ| (1 + σ_μ) + σ_μ) / (μ² + δ_μ) <= |ū| ((1 + σ_μ)/(2√δ_μ) + σ_μ/δ_μ)
-    bound = abs(ubar) * ((1.0 + sigma_mu) / (2.0 * math.sqrt(delta_mu)) + sigma_mu / delta_mu)
-    a, fa = mu0, r0
-    b = mu0 + (h * bound if r0 < 0.0 else -h * bound) * 1.01
-    fb = resid(b)
-    if fa * fb > 0.0:  # cannot happen for a finite bound; fall back to no update
-        return mu0
-    scale = max(1.0, abs(mu0), abs(b))
-    for _ in range(max_iter):
-        c = b - fb * (b - a) / (fb - fa)
-        fc = resid(c)
-        if fc == 0.0 or abs(c - b) < tol * scale:
-            return c
-        if fc * fb < 0.0:
-            a, fa = b, fb
+    def _applied(self, u: FloatArray) -> None:
+        """Queue u; tell the estimator the torque that reaches the plant over the coming period."""
+        self._pending.append(u)
+        if self.estimator is not None:
+            self.estimator.applied(self._pending.popleft())
         else:
-            fa *= 0.5  # Illinois: halve the weight of the end that stays
-        b, fb = c, fc
-    return 0.5 * (a + b)
+            self._pending.popleft()
+
+    def _limit_gain(self, terms: ControlTerms, x: FloatArray, zeta_b: FloatArray) -> ControlTerms:
+        """μ̂ → μ̂* in (53), (55), (52) so that T K <= κ (module docstring, item 2)."""
+        c = self.controller.constants
+        if self.estimator is None:
+            return terms
+        S_e = terms.S / terms.norm_S if terms.norm_S > 0.0 else self.controller._default_dir
+        mu_b = abs(self.estimator.mu(x, S_e, zeta_b))
+        mu_t = zoh_mu_floor(self.sample_time, max(mu_b, c.b_lower), terms.u_bar, c.Phi, self.kappa)
+        if c.mu_sign * terms.mu_hat >= mu_t:
+            return terms
+        mu_star = c.mu_sign * mu_t
+        u_0 = law.u0(mu_star, terms.u_bar, c.delta_mu)  # (53) with μ̂*
+        u_p = law.u_prime(mu_star, terms.u_bar, c.delta_mu)  # (55) with μ̂*
+        u = s1(terms.S, terms.norm_S, c.Phi) * u_0  # (52)
+        return terms._replace(u=u, u0=u_0, u_prime=u_p, mu_law=mu_star)
+
+    def describe(self) -> dict[str, Any]:
+        """The sampled-data settings as plain data (for summaries)."""
+        return {
+            "sample_time_s": self.sample_time,
+            "weight_update": "(54a) forward Euler; (54b) backward Euler along zeta_0",
+            "gain_limit": self.gain_limit,
+            "kappa": self.kappa if self.gain_limit else None,
+            "input_delay_samples": self.input_delay,
+            "estimator": None if self.estimator is None else self.estimator.describe(),
+        }
+
+
+def zoh_mu_floor(sample_time: float, mu_gain: float, u_bar: float, Phi: float, kappa: float) -> float:
+    """μ̂_T = T μ |ū| / (κ Φ): the smallest |μ̂| with T K <= κ for plant gain ``mu_gain`` (item 2)."""
+    return sample_time * mu_gain * abs(u_bar) / (kappa * Phi)
