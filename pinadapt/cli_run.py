@@ -185,10 +185,7 @@ def _print_report(s: dict[str, Any], out: str) -> None:
             f"max_step={solver['max_step_s']} s, {sim['nfev']} evaluations; seed: none (deterministic)"
         )
     else:
-        print(
-            f"  simulation: sampled at {sim['rate_hz']:g} Hz (zero-order hold), plant RK4 with "
-            f"{sim['plant_integrator']['substeps']} substeps; seed: none (deterministic)"
-        )
+        print(f"  simulation: {sampled_settings(sim)}")
     print(f"  steady-state window: {s['window_s'][0]:g}-{s['window_s'][1]:g} s, bound ±{_fmt(s['bound_deg'])} deg")
     print(f"  max |e| in window: {_fmt(s['max_abs_error_deg'])} deg  ->  spec {'MET' if s['met'] else 'NOT met'}")
     if s["reason"]:
@@ -201,6 +198,27 @@ def _print_report(s: dict[str, Any], out: str) -> None:
     )
     print(f"  simulated {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
     print(f"  wrote {out}/summary.json, timeseries.npz and figures")
+
+
+def sampled_settings(sim: dict[str, Any]) -> str:
+    """One line with every setting of a sampled run (rate, hold, integrator, gain limit, noise, delay, seed)."""
+    dig = sim.get("digital") or {}
+    est = dig.get("estimator") or {}
+    limit = (
+        f"ZOH gain limit kappa={dig['kappa']} (gain estimator: NLMS step={est.get('step')}, du_ref={est.get('du_ref')})"
+        if dig.get("gain_limit")
+        else "no ZOH gain limit"
+    )
+    noise = sim.get("measurement_noise")
+    noise_txt = (
+        "no noise" if not noise else f"noise σ_q={noise['q_std_rad']:g} rad, σ_q̇={noise['qdot_std_rad_s']:g} rad/s"
+    )
+    seed = sim.get("seed")
+    return (
+        f"sampled at {sim['rate_hz']:g} Hz (zero-order hold), plant RK4 with "
+        f"{sim['plant_integrator']['substeps']} substeps; {limit}; {noise_txt}; delay {sim.get('delay_samples', 0)} "
+        f"samples; seed: {'none (deterministic)' if seed is None else seed}"
+    )
 
 
 def _fmt(values: Any, digits: int = 3) -> str:

@@ -88,6 +88,10 @@ def run_tracking(
     lock: list[str] | None = None,
     sources: Mapping[str, str] | None = None,
     design: dict[str, Any] | None = None,
+    noise: tuple[float, float] | None = None,
+    delay_samples: int = 0,
+    seed: int | None = None,
+    gain_limit: bool = True,
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
 
@@ -110,6 +114,9 @@ def run_tracking(
             "paper Section 4 case k", "override" or "given by the caller".
         design: the design chain's record (``pinadapt run --design auto``),
             stored as ``params["design"]``.
+        noise, delay_samples, seed, gain_limit: sampled mode only, see
+            :func:`~pinadapt.simulation.simulate` (measurement noise (σ_q, σ_q̇),
+            torque delay in samples, noise seed, the ZOH gain limit).
 
     Raises:
         RobotModelError: the robot cannot be loaded or has no default set-up.
@@ -153,13 +160,17 @@ def run_tracking(
         atol=atol,
         max_step=max_step,
         output_dt=output_dt,
+        noise=noise,
+        delay_samples=delay_samples,
+        seed=seed,
+        gain_limit=gain_limit,
     )
     params = {
         "controller": controller.describe(),
         "guaranteed_bound_deg": np.degrees(guaranteed).tolist(),
         "trajectory": trajectory.describe(),
         "network_defaults": dict(PLACEMENT_DEFAULTS) if networks is None else "user networks",
-        "seed": None,
+        "seed": result.info.get("seed"),
         "constants_source": {
             name: {
                 "value": value,

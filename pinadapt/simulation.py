@@ -10,7 +10,11 @@ Two modes:
 * ``"sampled"``: a digital loop. A :class:`~pinadapt.digital.DigitalController`
   is called every T = 1/rate seconds; its torque is held (zero-order hold)
   while the plant is integrated over [t_k, t_k + T) by ``substeps`` classical
-  Runge-Kutta (RK4) steps.
+  Runge-Kutta (RK4) steps. Options of a real loop: measurement noise
+  (``noise=(σ_q, σ_q̇)``, white Gaussian, seeded; the controller sees the noisy
+  state, the result records the true one) and ``delay_samples`` d: the torque
+  computed at t_k reaches the plant at t_{k+d} (d = 1: one sample of
+  computational latency). The controller is told d (``input_delay``).
 
 The plant is any object with ``forward_dynamics(q, q̇, τ)`` and ``m``
 (:mod:`pinadapt.plant`). The controller sees only x = [q_1, q̇_1, ...] and
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 
 import numpy as np
@@ -32,6 +37,7 @@ from pinadapt.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.digital import DigitalController
 from pinadapt.errors import DesignConstantError, PinadaptError
 from pinadapt.layout import manipulator_state
+from pinadapt.loop_conditions import LoopConditions, loop_conditions
 from pinadapt.plant import Plant
 from pinadapt.result import SimulationResult
 from pinadapt.trajectory import Trajectory
@@ -61,6 +67,10 @@ def simulate(
     torque_limit: ArrayLike | None = None,
     disturbance: Disturbance | None = None,
     weights0: ArrayLike | None = None,
+    noise: tuple[float, float] | None = None,
+    delay_samples: int = 0,
+    seed: int | None = None,
+    gain_limit: bool = True,
 ) -> SimulationResult:
     """Run the closed loop from rest (or q0, q̇0) for t_final seconds.
 
@@ -80,6 +90,14 @@ def simulate(
         torque_limit: per-joint |τ| limit [N·m], shape (m,); None = no limit.
         disturbance: τ_ext(t, q, q̇) [N·m] added to the torque at the plant.
         weights0: initial θ; default zero.
+        noise: sampled mode: standard deviations (σ_q [rad], σ_q̇ [rad/s]) of
+            white Gaussian measurement noise on q and q̇; None = exact.
+        delay_samples: sampled mode: samples between computing a torque and
+            applying it, >= 0.
+        seed: seed of the noise generator; None with noise draws one (it is
+            recorded in ``info["seed"]``).
+        gain_limit: sampled mode: the ZOH gain limit of
+            :class:`~pinadapt.digital.DigitalController` (default on).
 
     Returns:
         A :class:`SimulationResult`; ``completed`` is False (with ``failure``)
@@ -100,6 +118,7 @@ def simulate(
         controller.initial_weights() if weights0 is None else as_array(weights0, (controller.n_weights,), "weights0")
     )
     limit = None if torque_limit is None else as_array(torque_limit, (m,), "torque_limit")
+    loop = loop_conditions(mode=mode, noise=noise, delay_samples=delay_samples, seed=seed)
     started = time.perf_counter()
     if mode == "continuous":
         out = _continuous(
@@ -133,6 +152,8 @@ def simulate(
             int(substeps),
             limit,
             disturbance,
+            loop,
+            bool(gain_limit),
         )
     out.info["wall_time_s"] = time.perf_counter() - started
     out.info["sim_time_s"] = float(out.t[-1]) if out.t.size else 0.0
@@ -269,10 +290,15 @@ def _sampled(
     substeps: int,
     limit: FloatArray | None,
     disturbance: Disturbance | None,
+    loop: LoopConditions,
+    gain_limit: bool,
 ) -> SimulationResult:
     T = 1.0 / rate_hz
     n = math.floor(t_final * rate_hz + 1e-9) + 1
-    digital = DigitalController(ctl, T, weights=w0)
+    digital = DigitalController(ctl, T, weights=w0, gain_limit=gain_limit, input_delay=loop.delay)
+    rng = loop.generator()
+    pending = deque(np.zeros(plant.m) for _ in range(loop.delay))
+    applied = np.empty((n, plant.m))
     h = T / substeps
     q, v = q0.copy(), v0.copy()
     ts = np.arange(n, dtype=np.float64) * T
@@ -287,7 +313,10 @@ def _sampled(
         qs[k], vs[k] = q, v
         d = traj.sample(t)
         desired[k] = d
-        tau = _apply(digital._step(manipulator_state(q, v), d), limit)
+        q_m, v_m = loop.measure(q, v, rng)
+        pending.append(digital._step(manipulator_state(q_m, v_m), d))
+        tau = _apply(pending.popleft(), limit)
+        applied[k] = tau
         terms.append(digital.last)  # type: ignore[arg-type]  # set by _step
         if k == n - 1:
             break
@@ -305,12 +334,17 @@ def _sampled(
             n = k + 1
             break
     result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit)
+    result.u = applied[:n]  # the torque the plant received (delayed, clipped)
+    limited = [tm.mu_law != tm.mu_hat for tm in terms[:n]]
     result.info.update(
         {
             "mode": "sampled",
             "rate_hz": rate_hz,
             "sample_time_s": T,
             "plant_integrator": {"method": "RK4, zero-order-hold torque", "substeps": substeps, "step_s": h},
+            "digital": digital.describe(),
+            "gain_limit_active_fraction": float(np.mean(limited)) if limited else 0.0,
+            **loop.describe(),
         }
     )
     result.completed = failure is None
