@@ -126,19 +126,23 @@ def _print_table(sweep: Any) -> None:
         print("  design: paper (the continuous-time constants at every rate)")
     common = {k: v for k, v in sweep.base_constants.to_dict().items() if k not in ("Phi", "lambdas", "k_s")}
     print("  other constants: " + ", ".join(f"{k}={v}" for k, v in common.items()))
-    print(f"  {'rate Hz':>8} {'λ':>7} {'Φ':>7} {'k_s':>6} {'T·K_BL':>7}  {'max |e| deg':<18} {'peak |τ| N·m':<18} met")
+    print(
+        f"  {'rate Hz':>8} {'λ':>7} {'Φ':>7} {'k_s':>6} {'T·K_BL':>7}  {'max |e| deg':<18} "
+        f"{'peak |τ| N·m':<16} {'in window':<14} met"
+    )
     for r in rows:
         c = r["constants"]
         lam = c["lambdas"] if isinstance(c["lambdas"], float) else max(c["lambdas"])
         err = _vec(r["max_abs_error_deg"], 3)
         pk = _vec(r["peak_torque_Nm"], 0)
+        pkw = _vec(r["peak_torque_window_Nm"], 0)
         tags = sorted({w[:4] for w in r["design_warnings"] if w.startswith("(R")})
         note = "; ".join(
             ([_short(r["reason"])] if r["reason"] else []) + ([f"violates {', '.join(tags)}"] if tags else [])
         )
         print(
             f"  {r['rate_hz']:>8g} {lam:>7.1f} {c['Phi']:>7.3f} {c['k_s']:>6.2f} {r['loop_gain_T']:>7.2f}  "
-            f"{err:<18} {pk:<18} {'yes' if r['met'] else 'no '}  {note}".rstrip()
+            f"{err:<18} {pk:<16} {pkw:<14} {'yes' if r['met'] else 'no '}  {note}".rstrip()
         )
 
 

@@ -143,6 +143,9 @@ class DigitalController:
             estimator = IncrementalGainEstimator(
                 default_estimator_layer(controller.networks), controller.layout, self.sample_time
             )
+        if estimator is not None and estimator.sample_time != self.sample_time:
+            need = f"= sample_time {self.sample_time}"
+            raise DesignConstantError("estimator.sample_time", estimator.sample_time, need)
         self.estimator = estimator
         self._initial = (
             controller.initial_weights()

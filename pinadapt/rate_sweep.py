@@ -11,11 +11,13 @@ whose run fails or diverges is a row with ``met = False`` and a reason.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from pinadapt._validate import positive
 from pinadapt.constants import DesignConstants
 from pinadapt.errors import DesignConstantError, PinadaptError
 from pinadapt.experiment import RUN_DEFAULTS, default_trajectory, run_tracking
@@ -80,6 +82,11 @@ def rate_sweep(
         raise DesignConstantError("design", design, f"one of {DESIGNS}")
     if not rates:
         raise DesignConstantError("rates", rates, "at least one rate")
+    t_final = positive(t_final, "t_final")
+    if window is not None:
+        t0, t1 = (float(w) for w in window)
+        if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1 <= t_final):
+            raise DesignConstantError("window", [t0, t1], f"0 <= t0 < t1 <= t_final = {t_final}")
     plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
     trajectory = default_trajectory(plant)
     base = paper_constants(bound_deg if float(bound_deg) in PAPER_CASES else 1.0)
@@ -164,14 +171,19 @@ def _row(
                 gain_limit=gain_limit,
             )
     except PinadaptError as exc:
-        return {**row, "max_abs_error_deg": None, "peak_torque_Nm": None, "met": False, "reason": str(exc)}
+        failed = {"max_abs_error_deg": None, "peak_torque_Nm": None, "peak_torque_window_Nm": None}
+        return {**row, **failed, "met": False, "reason": str(exc)}
     s = run.summary
     sim = s["params"]["simulation"]
+    res = run.result
+    in_window = res.window(*s["window_s"])
+    peak_window = np.abs(res.u[in_window]).max(axis=0).tolist() if in_window.any() else None
     row.update(
         {
             "max_abs_error_deg": s["max_abs_error_deg"],
             "rms_error_deg": s["rms_error_deg"],
             "peak_torque_Nm": s["peak_torque_Nm"],
+            "peak_torque_window_Nm": peak_window,
             "met": s["met"],
             "reason": s["reason"],
             "bound_deg": s["bound_deg"],

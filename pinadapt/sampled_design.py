@@ -106,6 +106,11 @@ def sdot_max(bounds: TubeBounds, *, ks_phi: float, sigma_v: float, sigma_f: floa
     return f + q + rho_b * (ks_phi + (1.0 + sigma_v) * q + (1.0 + sigma_f) * f)
 
 
+def lambda_factor(bounds: TubeBounds, *, sigma_v: float) -> float:
+    """c_λ = 1 + (1 + σ_v) ρ_B: K_λ = c_λ λ is the loop gain of the λė part of v (R2)."""
+    return 1.0 + (1.0 + sigma_v) * kantorovich_ratio(bounds.b_lower, bounds.b_upper)
+
+
 def phi_min(
     rate_hz: float,
     bounds: TubeBounds,
@@ -125,8 +130,7 @@ def lambda_max(
 ) -> float:
     """(R2): the largest λ [1/s] a ZOH loop at ``rate_hz`` can carry."""
     T = 1.0 / positive(rate_hz, "rate_hz")
-    c_lam = 1.0 + (1.0 + sigma_v) * kantorovich_ratio(bounds.b_lower, bounds.b_upper)
-    return positive(kappa_layer, "kappa_layer") / (T * c_lam)
+    return positive(kappa_layer, "kappa_layer") / (T * lambda_factor(bounds, sigma_v=sigma_v))
 
 
 def min_rate_hz(
@@ -139,8 +143,8 @@ def min_rate_hz(
     kappa_layer: float = DEFAULT_KAPPA_LAYER,
 ) -> float:
     """The lowest rate [Hz] at which (R1) and (R2) admit the guaranteed bound e_g = Φ/λ = ``bound_rad``."""
-    c_lam = 1.0 + (1.0 + sigma_v) * kantorovich_ratio(bounds.b_lower, bounds.b_upper)
     sd = sdot_max(bounds, ks_phi=ks_phi, sigma_v=sigma_v, sigma_f=sigma_f)
+    c_lam = lambda_factor(bounds, sigma_v=sigma_v)
     return math.sqrt(sd * c_lam / positive(bound_rad, "bound_rad")) / positive(kappa_layer, "kappa_layer")
 
 
@@ -241,7 +245,7 @@ def sampled_design(
         )
     T = 1.0 / rate
     sd = sdot_max(bounds, ks_phi=ks_phi, sigma_v=c.sigma_v, sigma_f=c.sigma_f)
-    c_lam = 1.0 + (1.0 + c.sigma_v) * kantorovich_ratio(bounds.b_lower, bounds.b_upper)
+    c_lam = lambda_factor(bounds, sigma_v=c.sigma_v)
     return SampledDesign(
         constants=new,
         rate_hz=rate,

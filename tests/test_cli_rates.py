@@ -40,6 +40,7 @@ def test_rates_table_prints_every_setting_and_a_failing_rate_is_a_row(capsys):
         (["rates", "--delay", "-1"], "expected an integer >= 0"),
         (["rates", "--noise", "1e-4"], "expected 2 arguments"),
         (["rates", "--robot", "ur5"], "6 joints"),
+        (["rates", "--window", "3", "1"], "window"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys):
