@@ -7,19 +7,13 @@ import json
 import math
 from typing import Any
 
-from pinadapt.cli import finite_float, positive_float
+from pinadapt.cli import finite_float, positive_float, whole_number
 from pinadapt.digital import DEFAULT_KAPPA
 from pinadapt.experiment import RUN_DEFAULTS
 
 
-def _nonneg_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
+def _count(text: str) -> int:
+    return whole_number(text, least=0)
 
 
 def _nonneg_float(text: str) -> float:
@@ -58,22 +52,16 @@ def add_parser(sub: Any) -> None:
         metavar=("SQ", "SQD"),
         help="white measurement noise: std on q [rad] and on qdot [rad/s], e.g. 1e-4 1e-3",
     )
-    p.add_argument("--delay", type=_nonneg_int, default=0, metavar="N", help="torque delay in samples (default 0)")
-    p.add_argument("--seed", type=_nonneg_int, metavar="N", help="noise seed (default: drawn and printed)")
+    p.add_argument("--delay", type=_count, default=0, metavar="N", help="torque delay in samples (default 0)")
+    p.add_argument("--seed", type=_count, metavar="N", help="noise seed (default: drawn and printed)")
     p.add_argument("--no-gain-limit", action="store_true", help="evaluate the paper's law at the samples, unlimited")
     p.add_argument("--t-final", type=positive_float, default=RUN_DEFAULTS["t_final"], metavar="S")
     p.add_argument("--window", type=finite_float, nargs=2, metavar=("T0", "T1"), help="default: second half")
-    p.add_argument("--substeps", type=_pos_int, default=RUN_DEFAULTS["substeps"], metavar="N", help="RK4 per sample")
+    steps = RUN_DEFAULTS["substeps"]
+    p.add_argument("--substeps", type=whole_number, default=steps, metavar="N", help="RK4 steps per sample")
     p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
     p.add_argument("--json", action="store_true", help="print the rows as a JSON list")
     p.set_defaults(handler=rates_command)
-
-
-def _pos_int(text: str) -> int:
-    value = _nonneg_int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
 
 
 def rates_command(args: argparse.Namespace) -> int:

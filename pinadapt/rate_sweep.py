@@ -19,7 +19,7 @@ import numpy as np
 
 from pinadapt._validate import positive
 from pinadapt.constants import DesignConstants
-from pinadapt.errors import DesignConstantError, PinadaptError
+from pinadapt.errors import DesignConstantError, PinadaptError, RobotModelError
 from pinadapt.experiment import RUN_DEFAULTS, default_trajectory, run_tracking
 from pinadapt.loop_conditions import loop_conditions
 from pinadapt.robot import RobotModel
@@ -89,6 +89,11 @@ def rate_sweep(
             raise DesignConstantError("window", [t0, t1], f"0 <= t0 < t1 <= t_final = {t_final}")
     plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
     trajectory = default_trajectory(plant)
+    if trajectory is None:
+        raise RobotModelError(
+            f"robot {plant.name!r} has {plant.m} joints; `pinadapt rates` needs a default trajectory and design, "
+            "which exist only for the two-link arm so far"
+        )
     base = paper_constants(bound_deg if float(bound_deg) in PAPER_CASES else 1.0)
     bounds = tube_bounds(plant, trajectory)
     loop = loop_conditions(mode="sampled", noise=noise, delay_samples=delay_samples, seed=seed)

@@ -37,7 +37,7 @@ def test_rates_table_prints_every_setting_and_a_failing_rate_is_a_row(capsys):
     [
         (["rates", "--rates", "-5"], "expected a number > 0"),
         (["rates", "--design", "fast"], "invalid choice"),
-        (["rates", "--delay", "-1"], "expected an integer >= 0"),
+        (["rates", "--delay", "-1"], "expected a whole number >= 0"),
         (["rates", "--noise", "1e-4"], "expected 2 arguments"),
         (["rates", "--robot", "ur5"], "6 joints"),
         (["rates", "--window", "3", "1"], "window"),
