@@ -7,6 +7,7 @@ import json
 import pytest
 
 from pinadapt.cli import main
+from pinadapt.scenarios import DEFAULT_K_MU
 
 
 def test_rates_json_is_a_list_of_rows(capsys):
@@ -27,7 +28,7 @@ def test_rates_table_prints_every_setting_and_a_failing_rate_is_a_row(capsys):
     assert main([*argv, "--window", "0.3", "0.6", "--noise", "1e-4", "1e-3", "--seed", "3", "--delay", "1"]) == 0
     out = capsys.readouterr().out
     assert "robot two_link" in out and "seed 3" in out and "delay 1 samples" in out and "no ZOH gain limit" in out
-    assert "b̲=0.152" in out and "k_mu=1.0" in out
+    assert "b̲=0.152" in out and f"k_mu={DEFAULT_K_MU}" in out
     row = [line for line in out.splitlines() if line.strip().startswith("250")]
     assert len(row) == 1 and " no " in row[0] and "violates (R1)" in row[0]
 
