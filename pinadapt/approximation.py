@@ -19,6 +19,15 @@ period, and x = y_d + δ with δ_k uniform in [-ρ_k, ρ_k], ρ_k the placement'
 tube half-width w·span_k (``Networks.tube_radius``). The transient from rest
 (e(0) = -y_d(0)) starts outside it.
 
+**The ridge** of the least-squares fits is chosen by validation: each
+candidate of ``ridge`` is fitted on 80% of the fit samples and scored by its
+largest residual on the other 20% (the criterion is a sup, as ψ is); the
+best is refitted on all fit samples. The held-out samples that give ψ take
+no part in the choice. A ridge of 1e-8 per sample keeps wide Gaussians on the
+two-link grid from overfitting its edge (ψ_μ = 0.069 without it, 0.017 with
+1e-12); on UR5 and Panda, whose M⁻¹ entries reach 60-230, every ridge above 0
+raises ψ_μ (UR5: 0.21 with 1e-8, 0.06 with 0), so no one value serves both.
+
 **μ.** For an arm μ(X) = S_eᵀ B(q) S_e with S_e = S/‖S‖ (Lemma 1).
 
 * Structured μ̂ (Remark 5, the default): each b̂_ij is fitted to the entry
@@ -32,6 +41,7 @@ tube half-width w·span_k (``Networks.tube_radius``). The transient from rest
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -51,7 +61,15 @@ from pinadapt.trajectory import Trajectory, sample_many
 FloatArray = NDArray[np.float64]
 
 #: Defaults of :func:`estimate_psi` (printed with every result).
-PSI_DEFAULTS: dict[str, Any] = {"fit_samples": 5_000, "held_out_samples": 20_000, "seed": 0, "ridge": 1e-8}
+PSI_DEFAULTS: dict[str, Any] = {
+    "fit_samples": 5_000,
+    "held_out_samples": 20_000,
+    "seed": 0,
+    "ridge": (1e-8, 1e-10, 1e-12, 0.0),
+    "validation_fraction": 0.2,
+}
+
+Ridge = float | tuple[float, ...]
 
 
 def ridge_lstsq(Z: FloatArray, Y: FloatArray, ridge: float) -> FloatArray:
@@ -67,6 +85,29 @@ def ridge_lstsq(Z: FloatArray, Y: FloatArray, ridge: float) -> FloatArray:
     n = Z.shape[1]
     A = Z.T @ Z + ridge * Z.shape[0] * np.eye(n)
     return np.asarray(np.linalg.solve(A, Z.T @ Y), dtype=np.float64)
+
+
+def validated_ridge(
+    Z: FloatArray, Y: FloatArray, candidates: Ridge, score: Any, fraction: float = PSI_DEFAULTS["validation_fraction"]
+) -> tuple[FloatArray, float]:
+    """Weights of :func:`ridge_lstsq` with the candidate ridge that validates best, and that ridge.
+
+    Args:
+        Z: features, shape (N, l). Y: targets, shape (N, k).
+        candidates: one ridge (used as given) or several to choose from.
+        score: (weights, rows) -> the largest residual on those rows of (Z, Y); the smallest wins.
+        fraction: share of the rows held back to score the candidates (the last rows).
+    """
+    options = (float(candidates),) if np.isscalar(candidates) else tuple(float(c) for c in candidates)  # type: ignore[arg-type]
+    if not options or any(not (math.isfinite(c) and c >= 0.0) for c in options):
+        raise DesignConstantError("ridge", list(options), "one or more finite values >= 0")
+    if len(options) == 1:
+        return ridge_lstsq(Z, Y, options[0]), options[0]
+    n_val = max(1, round(fraction * Z.shape[0]))
+    train, val = slice(0, Z.shape[0] - n_val), slice(Z.shape[0] - n_val, None)
+    errors = [score(ridge_lstsq(Z[train], Y[train], c), val) for c in options]
+    best = options[int(np.argmin(errors))]
+    return ridge_lstsq(Z, Y, best), best
 
 
 @dataclass(frozen=True)
@@ -138,7 +179,7 @@ class ApproximationFit:
         mu_kind: ``"structured"`` or ``"direct"``.
         fit_samples, held_out_samples, seed: the sample counts and the RNG seed.
         region: the operating region sampled.
-        ridge: the ridge of the fits.
+        ridge: the ridge candidates offered; ridge_f, ridge_mu: the ones chosen by validation.
     """
 
     psi_f: float
@@ -153,7 +194,9 @@ class ApproximationFit:
     held_out_samples: int
     seed: int
     region: OperatingRegion
-    ridge: float = PSI_DEFAULTS["ridge"]
+    ridge: Ridge = PSI_DEFAULTS["ridge"]
+    ridge_f: float = 0.0
+    ridge_mu: float = 0.0
 
     @property
     def weights(self) -> FloatArray:
@@ -172,8 +215,11 @@ class ApproximationFit:
             "fit_samples": self.fit_samples,
             "held_out_samples": self.held_out_samples,
             "seed": self.seed,
-            "ridge": self.ridge,
-            "method": "linear least squares with a ridge (ridge_lstsq); psi = max |residual| on held-out samples",
+            "ridge_candidates": list(np.atleast_1d(self.ridge).tolist()),
+            "ridge_f": self.ridge_f,
+            "ridge_mu": self.ridge_mu,
+            "method": "linear least squares with a ridge (ridge_lstsq), the ridge chosen by the largest residual on "
+            f"{PSI_DEFAULTS['validation_fraction']:.0%} of the fit samples; psi = max |residual| on held-out samples",
             "region": self.region.describe(),
         }
 
@@ -206,7 +252,7 @@ def estimate_psi(
     held_out_samples: int = PSI_DEFAULTS["held_out_samples"],
     seed: int = PSI_DEFAULTS["seed"],
     lambdas: ArrayLike | None = None,
-    ridge: float = PSI_DEFAULTS["ridge"],
+    ridge: Ridge = PSI_DEFAULTS["ridge"],
 ) -> ApproximationFit:
     """Fit the networks' weights to the plant on ``region`` and bound the held-out errors (25a-b).
 
@@ -217,7 +263,8 @@ def estimate_psi(
         fit_samples, held_out_samples: sample counts of the fit and of the held-out check.
         seed: seed of ``numpy.random.default_rng`` (fit and held-out sets are independent draws).
         lambdas: λ_i, shape (m,) or scalar [1/s]; needed only for direct μ̂ (S_e depends on λ).
-        ridge: ridge per sample of the least-squares fits (:func:`ridge_lstsq`).
+        ridge: ridge per sample of the least-squares fits (:func:`ridge_lstsq`): one value,
+            or candidates chosen by validation (:func:`validated_ridge`).
     """
     m = plant.m
     if region.trajectory.m != m:
@@ -233,18 +280,20 @@ def estimate_psi(
     f_test, B_test = plant_f_and_B(plant, x_test)
 
     # f̂ (47a): one shared layer, Θ_f (m, l_f)
-    theta_f = ridge_lstsq(networks.f_layer.features_batch(x_fit), f_fit, ridge).T
+    Z_f = networks.f_layer.features_batch(x_fit)
+    W_f, ridge_f = validated_ridge(Z_f, f_fit, ridge, lambda W, rows: float(np.abs(f_fit[rows] - Z_f[rows] @ W).max()))
+    theta_f = W_f.T
     d_f = f_test - networks.f_layer.features_batch(x_test) @ theta_f.T
     psi_f_out = np.abs(d_f).max(axis=0)
 
     mu = networks.mu
     if isinstance(mu, StructuredMu):
-        theta_0, d_mu = _fit_structured(mu, x_fit, B_fit, x_test, B_test, ridge)
+        theta_0, d_mu, ridge_mu = _fit_structured(mu, x_fit, B_fit, x_test, B_test, ridge)
     else:
         if lambdas is None:
             raise DesignConstantError("lambdas", None, "given for direct μ̂ (S_e = S/‖S‖ depends on λ)")
         A_S = _metric_matrix(m, lambdas)
-        theta_0, d_mu = _fit_direct(mu.layer, A_S, (x_fit, yd_fit, B_fit), (x_test, yd_test, B_test), ridge)
+        theta_0, d_mu, ridge_mu = _fit_direct(mu.layer, A_S, (x_fit, yd_fit, B_fit), (x_test, yd_test, B_test), ridge)
     return ApproximationFit(
         psi_f=float(psi_f_out.max()),
         psi_f_per_output=psi_f_out,
@@ -258,29 +307,38 @@ def estimate_psi(
         held_out_samples=n_test,
         seed=int(seed),
         region=region,
-        ridge=float(ridge),
+        ridge=ridge,
+        ridge_f=ridge_f,
+        ridge_mu=ridge_mu,
     )
 
 
 def _fit_structured(
-    mu: StructuredMu, x_fit: FloatArray, B_fit: FloatArray, x_test: FloatArray, B_test: FloatArray, ridge: float
-) -> tuple[FloatArray, FloatArray]:
+    mu: StructuredMu, x_fit: FloatArray, B_fit: FloatArray, x_test: FloatArray, B_test: FloatArray, ridge: Ridge
+) -> tuple[FloatArray, FloatArray, float]:
     """Fit b̂_ij to ½(B+Bᵀ)_ij; d_μ on held-out q: the largest |eigenvalue| of ½(B+Bᵀ) - B̂ (sup over unit S_e)."""
     iu, ju = np.triu_indices(mu.m)
     sym_fit = 0.5 * (B_fit + np.swapaxes(B_fit, 1, 2))
-    W = ridge_lstsq(mu.layer.features_batch(x_fit), sym_fit[:, iu, ju], ridge)  # (l, pairs)
+    Z = mu.layer.features_batch(x_fit)
+
+    def sup_error(W: FloatArray, B_sym: FloatArray, features: FloatArray) -> FloatArray:
+        D = B_sym.copy()
+        D[:, iu, ju] -= features @ W
+        D[:, ju, iu] = D[:, iu, ju]
+        lam = symmetric_part_eigenvalues(D)
+        return np.maximum(np.abs(lam[:, 0]), np.abs(lam[:, -1]))
+
+    W, chosen = validated_ridge(
+        Z, sym_fit[:, iu, ju], ridge, lambda W, rows: float(sup_error(W, sym_fit[rows], Z[rows]).max())
+    )  # W: (l, pairs)
     theta_0 = np.asarray(W.T.ravel(), dtype=np.float64)  # block (i, j) = weights of b̂_ij, the layout of StructuredMu
-    vals = mu.layer.features_batch(x_test) @ W
-    D = 0.5 * (B_test + np.swapaxes(B_test, 1, 2))
-    D[:, iu, ju] -= vals
-    D[:, ju, iu] = D[:, iu, ju]
-    lam = symmetric_part_eigenvalues(D)
-    return theta_0, np.maximum(np.abs(lam[:, 0]), np.abs(lam[:, -1]))
+    D_test = 0.5 * (B_test + np.swapaxes(B_test, 1, 2))
+    return theta_0, sup_error(W, D_test, mu.layer.features_batch(x_test)), chosen
 
 
 def _fit_direct(
-    layer: Any, A_S: FloatArray, fit: tuple[FloatArray, ...], test: tuple[FloatArray, ...], ridge: float
-) -> tuple[FloatArray, FloatArray]:
+    layer: Any, A_S: FloatArray, fit: tuple[FloatArray, ...], test: tuple[FloatArray, ...], ridge: Ridge
+) -> tuple[FloatArray, FloatArray, float]:
     """Fit μ̂(X) = θ_0ᵀ ζ_0(X) to μ(X) = S_eᵀ B S_e over samples of X = [x, y_d]; residuals on the test set."""
 
     def mu_and_X(x: FloatArray, y_d: FloatArray, B: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -290,8 +348,9 @@ def _fit_direct(
 
     mu_fit, X_fit = mu_and_X(*fit)
     mu_test, X_test = mu_and_X(*test)
-    theta_0 = ridge_lstsq(layer.features_batch(X_fit), mu_fit, ridge)
-    return theta_0, np.asarray(mu_test - layer.features_batch(X_test) @ theta_0, dtype=np.float64)
+    Z = layer.features_batch(X_fit)
+    theta_0, chosen = validated_ridge(Z, mu_fit, ridge, lambda w, rows: float(np.abs(mu_fit[rows] - Z[rows] @ w).max()))
+    return theta_0, np.asarray(mu_test - layer.features_batch(X_test) @ theta_0, dtype=np.float64), chosen
 
 
 def _metric_matrix(m: int, lambdas: ArrayLike) -> FloatArray:

@@ -160,3 +160,63 @@ def auto_design(
         elif name in chosen:
             sources[name] = f"design {chosen[name]}"
     return AutoDesign(bounds, approx, report, networks, sources)
+
+
+DESIGN_KINDS = ("paper", "auto")
+
+
+@dataclass(frozen=True)
+class ChosenDesign:
+    """The constants a run uses, where each came from, and the chain's record (``auto`` only)."""
+
+    kind: str
+    constants: DesignConstants
+    sources: dict[str, str]
+    record: dict[str, Any] | None = None
+
+
+def choose_design(
+    *,
+    robot: RobotModel,
+    trajectory: Trajectory,
+    kind: str,
+    bound_deg: float,
+    mu_kind: str = PLACEMENT_DEFAULTS["mu_kind"],
+    overrides: Mapping[str, Any] | None = None,
+    override_sources: Mapping[str, str] | None = None,
+) -> ChosenDesign:
+    """The constants for a run: the paper's Section 4 set (``"paper"``) or :func:`auto_design` (``"auto"``).
+
+    Args:
+        robot, trajectory, bound_deg, mu_kind: as for :func:`auto_design`.
+        kind: ``"paper"`` or ``"auto"`` (:func:`~pinadapt.robot_setup.default_setup` says which is a robot's default).
+        overrides: constants fixed by the caller (names of :class:`DesignConstants`).
+        override_sources: how to describe each override (default "override").
+    """
+    if kind not in DESIGN_KINDS:
+        raise DesignConstantError("design", kind, f"one of {DESIGN_KINDS}")
+    fixed = dict(overrides or {})
+    described = {name: (override_sources or {}).get(name, "override") for name in fixed}
+    if kind == "auto":
+        auto = auto_design(
+            robot=robot,
+            trajectory=trajectory,
+            bound_deg=bound_deg,
+            mu_kind=mu_kind,
+            given=fixed,
+            given_sources=described,
+        )
+        return ChosenDesign("auto", auto.constants, auto.sources, auto.to_dict())
+    from pinadapt.scenarios import PAPER_CASES, paper_constants
+
+    bound = float(bound_deg)
+    case = 2 if bound == 0.5 else 1
+    base = paper_constants(bound if bound in PAPER_CASES else 1.0)
+    unknown = sorted(set(fixed) - set(base.to_dict()))
+    if unknown:
+        raise DesignConstantError("overrides", unknown, f"names of design constants {sorted(base.to_dict())}")
+    whose = "" if robot.name == "two_link" else " (the constants of the paper's two-link arm)"
+    sources = {name: f"paper Section 4, case {case}{whose}" for name in base.to_dict()}
+    sources.update({name: "pinadapt default (not in the paper)" for name in ("k_f", "k_mu")})
+    sources.update(described)
+    return ChosenDesign("paper", base.replace(**fixed) if fixed else base, sources)

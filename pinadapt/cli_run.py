@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
 from typing import Any
 
 from pinadapt.cli import finite_float, positive_float
-from pinadapt.errors import RobotModelError
 from pinadapt.experiment import RUN_DEFAULTS
+from pinadapt.run_report import joint_lines, network_line, region_line, trajectory_lines
 
 #: CLI option -> DesignConstants field, for ``run``'s overrides.
 CONSTANT_OPTIONS = {
@@ -45,8 +46,9 @@ def add_parser(sub: Any) -> None:
     run.add_argument(
         "--design",
         choices=["paper", "auto"],
-        default="paper",
-        help="constants: the paper's Section 4 set (default), or auto: bounds -> design procedure for --bound",
+        default=None,
+        help="constants: the paper's Section 4 set (default for two_link), or auto: bounds -> design procedure "
+        "for --bound (default for every other arm)",
     )
     run.add_argument("--mode", choices=["continuous", "sampled"], default=RUN_DEFAULTS["mode"])
     run.add_argument(
@@ -56,13 +58,38 @@ def add_parser(sub: Any) -> None:
         metavar="HZ",
         help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g})",
     )
-    run.add_argument("--t-final", type=positive_float, default=RUN_DEFAULTS["t_final"], metavar="S")
+    run.add_argument(
+        "--t-final",
+        type=positive_float,
+        default=RUN_DEFAULTS["t_final"],
+        metavar="S",
+        help="duration (default: the robot's; 2 s for two_link, two periods of the trajectory otherwise)",
+    )
     run.add_argument(
         "--window",
         type=finite_float,
         nargs=2,
         metavar=("T0", "T1"),
-        help="steady-state window [s] (default: the second half of the run)",
+        help="steady-state window [s] (default: the robot's, the last period; with --t-final the second half)",
+    )
+    traj = run.add_argument_group("trajectory (arms other than two_link: sinusoids about a home pose)")
+    traj.add_argument(
+        "--home", type=finite_float, nargs="+", metavar="RAD", help="home pose, one angle per joint [rad]"
+    )
+    traj.add_argument(
+        "--amplitude", type=positive_float, metavar="DEG", help="amplitude of every joint [deg] (default: the rule)"
+    )
+    traj.add_argument("--frequency", type=positive_float, metavar="HZ", help="frequency [Hz] (default: the rule)")
+    traj.add_argument(
+        "--accel-limit",
+        type=positive_float,
+        nargs="+",
+        metavar="RAD_S2",
+        help="acceleration limits to check q̈_d against (one, or one per joint) [rad/s²]; URDF has none, so by "
+        "default the torque the motion needs is checked against the effort limits",
+    )
+    run.add_argument(
+        "--saturate", action="store_true", help="clip torques at the URDF effort limits; the summary says how often"
     )
     run.add_argument(
         "--mu-network",
@@ -103,8 +130,10 @@ def add_parser(sub: Any) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
+    from pinadapt.autodesign import choose_design
     from pinadapt.experiment import run_tracking, write_outputs
-    from pinadapt.scenarios import PAPER_CASES, paper_constants
+    from pinadapt.robot import RobotModel
+    from pinadapt.robot_setup import default_setup
 
     if args.record or args.view:  # fail before the run, not after it
         from pinadapt.meshcat_server import require_meshcat
@@ -112,46 +141,35 @@ def run_command(args: argparse.Namespace) -> int:
         require_meshcat()
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     bound = float(args.bound)
-    case = 2 if bound == 0.5 else 1
-    base = paper_constants(bound if bound in PAPER_CASES else 1.0)
-    sources = {name: f"paper Section 4, case {case}" for name in base.to_dict()}
-    sources.update({name: "pinadapt default (not in the paper)" for name in ("k_f", "k_mu")})
-    sources.update({field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides})
-    robot: Any = args.robot
-    design = None
-    if args.design == "auto":
-        from pinadapt.autodesign import auto_design
-        from pinadapt.experiment import default_trajectory
-        from pinadapt.robot import RobotModel
-
-        robot = RobotModel.load(args.robot, lock=args.lock)
-        trajectory = default_trajectory(robot)
-        if trajectory is None:
-            raise RobotModelError(f"--design auto: no default trajectory for {robot.name} ({robot.m} joints) yet")
-        given = {name: f"option {_flag(opt)}" for opt, name in CONSTANT_OPTIONS.items() if name in overrides}
-        auto = auto_design(
-            robot=robot,
-            trajectory=trajectory,
-            bound_deg=bound,
-            mu_kind=args.mu_network,
-            given=overrides,
-            given_sources=given,
-        )
-        base, overrides, sources, design = auto.constants, {}, auto.sources, auto.to_dict()
+    robot = RobotModel.load(args.robot, lock=args.lock)
+    custom = args.home is not None or args.amplitude is not None or args.frequency is not None
+    setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args, robot.m)) if custom else default_setup(robot)
+    chosen = choose_design(
+        robot=robot,
+        trajectory=setup.trajectory,
+        kind=args.design or setup.design,
+        bound_deg=bound,
+        mu_kind=args.mu_network,
+        overrides=overrides,
+        override_sources={
+            field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides
+        },
+    )
     window = tuple(args.window) if args.window else None
     run = run_tracking(
         robot=robot,
         bound_deg=bound,
-        constants=base,
-        overrides=overrides,
-        sources=sources,
-        design=design,
+        constants=chosen.constants,
+        sources=chosen.sources,
+        design=chosen.record,
+        setup=setup,
         mu_kind=args.mu_network,
         t_final=args.t_final,
         window=window,
         mode=args.mode,
         rate_hz=args.rate,
-        lock=args.lock,
+        saturate=args.saturate,
+        acceleration_limit=args.accel_limit,
     )
     write_outputs(run, args.out, figures=not args.no_figures)
     s = run.summary
@@ -162,6 +180,18 @@ def run_command(args: argparse.Namespace) -> int:
     if args.record or args.view:
         _view_and_record(run, record=args.record, view=args.view, report=sys.stderr if args.json else sys.stdout)
     return 0 if s["met"] else 1
+
+
+def _sinusoid_rule(args: argparse.Namespace, m: int) -> dict[str, float] | None:
+    """--amplitude (deg, one value: the cap for every joint) and --frequency (Hz) as a SINUSOID_RULE override."""
+    rule: dict[str, float] = {}
+    if args.amplitude is not None:
+        rule.update({"amplitude_max_rad": math.radians(args.amplitude), "limit_fraction": math.inf})
+    if args.frequency is not None:
+        rule.update(
+            {"frequency_max_hz": args.frequency, "velocity_fraction": math.inf, "acceleration_fraction": math.inf}
+        )
+    return rule or None
 
 
 def _flag(opt: str) -> str:
@@ -221,19 +251,23 @@ def _print_report(s: dict[str, Any], out: str) -> None:
             f"  design auto: δ_1..3 = {', '.join(f'{v:.4g}' for v in procedure['deltas'].values())} (65a-c); "
             f"{n_ok} of {len(procedure['inequalities'])} conditions hold (every constant's source in summary.json)"
         )
+    print(network_line(s))
     nets = p["controller"]["networks"]
-    print(
-        f"  networks: f̂ {nets['f']['nodes']} nodes on x; μ̂ {nets['mu']['kind']} "
-        f"({nets['mu']['weights']} weights); weights start at zero"
-    )
     f_sig = ", ".join(f"{v:.3g}" for v in nets["f"]["sigma"])
     b_sig = ", ".join(f"{v:.3g}" for v in nets["mu"]["layer"]["sigma"])
     rule = p.get("network_defaults")
     if isinstance(rule, dict):
         print(
-            f"  centres along the desired trajectory (n_f={rule['n_f']}, n_b={rule['n_b']}, width_fraction="
-            f"{rule['width_fraction']}); σ f̂ [{f_sig}], σ μ̂ [{b_sig}] (all centres in summary.json)"
+            f"  placement (pinadapt.placement): f̂ Sobol over the tube (n_f={rule['n_f']}); b̂ "
+            + (
+                f"grid over the tube's q box ({rule['n_b_grid']}+2 per axis)"
+                if rule["b_placement"] == "grid"
+                else f"Sobol over the tube's q part (n_b_tube={rule['n_b_tube']}, + constant node)"
+            )
+            + f"; width_fraction {rule['width_fraction']}; σ f̂ [{f_sig}], σ μ̂ [{b_sig}] (all centres in summary.json)"
         )
+    for line in trajectory_lines(s):
+        print(line)
     if sim["mode"] == "continuous":
         solver = sim["solver"]
         print(
@@ -247,6 +281,11 @@ def _print_report(s: dict[str, Any], out: str) -> None:
     if s["reason"]:
         print(f"  reason: {s['reason']}")
     print(f"  peak |τ|: {_fmt(s['peak_torque_Nm'], 1)} N·m, RMS τ: {_fmt(s['rms_torque_Nm'], 1)} N·m")
+    for line in joint_lines(s):
+        print(line)
+    region = region_line(s)
+    if region:
+        print(region)
     last = s["adaptation_last_active_s"]
     print(
         f"  adaptation (S_Φ > 0) last active at t = {last:.3g} s; ρ final {s['rho_final']:.3g}, "

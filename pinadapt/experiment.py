@@ -16,23 +16,27 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pinadapt._validate import positive
+from pinadapt.arm_report import STATE_LAYOUT, joint_table, region_report, torque_report
+from pinadapt.autodesign import choose_design
 from pinadapt.constants import DesignConstants
 from pinadapt.controller import RobustAdaptiveController
 from pinadapt.errors import DesignConstantError, RobotModelError
 from pinadapt.layout import OutputLayout
 from pinadapt.networks import Networks
 from pinadapt.placement import DEFAULTS as PLACEMENT_DEFAULTS
-from pinadapt.placement import default_networks
+from pinadapt.placement import default_networks, resolved_defaults
 from pinadapt.result import SimulationResult
 from pinadapt.robot import RobotModel
-from pinadapt.scenarios import paper_constants
+from pinadapt.robot_setup import RobotSetup, default_setup
 from pinadapt.simulation import simulate
 from pinadapt.summary import summarize
-from pinadapt.trajectory import Trajectory, paper_trajectory
+from pinadapt.trajectory import Trajectory
+from pinadapt.trajectory_limits import JointLimits, check_trajectory
 
-#: Solver settings of ``pinadapt run`` (printed with every result).
+#: Solver settings of ``pinadapt run`` (printed with every result). ``t_final`` None: the robot's default.
 RUN_DEFAULTS: dict[str, Any] = {
-    "t_final": 2.0,
+    "t_final": None,
     "mode": "continuous",
     "rate_hz": 5000.0,
     "substeps": 4,
@@ -44,14 +48,14 @@ RUN_DEFAULTS: dict[str, Any] = {
 }
 
 
-def default_trajectory(plant: RobotModel) -> Trajectory | None:
-    """The default y_d(t) for a robot, or None if it has none yet.
+def default_trajectory(plant: RobotModel) -> Trajectory:
+    """The default y_d(t) of a robot (:func:`~pinadapt.robot_setup.default_setup`).
 
-    Now: the paper's (87) for any 2-joint arm. The hook for per-robot
-    defaults: :func:`run_tracking`, ``pinadapt run --design auto`` and
-    ``pinadapt bounds`` (for ψ_f, ψ_μ) all take the trajectory from here.
+    The paper's (87) for the shipped two-link arm; sinusoids about a home pose
+    for any other arm. :func:`run_tracking`, ``pinadapt run --design auto``,
+    ``pinadapt bounds`` (for ψ_f, ψ_μ) and ``pinadapt rates`` take it from here.
     """
-    return paper_trajectory() if plant.m == 2 else None
+    return default_setup(plant).trajectory
 
 
 @dataclass
@@ -74,7 +78,7 @@ def run_tracking(
     trajectory: Trajectory | None = None,
     networks: Networks | None = None,
     mu_kind: str = PLACEMENT_DEFAULTS["mu_kind"],
-    t_final: float = RUN_DEFAULTS["t_final"],
+    t_final: float | None = RUN_DEFAULTS["t_final"],
     window: tuple[float, float] | None = None,
     mode: str = RUN_DEFAULTS["mode"],
     rate_hz: float = RUN_DEFAULTS["rate_hz"],
@@ -88,54 +92,93 @@ def run_tracking(
     lock: list[str] | None = None,
     sources: Mapping[str, str] | None = None,
     design: dict[str, Any] | None = None,
+    design_kind: str | None = None,
     noise: tuple[float, float] | None = None,
     delay_samples: int = 0,
     seed: int | None = None,
     gain_limit: bool = True,
+    saturate: bool = False,
+    acceleration_limit: ArrayLike | None = None,
+    setup: RobotSetup | None = None,
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
+
+    Defaults come from the robot's set-up (:func:`~pinadapt.robot_setup.default_setup`):
+    the paper's case for the two-link arm, sinusoids about a home pose with the
+    design chain (bounds → ψ → procedure) for any other arm.
 
     Args:
         robot: a :class:`RobotModel` or a name/path for :meth:`RobotModel.load`.
         bound_deg: the spec |e_i| <= bound in the window [deg]; 1.0 and 0.5
-            select the paper's cases 1 and 2 when ``constants`` is None.
-        constants: design constants; default the paper's case for ``bound_deg``.
+            select the paper's cases 1 and 2 when the paper's design is used.
+        constants: design constants; default the robot's default design
+            (``design_kind``).
         overrides: constants to change (names of :class:`DesignConstants`).
-        trajectory: y_d(t); default the paper's (87) for the two-link arm.
+        trajectory: y_d(t); default the robot's. It must stay inside the
+            robot's limits over the run (:func:`~pinadapt.trajectory_limits.check_trajectory`).
         networks: RBF layout; default :func:`~pinadapt.placement.default_networks`.
         mu_kind: ``"structured"`` or ``"direct"`` for the default networks.
-        t_final: duration [s]. window: steady-state window [s]; default [t_final/2, t_final].
+        t_final: duration [s]; default the robot's (2 s two-link, 2 periods otherwise).
+        window: steady-state window [s]; default the robot's when t_final is
+            default, else [t_final/2, t_final].
         mode, rate_hz, substeps, method, rtol, atol, max_step, output_dt: see
             :func:`~pinadapt.simulation.simulate`.
-        q0: initial joint positions [rad]; default zeros (the paper's rest at q = 0).
+        q0: initial joint positions, shape (m,) [rad], at rest; default the
+            robot's start with its default trajectory (two-link: q = 0), else q_d(0).
         lock: joints to lock when loading by name.
         sources: where each design constant came from (constant name -> text),
             recorded in ``params["constants_source"]``; unnamed constants are
             "paper Section 4 case k", "override" or "given by the caller".
         design: the design chain's record (``pinadapt run --design auto``),
             stored as ``params["design"]``.
+        design_kind: ``"paper"`` or ``"auto"`` when ``constants`` is None;
+            default the robot's (:class:`~pinadapt.robot_setup.RobotSetup`).
         noise, delay_samples, seed, gain_limit: sampled mode only, see
             :func:`~pinadapt.simulation.simulate` (measurement noise (σ_q, σ_q̇),
             torque delay in samples, noise seed, the ZOH gain limit).
+        saturate: clip |τ_i| at the URDF effort limits (every joint needs one).
+        acceleration_limit: |q̈_d| limits, shape (m,) or scalar [rad/s²], checked
+            before the run (URDF has none; without them the torque q_d needs is
+            checked against the effort limits instead).
+        setup: the set-up whose trajectory, start, duration, window and design
+            are the defaults; default :func:`~pinadapt.robot_setup.default_setup`.
 
     Raises:
-        RobotModelError: the robot cannot be loaded or has no default set-up.
+        RobotModelError: the robot cannot be loaded, or ``saturate`` without effort limits.
+        TrajectoryError: the trajectory leaves the robot's limits (names the joint and the limit).
         DesignConstantError: a constant or setting is out of range.
+        InfeasibleDesignError: the default design's procedure cannot be met.
     """
     plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
+    setup = setup or default_setup(plant)
     if trajectory is None:
-        trajectory = default_trajectory(plant)
-        if trajectory is None:
-            raise RobotModelError(
-                f"robot {plant.name!r} has {plant.m} joints; `pinadapt run` has a default trajectory and design "
-                "only for the two-link arm so far: pass trajectory= and constants= from Python"
-            )
+        trajectory = setup.trajectory
+        start = setup.q0 if q0 is None else q0
+    else:
+        start = q0 if q0 is not None else trajectory.sample(0.0)[:, 0]
     if trajectory.m != plant.m:
         raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {plant.m}")
+    if t_final is None:
+        t_final = setup.t_final
+        window = setup.window if window is None else window
+    t_final = positive(t_final, "t_final")
+    if window is None:
+        window = (t_final / 2.0, t_final)
+    limits = JointLimits.from_robot(plant, acceleration=acceleration_limit)
+    check = check_trajectory(trajectory, limits, t_final=t_final, inverse_dynamics=plant.inverse_dynamics)
+    torque_limit = None
+    if saturate:
+        missing = [n for n, lim in zip(plant.joint_names, limits.effort, strict=True) if not np.isfinite(lim)]
+        if missing:
+            raise RobotModelError(f"saturate: joint(s) {', '.join(missing)} have no effort limit in the URDF")
+        torque_limit = limits.effort
     base_source = "given by the caller"
     if constants is None:
-        constants = paper_constants(bound_deg)
-        base_source = f"paper Section 4, case {1 if float(bound_deg) == 1.0 else 2}"
+        chosen = choose_design(
+            robot=plant, trajectory=trajectory, kind=design_kind or setup.design, bound_deg=bound_deg, mu_kind=mu_kind
+        )
+        constants, design = chosen.constants, chosen.record if design is None else design
+        sources = {**chosen.sources, **(sources or {})}
     if overrides:
         unknown = sorted(set(overrides) - set(constants.to_dict()))
         if unknown:
@@ -144,14 +187,12 @@ def run_tracking(
     nets = networks or default_networks(trajectory, mu_kind=mu_kind)
     controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(plant.m))
     guaranteed = controller.metric.error_bound(constants.Phi)
-    if window is None:
-        window = (t_final / 2.0, t_final)
     result = simulate(
         plant=plant,
         controller=controller,
         trajectory=trajectory,
         t_final=t_final,
-        q0=q0,
+        q0=start,
         mode=mode,
         rate_hz=rate_hz,
         substeps=substeps,
@@ -160,6 +201,7 @@ def run_tracking(
         atol=atol,
         max_step=max_step,
         output_dt=output_dt,
+        torque_limit=torque_limit,
         noise=noise,
         delay_samples=delay_samples,
         seed=seed,
@@ -169,7 +211,9 @@ def run_tracking(
         "controller": controller.describe(),
         "guaranteed_bound_deg": np.degrees(guaranteed).tolist(),
         "trajectory": trajectory.describe(),
-        "network_defaults": dict(PLACEMENT_DEFAULTS) if networks is None else "user networks",
+        "trajectory_check": check.to_dict(),
+        "setup": setup.describe() if trajectory is setup.trajectory else "trajectory given by the caller",
+        "network_defaults": resolved_defaults(plant.m) if networks is None else "user networks",
         "seed": result.info.get("seed"),
         "constants_source": {
             name: {
@@ -181,10 +225,13 @@ def run_tracking(
     }
     if design is not None:
         params["design"] = design
-    summary = summarize(
-        result, bound_deg=bound_deg, window=window, robot=plant.describe(), params=params, Phi=constants.Phi
-    )
+    described = plant.describe()
+    summary = summarize(result, bound_deg=bound_deg, window=window, robot=described, params=params, Phi=constants.Phi)
     summary["robot"] = plant.name
+    summary["state_layout"] = STATE_LAYOUT
+    summary["joints"] = joint_table(described)
+    summary["torque"] = torque_report(result, plant.effort_limit, saturated=saturate)
+    summary["operating_region"] = region_report(result, nets.tube_radius)
     return TrackingRun(plant, controller, trajectory, result, summary)
 
 

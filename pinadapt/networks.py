@@ -17,6 +17,11 @@ scalar σ is the special case σ_k = σ):
 
 A layer reads only the input components listed in ``inputs`` (indices into
 x, or into X for :class:`DirectMu`), so b̂_ij may depend on positions only.
+A layer may add one constant node ζ = 1 (``constant=True``): the limit of a
+Gaussian of width σ = 0, so the network is still of the form (22a). It carries
+the mean of the function (an arm's M⁻¹ entries reach 60-230 on wrist joints
+that vary by a few units over the tube), which Gaussians alone represent
+only with large weights of opposite sign.
 All weights start at zero: the plant is unknown.
 """
 
@@ -44,11 +49,14 @@ class RBFLayer:
         sigma: σ_k, shape (n,) or scalar, in 1/(input unit).
         inputs: indices of the n inputs used, into the vector the layer is
             evaluated on; default ``range(n)``.
+        constant: append one constant node ζ_l = 1 after the Gaussians (its
+            centre and width are not listed in ``centres`` and ``sigma``).
     """
 
     centres: FloatArray
     sigma: FloatArray
     inputs: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    constant: bool = False
     _scaled_centres: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -79,13 +87,14 @@ class RBFLayer:
 
     @property
     def size(self) -> int:
-        """Number of nodes l."""
-        return int(self.centres.shape[0])
+        """Number of nodes l (the Gaussians, plus the constant node if there is one)."""
+        return int(self.centres.shape[0]) + int(bool(self.constant))
 
     def features(self, z: FloatArray) -> FloatArray:
         """ζ(z), shape (l,), for one input vector z (all components; ``inputs`` selects)."""
         d = np.sqrt(np.pi) * self.sigma * z[self.inputs] - self._scaled_centres
-        return np.exp(-np.einsum("ij,ij->i", d, d))
+        out = np.exp(-np.einsum("ij,ij->i", d, d))
+        return np.append(out, 1.0) if self.constant else out
 
     def features_batch(self, Z: FloatArray) -> FloatArray:
         """ζ for many inputs: Z shape (N, dim) to shape (N, l)."""
@@ -95,12 +104,14 @@ class RBFLayer:
             - 2.0 * zs @ self._scaled_centres.T
             + np.einsum("ij,ij->i", self._scaled_centres, self._scaled_centres)[None, :]
         )
-        return np.exp(-np.maximum(sq, 0.0))
+        out = np.exp(-np.maximum(sq, 0.0))
+        return np.hstack([out, np.ones((out.shape[0], 1))]) if self.constant else out
 
     def describe(self) -> dict[str, object]:
         """Plain-data description for summaries: node count, widths, inputs, centre box."""
         return {
             "nodes": self.size,
+            "constant_node": bool(self.constant),
             "inputs": self.inputs.tolist(),
             "sigma": self.sigma.tolist(),
             "centre_min": self.centres.min(axis=0).tolist(),

@@ -27,9 +27,23 @@ need n^(2m) nodes.
   more spacing beyond each edge, so the fit does not sag at the border; a
   node's activation halves at one spacing. Measured on the two-link arm:
   ψ_μ = 0.03 with the grid, 5.9 with 15 nodes along the path (nodes on a
-  line cannot follow B across it). For larger m a grid needs n^m nodes and
-  ``n_b`` nodes go at q_d(t_j) instead. Or :class:`~pinadapt.networks.DirectMu` on X = [x, y_d] with
+  line cannot follow B across it). For larger m a grid needs n^m nodes, so
+  (``b_placement="tube"``, the default for m > ``grid_max_dof``) ``n_b_tube``
+  b̂ nodes are spread over the tube's q-part by a scrambled Sobol sequence in
+  (t, δ_q), as f̂'s are, plus one constant node (:class:`~pinadapt.networks.RBFLayer`
+  ``constant=True``); a node's activation halves at ``b_spacing_factor`` mean
+  spacings span/n_b_tube^(1/m). ``b_placement="path"`` puts ``n_b`` nodes
+  at q_d(t_j) (the earlier rule). Measured (held-out ψ_μ over the tube,
+  w = 0.1; README "Other arms"): UR5 with 256 Sobol nodes and the constant
+  node 0.0035, without the constant node 0.047, 15 path nodes far above b̲/3;
+  Panda 0.040 with 256 Sobol nodes and the constant node. The constant node
+  carries the mean of an M⁻¹ entry (up to 60 on UR5's wrist, 230 on Panda's).
+  Or :class:`~pinadapt.networks.DirectMu` on X = [x, y_d] with
   ``n_mu`` nodes at [x_d(t_j), x_d(t_j)].
+* The tube width: w = ``width_fraction``, default 0.25 for m <= 2 and 0.1
+  for m > 2 (``width_fraction=None``). On UR5 and Panda the b̂ fit over a 25%
+  tube stays above b̲/3 (UR5 0.06, Panda 0.33 with 256 nodes), and the
+  closed loop stays well inside the narrower tube (README "Other arms").
 * Path widths (``f_placement="path"``, b̂ tube, direct μ̂): σ_k =
   sqrt(ln 2/π) / (w·span_k), so a node's activation halves at w·span_k.
 """
@@ -50,6 +64,9 @@ from pinadapt.trajectory import Trajectory, sample_many
 
 FloatArray = NDArray[np.float64]
 
+#: Tube width w by number of joints (``width_fraction=None``), see the module docstring.
+WIDTH_FRACTION = {"m<=2": 0.25, "m>2": 0.1}
+
 #: Defaults of :func:`default_networks` (printed with every result).
 DEFAULTS: dict[str, Any] = {
     "mu_kind": "structured",
@@ -60,11 +77,22 @@ DEFAULTS: dict[str, Any] = {
     "n_b": 15,
     "n_b_grid": 9,
     "grid_max_dof": 2,
+    "b_placement": "grid for m <= grid_max_dof, else tube",
+    "n_b_tube": 256,
+    "b_spacing_factor": 2.0,
     "n_mu": 25,
-    "width_fraction": 0.25,
+    "width_fraction": "0.25 for m <= 2, else 0.1",
     "min_span_position": 0.2,
     "min_span_velocity": 0.5,
 }
+
+
+def resolved_defaults(m: int) -> dict[str, Any]:
+    """:data:`DEFAULTS` with the rules that depend on m resolved (b_placement, width_fraction), for summaries."""
+    out = dict(DEFAULTS)
+    out["b_placement"] = "grid" if m <= DEFAULTS["grid_max_dof"] and DEFAULTS["n_b_grid"] >= 2 else "tube"
+    out["width_fraction"] = WIDTH_FRACTION["m<=2" if m <= 2 else "m>2"]
+    return out
 
 
 def trajectory_span(trajectory: Trajectory, t_span: float | None = None) -> float:
@@ -93,8 +121,11 @@ def default_networks(
     n_b: int = DEFAULTS["n_b"],
     n_b_grid: int = DEFAULTS["n_b_grid"],
     grid_max_dof: int = DEFAULTS["grid_max_dof"],
+    b_placement: str | None = None,
+    n_b_tube: int = DEFAULTS["n_b_tube"],
+    b_spacing_factor: float = DEFAULTS["b_spacing_factor"],
     n_mu: int = DEFAULTS["n_mu"],
-    width_fraction: float = DEFAULTS["width_fraction"],
+    width_fraction: float | None = None,
     min_span_position: float = DEFAULTS["min_span_position"],
     min_span_velocity: float = DEFAULTS["min_span_velocity"],
     spread: float = DEFAULTS["spread"],
@@ -107,10 +138,15 @@ def default_networks(
         t_span: time span for the nodes [s]; default the trajectory's period.
         mu_kind: ``"structured"`` (Remark 5) or ``"direct"`` (47b on X).
         f_placement: ``"tube"`` (Sobol over the tube, default) or ``"path"`` (on x_d(t_j)).
-        n_f, n_b, n_mu: node counts of f̂, each b̂_ij (tube), and direct μ̂.
+        n_f, n_b, n_mu: node counts of f̂, each b̂_ij on the path, and direct μ̂.
         n_b_grid: grid points per axis of b̂ over the q box (m <= grid_max_dof).
         grid_max_dof: the largest m that gets a grid for b̂.
-        width_fraction: w, the half-activation distance as a fraction of the span.
+        b_placement: ``"grid"``, ``"tube"`` (Sobol over the q-tube plus a constant
+            node) or ``"path"``; default grid for m <= grid_max_dof, else tube.
+        n_b_tube: Gaussian b̂ nodes of the tube placement (one constant node more).
+        b_spacing_factor: the tube placement's b̂ activation halves at this many mean spacings.
+        width_fraction: w, the tube half-width (and path widths) as a fraction of the span;
+            default 0.25 for m <= 2, 0.1 for m > 2 (:data:`WIDTH_FRACTION`).
         min_span_position, min_span_velocity: floors of span_k [rad], [rad/s].
         spread: how far beyond the tube the f̂ nodes reach, in units of ρ.
         seed: seed of the scrambled Sobol sequence.
@@ -119,12 +155,20 @@ def default_networks(
         raise DesignConstantError("mu_kind", mu_kind, "'structured' or 'direct'")
     if f_placement not in ("tube", "path"):
         raise DesignConstantError("f_placement", f_placement, "'tube' or 'path'")
-    for name, value in (("n_f", n_f), ("n_b", n_b), ("n_mu", n_mu), ("n_b_grid", n_b_grid)):
+    for name, value in (("n_f", n_f), ("n_b", n_b), ("n_mu", n_mu), ("n_b_grid", n_b_grid), ("n_b_tube", n_b_tube)):
         if int(value) < 1:
             raise DesignConstantError(name, value, ">= 1")
+    m = trajectory.m
+    if b_placement is None:
+        b_placement = "grid" if m <= int(grid_max_dof) and int(n_b_grid) >= 2 else "tube"
+    if b_placement not in ("grid", "tube", "path"):
+        raise DesignConstantError("b_placement", b_placement, "'grid', 'tube' or 'path'")
+    if b_placement == "grid" and int(n_b_grid) < 2:
+        raise DesignConstantError("n_b_grid", n_b_grid, ">= 2 for the grid placement")
+    if width_fraction is None:
+        width_fraction = WIDTH_FRACTION["m<=2" if m <= 2 else "m>2"]
     w = positive(width_fraction, "width_fraction")
     span_t = trajectory_span(trajectory, t_span)
-    m = trajectory.m
     floors = np.tile(
         [positive(min_span_position, "min_span_position"), positive(min_span_velocity, "min_span_velocity")], m
     )
@@ -143,7 +187,12 @@ def default_networks(
     mu: StructuredMu | DirectMu
     if mu_kind == "structured":
         pos = np.arange(0, 2 * m, 2)
-        if m <= int(grid_max_dof) and int(n_b_grid) >= 2:
+        if b_placement == "tube":
+            reach = radius[pos] * positive(spread, "spread")
+            factor = positive(b_spacing_factor, "b_spacing_factor")
+            b_layer = _tube_layer(trajectory, span_t, reach, int(n_b_tube), int(seed), columns=pos, spacing=factor)
+            mu = StructuredMu(b_layer, m)
+        elif b_placement == "grid":
             q_path = trajectory_states(trajectory, max(n_f, 100), span_t)[:, pos]
             span_q = np.maximum(q_path.max(axis=0) - q_path.min(axis=0), floors[pos])
             lo = q_path.min(axis=0) - w * span_q  # the tube's q extent
@@ -161,15 +210,35 @@ def default_networks(
     return Networks(f_layer, mu, tube_radius=radius)
 
 
-def _tube_layer(trajectory: Trajectory, t_span: float, reach: FloatArray, n: int, seed: int) -> RBFLayer:
-    """n nodes x_d(t) + δ, (t, δ) from a scrambled Sobol sequence, |δ_k| <= reach_k."""
+def _tube_layer(
+    trajectory: Trajectory,
+    t_span: float,
+    reach: FloatArray,
+    n: int,
+    seed: int,
+    *,
+    columns: NDArray[np.intp] | None = None,
+    spacing: float = 1.0,
+) -> RBFLayer:
+    """n nodes x_d(t) + δ, (t, δ) from a scrambled Sobol sequence, |δ_k| <= reach_k.
+
+    A node's activation halves at ``spacing`` mean spacings. ``columns`` selects
+    components of x (the positions, for b̂; one ``reach`` entry per column), and
+    such a layer gets the constant node too.
+    """
     dim = reach.size
     with warnings.catch_warnings():  # Sobol prefers powers of two; other n are fine here
         warnings.simplefilter("ignore", UserWarning)
         u = qmc.Sobol(d=dim + 1, scramble=True, seed=seed).random(n)
-    centres = trajectory_states_at(trajectory, u[:, 0] * t_span) + (2.0 * u[:, 1:] - 1.0) * reach
+    states = trajectory_states_at(trajectory, u[:, 0] * t_span)
+    if columns is not None:
+        states = states[:, columns]
+    centres = states + (2.0 * u[:, 1:] - 1.0) * reach
     span = np.maximum(centres.max(axis=0) - centres.min(axis=0), 1e-9)
-    return RBFLayer(centres, width_for_spacing(span / n ** (1.0 / dim)))
+    sigma = width_for_spacing(spacing * span / n ** (1.0 / dim))
+    if columns is None:
+        return RBFLayer(centres, sigma)
+    return RBFLayer(centres, sigma, np.asarray(columns, dtype=np.intp), constant=True)
 
 
 def trajectory_states_at(trajectory: Trajectory, times: FloatArray) -> FloatArray:

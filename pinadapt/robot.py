@@ -74,6 +74,8 @@ class RobotModel:
         collision_model: its collision geometry, or None.
         locked: names of the joints locked at load time.
         urdf_path: path of the URDF the model was built from.
+        reference_q: a named reference pose of the source, shape (m,) [rad]
+            (example-robot-data's ``q0``, e.g. Panda's ready pose), or None.
     """
 
     def __init__(
@@ -95,6 +97,7 @@ class RobotModel:
         self.collision_model = collision_model
         self.locked = tuple(locked)
         self.urdf_path = urdf_path
+        self.reference_q: FloatArray | None = None
         slots = []
         for jid in range(1, model.njoints):
             joint = model.joints[jid]
@@ -237,6 +240,8 @@ class RobotModel:
             if missing:
                 movable = ", ".join(names[1:])
                 raise RobotModelError(f"cannot lock unknown joint(s) {', '.join(missing)}; joints: {movable}")
+        angles = _joint_angles(model, q_ref)  # before reduction: the locked joints' entries drop out below
+        if lock:
             ids = [model.getJointId(j) for j in lock]
             if visual is not None and collision is not None:
                 model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q_ref)
@@ -244,7 +249,10 @@ class RobotModel:
                 model = pin.buildReducedModel(model, ids, q_ref)
         if not gravity:
             model.gravity = pin.Motion.Zero()
-        return cls(model, name=name, source=source, visual_model=visual, collision_model=collision, locked=lock)
+        robot = cls(model, name=name, source=source, visual_model=visual, collision_model=collision, locked=lock)
+        if source.startswith("example-robot-data:"):
+            robot.reference_q = np.array([angles[j] for j in robot.joint_names])
+        return robot
 
     # ------------------------------------------------------------ description
     @property
@@ -256,6 +264,11 @@ class RobotModel:
     def joint_names(self) -> tuple[str, ...]:
         """Joint names in the order of q."""
         return tuple(s.name for s in self._slots)
+
+    @property
+    def continuous(self) -> tuple[bool, ...]:
+        """Per joint, in the order of q: True for a continuous joint (no position limits)."""
+        return tuple(s.continuous for s in self._slots)
 
     @property
     def gravity(self) -> FloatArray:
@@ -271,6 +284,7 @@ class RobotModel:
             "joint_names": list(self.joint_names),
             "locked_joints": list(self.locked),
             "gravity_m_s2": self.gravity.tolist(),
+            "continuous": list(self.continuous),
             "lower_limit_rad": self.lower_limit.tolist(),
             "upper_limit_rad": self.upper_limit.tolist(),
             "velocity_limit_rad_s": self.velocity_limit.tolist(),
@@ -328,6 +342,18 @@ class RobotModel:
     def inverse_dynamics(self, q: FloatArray, qdot: FloatArray, qddot: FloatArray) -> FloatArray:
         """τ = RNEA(q, q̇, q̈), shape (m,) [N·m]. No checks (fast path)."""
         return np.asarray(pin.rnea(self.model, self.data, self.pin_configuration(q), qdot, qddot))
+
+
+def _joint_angles(model: pin.Model, q: FloatArray) -> dict[str, float]:
+    """Joint name -> angle [rad] (or displacement) of the one-degree-of-freedom joints in configuration q."""
+    out = {}
+    for jid in range(1, model.njoints):
+        joint = model.joints[jid]
+        if joint.nq == 1:
+            out[model.names[jid]] = float(q[joint.idx_q])
+        elif joint.nq == 2 and joint.nv == 1:  # continuous: (cos θ, sin θ)
+            out[model.names[jid]] = float(np.arctan2(q[joint.idx_q + 1], q[joint.idx_q]))
+    return out
 
 
 @contextlib.contextmanager
