@@ -98,7 +98,7 @@ def validated_ridge(
         score: (weights, rows) -> the largest residual on those rows of (Z, Y); the smallest wins.
         fraction: share of the rows held back to score the candidates (the last rows).
     """
-    options = (float(candidates),) if np.isscalar(candidates) else tuple(float(c) for c in candidates)  # type: ignore[arg-type]
+    options = (float(candidates),) if isinstance(candidates, (int, float)) else tuple(float(c) for c in candidates)
     if not options or any(not (math.isfinite(c) and c >= 0.0) for c in options):
         raise DesignConstantError("ridge", list(options), "one or more finite values >= 0")
     if len(options) == 1:

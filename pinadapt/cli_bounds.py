@@ -15,7 +15,7 @@ from pinadapt.approximation import PSI_DEFAULTS
 from pinadapt.bounds import BOUNDS_DEFAULTS
 from pinadapt.cli import finite_float, positive_float, whole_number
 from pinadapt.design import DESIGN_DEFAULTS
-from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.errors import DesignConstantError
 
 
 def _starts(text: str) -> int:
@@ -49,7 +49,7 @@ def add_parser(sub: Any) -> None:
         metavar="K",
         help=f"local searches from the K best samples (default {BOUNDS_DEFAULTS['refine_starts']}; 0: none)",
     )
-    grp = p.add_argument_group("ψ_f, ψ_μ (only for robots with a default trajectory)")
+    grp = p.add_argument_group("ψ_f, ψ_μ over the tube of the robot's default trajectory")
     grp.add_argument("--mu-network", choices=["structured", "direct"], default="structured", help="μ̂ form to fit")
     grp.add_argument(
         "--fit-samples",
@@ -86,7 +86,6 @@ def add_parser(sub: Any) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from pinadapt.experiment import default_trajectory
     from pinadapt.robot import RobotModel
 
     ranges = {
@@ -94,8 +93,6 @@ def run_command(args: argparse.Namespace) -> int:
         for joint, lo, hi in args.range or []
     }
     robot = RobotModel.load(args.robot, lock=args.lock)
-    if args.save_weights and default_trajectory(robot) is None:
-        raise RobotModelError(f"--save-weights: no default trajectory for {robot.name}, so no fit to save")
     result = bounds_and_psi(args, robot, ranges)
     if args.json:
         print(json.dumps(result, indent=2))
@@ -127,11 +124,6 @@ def bounds_and_psi(args: argparse.Namespace, robot: Any, ranges: dict[str, tuple
     if b.definite == "indefinite":
         out["psi_note"] = "not estimated: Assumption 1 fails"
         out["message"] = b.indefinite_message()
-    elif trajectory is None:
-        out["psi_note"] = (
-            f"not estimated: no default trajectory for {robot.name} ({robot.m} joints), so no operating region; "
-            "from Python, pass a trajectory to pinadapt.approximation.OperatingRegion.around and estimate_psi"
-        )
     else:
         from pinadapt.approximation import OperatingRegion, estimate_psi, save_weights
         from pinadapt.placement import default_networks

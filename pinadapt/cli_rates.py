@@ -96,7 +96,7 @@ def _print_table(sweep: Any) -> None:
     e_g = math.degrees(sweep.base_constants.Phi / float(sweep.base_constants.lambda_vector(1)[0]))
     print(
         f"pinadapt rates: robot {sweep.robot}, spec ±{sweep.bound_deg:g} deg in the window "
-        f"{'-'.join(f'{w:g}' for w in window) if window else '?'} s, from rest at q = 0"
+        f"{'-'.join(f'{w:g}' for w in window) if window else '?'} s, {st['start']}"
     )
     print(
         f"  loop: {st['mode']}, {st['substeps']} RK4 substeps; "
@@ -108,7 +108,7 @@ def _print_table(sweep: Any) -> None:
     if sweep.design == "rule":
         print(
             "  design: rule (pinadapt.sampled_design): Φ >= Φ_min = T·Ṡ_max (R1), λ <= λ_max (R2), keeping the "
-            f"paper's e_g = Φ/λ = {e_g:.3f}° and k_sΦ; lowest rate for e_g: ~{sweep.min_rate_hz:.0f} Hz"
+            f"base design's e_g = Φ/λ = {e_g:.3f}° and k_sΦ; lowest rate for e_g: ~{sweep.min_rate_hz:.0f} Hz"
         )
     else:
         print("  design: paper (the continuous-time constants at every rate)")

@@ -81,6 +81,13 @@ def add_parser(sub: Any) -> None:
     )
     traj.add_argument("--frequency", type=positive_float, metavar="HZ", help="frequency [Hz] (default: the rule)")
     traj.add_argument(
+        "--q0",
+        type=finite_float,
+        nargs="+",
+        metavar="RAD",
+        help="start at rest here, one angle per joint [rad] (default: q_d(0); the paper's q = 0 for two_link)",
+    )
+    traj.add_argument(
         "--accel-limit",
         type=positive_float,
         nargs="+",
@@ -130,7 +137,6 @@ def add_parser(sub: Any) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from pinadapt.autodesign import choose_design
     from pinadapt.experiment import run_tracking, write_outputs
     from pinadapt.robot import RobotModel
     from pinadapt.robot_setup import default_setup
@@ -144,25 +150,15 @@ def run_command(args: argparse.Namespace) -> int:
     robot = RobotModel.load(args.robot, lock=args.lock)
     custom = args.home is not None or args.amplitude is not None or args.frequency is not None
     setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args, robot.m)) if custom else default_setup(robot)
-    chosen = choose_design(
-        robot=robot,
-        trajectory=setup.trajectory,
-        kind=args.design or setup.design,
-        bound_deg=bound,
-        mu_kind=args.mu_network,
-        overrides=overrides,
-        override_sources={
-            field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides
-        },
-    )
     window = tuple(args.window) if args.window else None
     run = run_tracking(
         robot=robot,
         bound_deg=bound,
-        constants=chosen.constants,
-        sources=chosen.sources,
-        design=chosen.record,
+        design_kind=args.design,
+        overrides=overrides,
+        sources={field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides},
         setup=setup,
+        q0=args.q0,
         mu_kind=args.mu_network,
         t_final=args.t_final,
         window=window,

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pinadapt._validate import positive
+from pinadapt._validate import as_array, positive
 from pinadapt.arm_report import STATE_LAYOUT, joint_table, region_report, torque_report
 from pinadapt.autodesign import choose_design
 from pinadapt.constants import DesignConstants
@@ -128,7 +128,8 @@ def run_tracking(
         lock: joints to lock when loading by name.
         sources: where each design constant came from (constant name -> text),
             recorded in ``params["constants_source"]``; unnamed constants are
-            "paper Section 4 case k", "override" or "given by the caller".
+            "paper Section 4 case k", "override" or "given by the caller". With
+            the default design, the sources of the overrides.
         design: the design chain's record (``pinadapt run --design auto``),
             stored as ``params["design"]``.
         design_kind: ``"paper"`` or ``"auto"`` when ``constants`` is None;
@@ -158,6 +159,7 @@ def run_tracking(
         start = q0 if q0 is not None else trajectory.sample(0.0)[:, 0]
     if trajectory.m != plant.m:
         raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {plant.m}")
+    start = as_array(start, (plant.m,), "q0")
     if t_final is None:
         t_final = setup.t_final
         window = setup.window if window is None else window
@@ -173,12 +175,18 @@ def run_tracking(
             raise RobotModelError(f"saturate: joint(s) {', '.join(missing)} have no effort limit in the URDF")
         torque_limit = limits.effort
     base_source = "given by the caller"
-    if constants is None:
+    if constants is None:  # the robot's default design; overrides enter the procedure (auto) or replace (paper)
         chosen = choose_design(
-            robot=plant, trajectory=trajectory, kind=design_kind or setup.design, bound_deg=bound_deg, mu_kind=mu_kind
+            robot=plant,
+            trajectory=trajectory,
+            kind=design_kind or setup.design,
+            bound_deg=bound_deg,
+            mu_kind=mu_kind,
+            overrides=overrides,
+            override_sources=sources,
         )
-        constants, design = chosen.constants, chosen.record if design is None else design
-        sources = {**chosen.sources, **(sources or {})}
+        constants, sources, overrides = chosen.constants, chosen.sources, None
+        design = chosen.record if design is None else design
     if overrides:
         unknown = sorted(set(overrides) - set(constants.to_dict()))
         if unknown:

@@ -18,13 +18,14 @@ from typing import Any
 import numpy as np
 
 from pinadapt._validate import positive
+from pinadapt.autodesign import choose_design
 from pinadapt.constants import DesignConstants
-from pinadapt.errors import DesignConstantError, PinadaptError, RobotModelError
-from pinadapt.experiment import RUN_DEFAULTS, default_trajectory, run_tracking
+from pinadapt.errors import DesignConstantError, PinadaptError
+from pinadapt.experiment import RUN_DEFAULTS, run_tracking
 from pinadapt.loop_conditions import loop_conditions
 from pinadapt.robot import RobotModel
+from pinadapt.robot_setup import RobotSetup, default_setup
 from pinadapt.sampled_design import TubeBounds, check_sampled, sampled_design, sdot_max, tube_bounds
-from pinadapt.scenarios import PAPER_CASES, paper_constants
 
 #: The rates of the table [Hz] (real arms run at 1 kHz, some at 500 Hz).
 DEFAULT_RATES = (250.0, 500.0, 1000.0, 2000.0, 5000.0)
@@ -55,7 +56,7 @@ def rate_sweep(
     delay_samples: int = 0,
     seed: int | None = None,
     gain_limit: bool = True,
-    t_final: float = RUN_DEFAULTS["t_final"],
+    t_final: float | None = RUN_DEFAULTS["t_final"],
     window: tuple[float, float] | None = None,
     substeps: int = RUN_DEFAULTS["substeps"],
     lock: list[str] | None = None,
@@ -63,38 +64,41 @@ def rate_sweep(
     """Run the sampled-data loop at each rate and report the steady-state error.
 
     Args:
-        robot: a :class:`RobotModel` or a name/path for :meth:`RobotModel.load`;
-            it needs a default trajectory (:func:`~pinadapt.experiment.default_trajectory`).
+        robot: a :class:`RobotModel` or a name/path for :meth:`RobotModel.load`; its
+            default set-up (:func:`~pinadapt.robot_setup.default_setup`) gives the
+            trajectory, start, duration and window.
         bound_deg: spec |e_i| <= bound in the window [deg]; the base design is the
-            paper's case for 1 or 0.5, else case 1's constants.
+            robot's default (:func:`~pinadapt.autodesign.choose_design`): the paper's
+            case for 1 or 0.5 (else case 1's constants) on the two-link arm, the
+            design chain bounds → ψ → procedure on any other arm.
         rates: loop rates [Hz].
         design: ``"rule"`` (constants adapted to each rate) or ``"paper"``.
         noise, delay_samples, seed, gain_limit: see :func:`~pinadapt.simulation.simulate`;
             with noise and no seed one seed is drawn and used for every rate.
-        t_final, window, substeps: duration [s], steady-state window [s], RK4 steps per sample.
+        t_final, window, substeps: duration [s] (default the robot's), steady-state window [s]
+            (default the robot's, or the second half of a given t_final), RK4 steps per sample.
         lock: joints to lock when loading by name.
 
     Raises:
-        RobotModelError: the robot cannot be loaded or has no default set-up.
+        RobotModelError: the robot cannot be loaded.
+        InfeasibleDesignError: the robot's default design cannot be met.
         DesignConstantError: a setting is out of range.
     """
     if design not in DESIGNS:
         raise DesignConstantError("design", design, f"one of {DESIGNS}")
     if not rates:
         raise DesignConstantError("rates", rates, "at least one rate")
+    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
+    setup = default_setup(plant)
+    trajectory = setup.trajectory
+    base = choose_design(robot=plant, trajectory=trajectory, kind=setup.design, bound_deg=bound_deg).constants
+    if t_final is None:
+        t_final, window = setup.t_final, setup.window if window is None else window
     t_final = positive(t_final, "t_final")
     if window is not None:
         t0, t1 = (float(w) for w in window)
         if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1 <= t_final):
             raise DesignConstantError("window", [t0, t1], f"0 <= t0 < t1 <= t_final = {t_final}")
-    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
-    trajectory = default_trajectory(plant)
-    if trajectory is None:
-        raise RobotModelError(
-            f"robot {plant.name!r} has {plant.m} joints; `pinadapt rates` needs a default trajectory and design, "
-            "which exist only for the two-link arm so far"
-        )
-    base = paper_constants(bound_deg if float(bound_deg) in PAPER_CASES else 1.0)
     bounds = tube_bounds(plant, trajectory)
     loop = loop_conditions(mode="sampled", noise=noise, delay_samples=delay_samples, seed=seed)
     rows = []
@@ -110,7 +114,7 @@ def rate_sweep(
         rows.append(
             _row(
                 plant,
-                trajectory,
+                setup,
                 constants,
                 bounds,
                 float(rate),
@@ -128,6 +132,7 @@ def rate_sweep(
         "mode": "sampled (zero-order-hold torque, plant RK4 between samples)",
         "substeps": substeps,
         "t_final_s": t_final,
+        "start": setup.notes.get("q0", "at rest"),
         "gain_limit": gain_limit,
         **loop.describe(),
     }
@@ -136,7 +141,7 @@ def rate_sweep(
 
 def _row(
     plant: RobotModel,
-    trajectory: Any,
+    setup: RobotSetup,
     constants: DesignConstants,
     bounds: TubeBounds,
     rate: float,
@@ -164,7 +169,7 @@ def _row(
                 robot=plant,
                 bound_deg=bound_deg,
                 constants=c,
-                trajectory=trajectory,
+                setup=setup,
                 t_final=t_final,
                 window=window,
                 mode="sampled",

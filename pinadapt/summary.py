@@ -66,8 +66,9 @@ def summarize(
     elif not reached:
         reason = f"the run ended at t={float(result.t[-1]):.4g} s, before the window end {t1} s"
     elif not bool(met_joint.all()):
-        bad = [i for i in range(m) if not met_joint[i]]
-        reason = "joint(s) " + ", ".join(str(i) for i in bad) + " exceed the bound in the window"
+        names = (robot or {}).get("joint_names") or [f"q{i + 1}" for i in range(m)]
+        bad = [f"{names[i]} (#{i + 1})" for i in range(m) if not met_joint[i]]
+        reason = "joint(s) " + ", ".join(bad) + " exceed the bound in the window"
     info = dict(result.info)
     rho_w = result.rho[mask] if mask.any() else result.rho[-1:]
     adapt_last = None

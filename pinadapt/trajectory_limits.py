@@ -101,7 +101,7 @@ class JointLimits:
         cont = np.asarray(robot.continuous, dtype=bool)
         lower = np.where(cont, -np.inf, robot.lower_limit)
         upper = np.where(cont, np.inf, robot.upper_limit)
-        acc = np.inf if acceleration is None else acceleration
+        acc = np.full(robot.m, np.inf) if acceleration is None else np.asarray(acceleration, dtype=np.float64)
         return cls(robot.joint_names, lower, upper, robot.velocity_limit, acc, robot.effort_limit, source="URDF")
 
     def describe(self) -> dict[str, Any]:
@@ -228,7 +228,8 @@ def _first_violation(
     k, i = np.argwhere(over)[0]
     what = "desired torque (inverse dynamics of q_d)" if quantity == "torque" else f"desired {quantity}"
     bound = abs(limit[i]) if relation.endswith("±") else limit[i]
+    source = "given" if quantity == "acceleration" and limits.source == "URDF" else limits.source  # URDF has none
     raise TrajectoryError(
         f"trajectory leaves the limits of joint {limits.joint_names[i]!r} (joint {i + 1}): {what} "
-        f"{values[k, i]:.4g} {unit} at t = {ts[k]:.4g} s, {relation}{bound:.4g} {unit} ({limits.source})"
+        f"{values[k, i]:.4g} {unit} at t = {ts[k]:.4g} s, {relation}{bound:.4g} {unit} ({source})"
     )

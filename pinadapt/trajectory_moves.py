@@ -88,8 +88,9 @@ class QuinticMoves:
         if t <= 0.0 or t >= self.duration:
             out[:, 0] = self.waypoints[0] if t <= 0.0 else self.waypoints[-1]
             return out
-        k = min(int(np.searchsorted(self._starts, t, side="right")) - 1, self.durations.size - 1)
-        T = float(self.durations[k])  # type: ignore[index]
+        durations = np.asarray(self.durations)
+        k = min(int(np.searchsorted(self._starts, t, side="right")) - 1, durations.size - 1)
+        T = float(durations[k])
         s = _quintic_derivatives((t - self._starts[k]) / T, self.order)
         step = self.waypoints[k + 1] - self.waypoints[k]
         out[:] = step[:, None] * (s / T ** np.arange(self.order + 1))[None, :]

@@ -71,7 +71,8 @@ def test_run_json_prints_the_summary(tmp_path, capsys):
         (["run", "--bound", "-1"], "expected a number > 0"),
         (["run", "--k-s", "-3"], "k_s"),
         (["run", "--mode", "fast"], "invalid choice"),
-        (["run", "--robot", "ur5"], "6 joints"),
+        (["run", "--robot", "ur5", "--amplitude", "200"], "limits of joint 'elbow_joint' (joint 3): desired position"),
+        (["run", "--robot", "ur5", "--home", "0", "1"], "home: expected shape (6,), got (2,)"),
         (["fly"], "invalid choice"),
     ],
 )

@@ -40,7 +40,7 @@ def test_rates_table_prints_every_setting_and_a_failing_rate_is_a_row(capsys):
         (["rates", "--design", "fast"], "invalid choice"),
         (["rates", "--delay", "-1"], "expected a whole number >= 0"),
         (["rates", "--noise", "1e-4"], "expected 2 arguments"),
-        (["rates", "--robot", "ur5"], "6 joints"),
+        (["rates", "--robot", "ur5", "--lock", "no_such_joint"], "cannot lock unknown joint(s) no_such_joint"),
         (["rates", "--window", "3", "1"], "window"),
     ],
 )
