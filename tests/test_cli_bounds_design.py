@@ -39,11 +39,12 @@ def test_bounds_json_for_the_two_link_arm(tmp_path, capsys):
     assert load_weights(weights, n_weights=n).shape == (n,)
 
 
-def test_bounds_report_for_a_robot_without_a_default_trajectory(capsys):
-    assert main(["bounds", "--robot", "panda", "--samples", "2000", "--refine-starts", "1"]) == 0
+def test_bounds_report_for_panda_fits_psi_over_its_default_tube(capsys):
+    argv = ["bounds", "--robot", "panda", "--samples", "2000", "--refine-starts", "1"]
+    assert main([*argv, "--fit-samples", "1500", "--held-out-samples", "500"]) == 0
     out = capsys.readouterr().out
     assert "7 joints" in out and "uniformly positive definite" in out and "b̲ = 0.2" in out
-    assert "ψ_f, ψ_μ: not estimated: no default trajectory for panda" in out
+    assert "ψ_f = " in out and "structured μ̂ with 7196 weights" in out and "half-widths [0.06, 0.1885," in out
 
 
 def test_bounds_indefinite_plant_exits_1_with_a_clear_report(monkeypatch, capsys):
@@ -103,8 +104,8 @@ def test_design_json_keys(capsys):
         (["bounds", "--samples", "0"], "expected a whole number >= 1"),
         (["bounds", "--range", "elbow", "0", "1"], "range for unknown joint(s) elbow"),
         (["bounds", "--range", "joint1", "1", "x"], "--range joint1 HI"),
-        (["bounds", "--robot", "panda", "--save-weights", "w.npz"], "no default trajectory for panda"),
-        (["run", "--design", "auto", "--robot", "ur5"], "no default trajectory for ur5"),
+        (["run", "--robot", "ur5", "--q0", "0"], "q0: expected shape (6,), got (1,)"),
+        (["run", "--robot", "ur5", "--accel-limit", "1", "2"], "acceleration: expected shape (6,), got (2,)"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys):
