@@ -32,8 +32,11 @@ from pinadapt.networks import DirectMu, Networks, RBFLayer, StructuredMu
 from pinadapt.placement import default_networks
 from pinadapt.plant import CallablePlant
 from pinadapt.result import SimulationResult
+from pinadapt.robot_setup import RobotSetup, default_setup, home_sinusoid
 from pinadapt.scenarios import paper_constants
 from pinadapt.trajectory import Sinusoid, paper_trajectory
+from pinadapt.trajectory_limits import JointLimits, TrajectoryCheck, check_trajectory
+from pinadapt.trajectory_moves import CallableTrajectory, QuinticMoves, quintic_move
 from pinadapt.workspace import Workspace, box_workspace, per_sample
 
 __version__ = "0.1.0"
@@ -44,6 +47,7 @@ __all__ = [
     "AutoDesign",
     "BBounds",
     "CallablePlant",
+    "CallableTrajectory",
     "ControlTerms",
     "DesignConstantError",
     "DesignConstants",
@@ -52,19 +56,23 @@ __all__ = [
     "DirectMu",
     "Inequality",
     "InfeasibleDesignError",
+    "JointLimits",
     "Networks",
     "NonFiniteError",
     "OperatingRegion",
     "OutputLayout",
     "PinadaptError",
     "PinadaptTypeError",
+    "QuinticMoves",
     "RBFLayer",
     "RobotModelError",
+    "RobotSetup",
     "RobustAdaptiveController",
     "ShapeError",
     "SimulationResult",
     "Sinusoid",
     "StructuredMu",
+    "TrajectoryCheck",
     "TrajectoryError",
     "ViewerError",
     "Workspace",
@@ -72,17 +80,21 @@ __all__ = [
     "auto_design",
     "box_workspace",
     "check_design",
+    "check_trajectory",
     "default_networks",
+    "default_setup",
     "deltas",
     "design_constants",
     "estimate_b_bounds",
     "estimate_psi",
+    "home_sinusoid",
     "load_weights",
     "manipulator_desired",
     "manipulator_state",
     "paper_constants",
     "paper_trajectory",
     "per_sample",
+    "quintic_move",
     "robot_b_bounds",
     "save_weights",
     "symmetric_part_eigenvalues",

@@ -33,18 +33,20 @@ need n^(2m) nodes.
   (t, δ_q), as f̂'s are, plus one constant node (:class:`~pinadapt.networks.RBFLayer`
   ``constant=True``); a node's activation halves at ``b_spacing_factor`` mean
   spacings span/n_b_tube^(1/m). ``b_placement="path"`` puts ``n_b`` nodes
-  at q_d(t_j) (the earlier rule). Measured (held-out ψ_μ over the tube,
-  w = 0.1; README "Other arms"): UR5 with 256 Sobol nodes and the constant
-  node 0.0035, without the constant node 0.047, 15 path nodes far above b̲/3;
-  Panda 0.040 with 256 Sobol nodes and the constant node. The constant node
-  carries the mean of an M⁻¹ entry (up to 60 on UR5's wrist, 230 on Panda's).
+  at q_d(t_j) (the earlier rule). Measured (held-out ψ_μ over the default
+  tube, w = 0.1; README "Other arms"): UR5 0.0035 with 256 Sobol nodes and
+  the constant node, 0.024 without it, 144 with 15 path nodes; Panda 0.040,
+  0.088 and 374 (b̲/3 = 0.072). The constant node carries the mean of an M⁻¹
+  entry (up to 60 on UR5's wrist, 230 on Panda's). Weights: m(m+1)/2 pairs ×
+  (n_b_tube + 1), UR5 5397, Panda 7196; f̂ has m × n_f.
   Or :class:`~pinadapt.networks.DirectMu` on X = [x, y_d] with
   ``n_mu`` nodes at [x_d(t_j), x_d(t_j)].
 * The tube width: w = ``width_fraction``, default 0.25 for m <= 2 and 0.1
-  for m > 2 (``width_fraction=None``). On UR5 and Panda the b̂ fit over a 25%
-  tube stays above b̲/3 (UR5 0.06, Panda 0.33 with 256 nodes), and the
-  closed loop stays well inside the narrower tube (README "Other arms").
-* Path widths (``f_placement="path"``, b̂ tube, direct μ̂): σ_k =
+  for m > 2 (``width_fraction=None``). Over a 25% tube the b̂ fit misses
+  b̲/3 on Panda (ψ_μ = 0.33) and leaves UR5 little slack (0.061 against
+  0.070); the closed loops stay inside the narrower tube after the first
+  30 ms (README "Other arms").
+* Path widths (``f_placement="path"``, ``b_placement="path"``, direct μ̂): σ_k =
   sqrt(ln 2/π) / (w·span_k), so a node's activation halves at w·span_k.
 """
 
