@@ -96,7 +96,10 @@ def add_parser(sub: Any) -> None:
         "default the torque the motion needs is checked against the effort limits",
     )
     run.add_argument(
-        "--saturate", action="store_true", help="clip torques at the URDF effort limits; the summary says how often"
+        "--saturate",
+        action="store_true",
+        help="clip torques at the URDF effort limits; the summary says how often. A long saturated transient makes "
+        "the continuous loop stiff (Panda from its home pose: 508 s wall); --mode sampled runs it in seconds",
     )
     run.add_argument(
         "--mu-network",
