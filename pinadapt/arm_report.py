@@ -36,6 +36,7 @@ def _finite_or_none(values: ArrayLike) -> list[float | None]:
 def joint_table(robot: dict[str, Any]) -> list[dict[str, Any]]:
     """One row per joint from :meth:`RobotModel.describe`: index (1-based), name, limits, indices in x and u."""
     rows = []
+    continuous = robot.get("continuous") or [False] * len(robot["joint_names"])
     for i, name in enumerate(robot["joint_names"]):
         rows.append(
             {
@@ -44,9 +45,9 @@ def joint_table(robot: dict[str, Any]) -> list[dict[str, Any]]:
                 "x_index_q": 2 * i,
                 "x_index_qdot": 2 * i + 1,
                 "u_index": i,
-                "continuous": bool(robot.get("continuous", [False] * len(robot["joint_names"]))[i]),
-                "lower_rad": robot["lower_limit_rad"][i],
-                "upper_rad": robot["upper_limit_rad"][i],
+                "continuous": bool(continuous[i]),
+                "lower_rad": None if continuous[i] else robot["lower_limit_rad"][i],  # continuous: no limits
+                "upper_rad": None if continuous[i] else robot["upper_limit_rad"][i],
                 "velocity_limit_rad_s": _finite_or_none(robot["velocity_limit_rad_s"])[i],
                 "effort_limit_Nm": _finite_or_none(robot["effort_limit_Nm"])[i],
             }

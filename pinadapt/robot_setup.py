@@ -78,7 +78,8 @@ def home_pose(robot: RobotModel) -> tuple[FloatArray, str]:
     ref = robot.reference_q
     if ref is not None and bool(np.all((ref > lower) & (ref < upper))):
         return np.asarray(ref, dtype=np.float64).copy(), "example-robot-data's reference pose q0"
-    mid = np.where(np.isfinite(lower) & np.isfinite(upper), 0.5 * (lower + upper), 0.0)
+    bounded = np.isfinite(lower) & np.isfinite(upper)
+    mid = np.where(bounded, 0.5 * (np.where(bounded, lower, 0.0) + np.where(bounded, upper, 0.0)), 0.0)
     return mid, "midpoint of the joint limits (0 for continuous joints)"
 
 
