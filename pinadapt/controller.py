@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pinadapt import control_law as law
+from pinadapt import kernels
 from pinadapt._validate import as_array
 from pinadapt.constants import DesignConstants
 from pinadapt.error_metric import ErrorMetric, s1, s_phi
@@ -62,13 +63,18 @@ class RobustAdaptiveController:
         networks: the RBF layout for f̂ and μ̂.
         layout: outputs and relative degrees (``OutputLayout.manipulator(m)``
             for an m-joint arm).
+        kernel: what evaluates :meth:`weight_rate`: ``"auto"`` (the compiled
+            kernel when numba is available), ``"compiled"`` or ``"numpy"``
+            (the reference, :meth:`terms`); see :mod:`pinadapt.kernels`.
 
     Raises:
         DesignConstantError: a per-output constant has the wrong length, or a
             network reads an input index that x (or X) does not have.
     """
 
-    def __init__(self, constants: DesignConstants, networks: Networks, layout: OutputLayout) -> None:
+    def __init__(
+        self, constants: DesignConstants, networks: Networks, layout: OutputLayout, *, kernel: str = "auto"
+    ) -> None:
         self.constants = constants
         self.networks = networks
         self.layout = layout
@@ -88,6 +94,11 @@ class RobustAdaptiveController:
         self.n_f = m * networks.f_layer.size
         self.n_0 = networks.mu.n_weights
         self._default_dir = np.full(m, 1.0 / math.sqrt(m))
+        self.kernel = kernels.check_kernel(kernel)
+        self._compiled: kernels.LawArrays | None = None
+        self._kernel_module = kernels.compiled_module() if kernels.use_compiled(kernel, self) else None
+        if self._kernel_module is not None:
+            self._compiled = kernels.law_arrays(self)
 
     # ----------------------------------------------------------------- weights
     @property
@@ -118,8 +129,27 @@ class RobustAdaptiveController:
         wa = as_array(weights, (self.n_weights,), "weights")
         return self._evaluate(xa, da, wa)[0]
 
+    @property
+    def compiled(self) -> bool:
+        """True if :meth:`weight_rate` runs the compiled kernel (:mod:`pinadapt.kernels`)."""
+        return self._compiled is not None
+
     def weight_rate(self, x: FloatArray, desired: FloatArray, weights: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Continuous time: (u, θ̇) with θ̇ from (54a-b). No input checks (fast path)."""
+        pack, mod = self._compiled, self._kernel_module
+        if pack is not None and mod is not None:
+            out = np.empty(pack.out_size)
+            rate = np.empty(self.n_weights)
+            mod.weight_rate(
+                np.ascontiguousarray(x, dtype=np.float64),
+                np.ascontiguousarray(desired, dtype=np.float64).ravel(),
+                np.ascontiguousarray(weights, dtype=np.float64),
+                *pack.law,
+                pack.k_f,
+                out,
+                rate,
+            )
+            return out[: self.layout.m], rate
         terms, zeta_f, zeta_0 = self._evaluate(x, desired, weights)
         return terms.u, self._rate(terms, zeta_f, zeta_0)
 
@@ -167,4 +197,5 @@ class RobustAdaptiveController:
             "networks": self.networks.describe(),
             "n_weights": self.n_weights,
             "initial_weights": "zero",
+            "kernel": "compiled (numba)" if self.compiled else "numpy",
         }

@@ -77,6 +77,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pinadapt import control_law as law
+from pinadapt import kernels
 from pinadapt._validate import as_array, positive
 from pinadapt.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.error_metric import s1
@@ -108,6 +109,9 @@ class DigitalController:
             layer (or f̂'s, for a direct μ̂) when ``gain_limit`` is on.
         input_delay: samples between computing a torque and its reaching the
             plant (your loop's latency), >= 0.
+        kernel: what evaluates :meth:`step`: ``"auto"`` (default: the compiled
+            kernel when numba is available), ``"compiled"`` or ``"numpy"`` (the
+            reference code of this module); see :mod:`pinadapt.kernels`.
 
     Attributes:
         weights: θ, updated by every :meth:`step`.
@@ -126,6 +130,7 @@ class DigitalController:
         kappa: float = DEFAULT_KAPPA,
         estimator: IncrementalGainEstimator | None = None,
         input_delay: int = 0,
+        kernel: str = "auto",
     ) -> None:
         self.controller = controller
         self.sample_time = positive(sample_time, "sample_time")
@@ -157,6 +162,26 @@ class DigitalController:
         self._u_hold = np.zeros(controller.layout.m)
         self._pending: deque[FloatArray] = deque()
         self._reset_pending()
+        self.kernel = kernels.check_kernel(kernel)
+        self._kernel_args: tuple[Any, ...] | None = None
+        self._kernel_module = kernels.compiled_module() if kernels.use_compiled(kernel, controller, estimator) else None
+        if self._kernel_module is not None:
+            pack = kernels.law_arrays(
+                controller,
+                sample_time=self.sample_time,
+                kappa=self.kappa,
+                gain_limit=self.gain_limit,
+                estimator=estimator,
+                apply_in_kernel=self.input_delay == 0,
+            )
+            self._kernel_args = (*pack.law, pack.k_f, *kernels.estimator_layer_arrays(estimator, pack.m))
+            self._no_estimator = kernels.estimator_state(None, pack.m)
+            self._out_size = pack.out_size
+
+    @property
+    def compiled(self) -> bool:
+        """True if :meth:`step` runs the compiled kernel (:mod:`pinadapt.kernels`)."""
+        return self._kernel_args is not None
 
     def _reset_pending(self) -> None:
         m = self.controller.layout.m
@@ -183,6 +208,10 @@ class DigitalController:
             u, shape (m,), in the plant's input units (N·m for an arm).
         """
         ctl = self.controller
+        if self._kernel_args is not None:
+            u = self._step_compiled(x, desired)
+            if u is not None:
+                return u
         xa = as_array(x, (ctl.layout.r,), "x", finite=False)
         da = as_array(desired, ctl.layout.desired_shape, "desired", finite=False)
         if not (np.all(np.isfinite(xa)) and np.all(np.isfinite(da))):
@@ -194,7 +223,47 @@ class DigitalController:
             raise NonFiniteError(f"step at t={t}: measurement or desired sample is not finite: x={xa.tolist()}")
         return self._step(xa, da)
 
+    def _step_compiled(self, x: ArrayLike, desired: ArrayLike) -> FloatArray | None:
+        """:meth:`_step` by the compiled kernel; None to take the validating path (bad shape or not finite)."""
+        layout = self.controller.layout
+        if not (
+            type(x) is np.ndarray
+            and type(desired) is np.ndarray
+            and x.shape == (layout.r,)
+            and desired.shape == layout.desired_shape
+            and x.dtype == np.float64
+            and desired.dtype == np.float64
+        ):
+            return None  # as_array converts or raises
+        return self._run_kernel(x, desired)
+
+    def _run_kernel(self, x: FloatArray, desired: FloatArray) -> FloatArray | None:
+        args, mod = self._kernel_args, self._kernel_module
+        if args is None or mod is None:
+            return None
+        out = np.empty(self._out_size)
+        est = self.estimator
+        state = self._no_estimator if est is None else (est.theta, est._hist, est._zeta_prev, est._set)
+        x_c, d_c = np.ascontiguousarray(x), np.ascontiguousarray(desired).ravel()
+        status = mod.digital_step(x_c, d_c, self.weights, *args, *state, out)
+        if status & kernels.ST_NONFINITE_INPUT:  # nothing changed; step() applies on_nonfinite
+            return None
+        if status & kernels.ST_NLMS and est is not None:
+            est.updates += 1
+        terms = ControlTerms(*kernels.terms_from_out(out, self.controller.layout.m))
+        self.last = terms
+        u = terms.u
+        if not status & kernels.ST_U_NONFINITE:
+            self._u_hold = u
+        if self.input_delay:
+            self._applied(u)
+        return u
+
     def _step(self, x: FloatArray, desired: FloatArray) -> FloatArray:
+        if self._kernel_args is not None:
+            u = self._run_kernel(x, desired)
+            if u is not None:
+                return u
         ctl = self.controller
         c = ctl.constants
         T = self.sample_time
@@ -261,6 +330,7 @@ class DigitalController:
             "gain_limit": self.gain_limit,
             "kappa": self.kappa if self.gain_limit else None,
             "input_delay_samples": self.input_delay,
+            "kernel": "compiled (numba)" if self.compiled else "numpy",
             "estimator": None if self.estimator is None else self.estimator.describe(),
         }
 

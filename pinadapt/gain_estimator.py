@@ -51,6 +51,9 @@ from pinadapt.networks import RBFLayer
 
 FloatArray = NDArray[np.float64]
 
+#: Rows of the sample history (see ``IncrementalGainEstimator.__init__``).
+_TOP, _A, _U, _U2 = range(4)
+
 #: Defaults of :class:`IncrementalGainEstimator` (printed with every sampled run).
 ESTIMATOR_DEFAULTS: dict[str, float] = {"step": 0.5, "du_ref": 10.0}
 
@@ -93,14 +96,15 @@ class IncrementalGainEstimator:
         self._top = np.cumsum(layout.relative_degrees) - 1  # index of y_i^(r_i - 1) in x
         self.theta = np.zeros((self._iu.size, layer.size))
         self.updates = 0
-        self._forget()
+        # The sample history, in arrays that the compiled step (pinadapt.kernels) updates in place:
+        # rows y^(r-1)(t_{k-1}), a_{k-2}, u applied over [t_{k-1}, t_k), u over [t_{k-2}, t_{k-1});
+        # _set[row] says whether the row holds a value; ζ(x_{k-1}) is set with row 0.
+        self._hist = np.zeros((4, m))
+        self._zeta_prev = np.zeros(layer.size)
+        self._set = np.zeros(4, dtype=np.int64)
 
     def _forget(self) -> None:
-        self._top_prev: FloatArray | None = None  # y^(r-1)(t_{k-1})
-        self._zeta_prev: FloatArray | None = None  # ζ(x_{k-1})
-        self._a_prev: FloatArray | None = None  # a_{k-2}
-        self._u_prev: FloatArray | None = None  # u applied over [t_{k-1}, t_k)
-        self._u_prev2: FloatArray | None = None  # u applied over [t_{k-2}, t_{k-1})
+        self._set[:] = 0
 
     def reset(self) -> None:
         """Weights back to zero and the sample history forgotten."""
@@ -120,21 +124,27 @@ class IncrementalGainEstimator:
         """
         zeta = self.layer.features(x)
         top = x[self._top]
-        if self._top_prev is not None and self._zeta_prev is not None and self._u_prev is not None:
-            a = (top - self._top_prev) / self.sample_time  # a_{k-1}
-            if self._a_prev is not None and self._u_prev2 is not None:
-                self._nlms(a - self._a_prev, self._u_prev - self._u_prev2, self._zeta_prev)
-            self._a_prev = a
+        h, known = self._hist, self._set
+        if known[_TOP] and known[_U]:
+            a = (top - h[_TOP]) / self.sample_time  # a_{k-1}
+            if known[_A] and known[_U2]:
+                self._nlms(a - h[_A], h[_U] - h[_U2], self._zeta_prev)
+            h[_A] = a
+            known[_A] = 1
         else:
-            self._a_prev = None
-        self._top_prev = top.copy()
-        self._zeta_prev = zeta
+            known[_A] = 0
+        h[_TOP] = top
+        self._zeta_prev[:] = zeta
+        known[_TOP] = 1
         return zeta
 
     def applied(self, u: FloatArray) -> None:
         """Record the torque applied over the coming period [t_k, t_k + T), shape (m,)."""
-        self._u_prev2 = self._u_prev
-        self._u_prev = np.array(u, dtype=np.float64)
+        h, known = self._hist, self._set
+        h[_U2] = h[_U]
+        known[_U2] = known[_U]
+        h[_U] = u
+        known[_U] = 1
 
     def _nlms(self, da: FloatArray, du: FloatArray, zeta: FloatArray) -> None:
         # C[i, p]: coefficient of b̂_p in (B̂ Δu)_i, pair p = (a, b), b̂_ab = b̂_ba

@@ -102,8 +102,13 @@ def manipulator_state(q: ArrayLike, qdot: ArrayLike) -> NDArray[np.float64]:
         x = [q_1, q̇_1, ..., q_m, q̇_m], shape (2m,).
     """
     q_arr = np.asarray(q, dtype=np.float64)
-    as_array(qdot, q_arr.shape, "qdot", finite=False)
-    return np.column_stack([q_arr, np.asarray(qdot, dtype=np.float64)]).ravel()
+    v_arr = as_array(qdot, q_arr.shape, "qdot", finite=False)
+    if q_arr.ndim != 1:  # column_stack's rules for other shapes
+        return np.column_stack([q_arr, v_arr]).ravel()
+    x = np.empty(2 * q_arr.size)
+    x[0::2] = q_arr
+    x[1::2] = v_arr
+    return x
 
 
 def manipulator_desired(q_d: ArrayLike, qdot_d: ArrayLike, qddot_d: ArrayLike) -> NDArray[np.float64]:

@@ -15,10 +15,11 @@ which Pinocchio stores as (cos θ, sin θ), is converted inside this class.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -295,6 +296,13 @@ class RobotModel:
     def forward_dynamics(self, q: FloatArray, qdot: FloatArray, tau: FloatArray) -> FloatArray:
         """q̈ = ABA(q, q̇, τ) = f(x) + B(x) τ, shape (m,) [rad/s²]. No checks (fast path)."""
         return np.asarray(pin.aba(self.model, self.data, self.pin_configuration(q), qdot, tau))
+
+    def forward_dynamics_function(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
+        """:meth:`forward_dynamics` as a bare callable: Pinocchio's ABA bound to this model when q needs
+        no conversion (no continuous joint), which saves a Python call per evaluation in simulation loops."""
+        if self._has_continuous:
+            return self.forward_dynamics
+        return functools.partial(pin.aba, self.model, self.data)
 
     def f(self, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
         """f(x) = ABA(q, q̇, 0), shape (m,) [rad/s²].

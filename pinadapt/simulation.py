@@ -44,6 +44,7 @@ from pinadapt.loop_conditions import LoopConditions, loop_conditions
 from pinadapt.plant import Plant
 from pinadapt.result import SimulationResult
 from pinadapt.trajectory import Trajectory
+from pinadapt.zoh import HoldIntegrator, acceleration_function
 
 FloatArray = NDArray[np.float64]
 Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
@@ -298,7 +299,7 @@ def _sampled(
 ) -> SimulationResult:
     T = 1.0 / rate_hz
     n = math.floor(t_final * rate_hz + 1e-9) + 1
-    digital = DigitalController(ctl, T, weights=w0, gain_limit=gain_limit, input_delay=loop.delay)
+    digital = DigitalController(ctl, T, weights=w0, gain_limit=gain_limit, input_delay=loop.delay, kernel=ctl.kernel)
     rng = loop.generator()
     pending = deque(np.zeros(plant.m) for _ in range(loop.delay))
     applied = np.empty((n, plant.m))
@@ -309,7 +310,7 @@ def _sampled(
     desired = np.empty((n, plant.m, traj.order + 1))
     terms: list[ControlTerms] = []
     failure: str | None = None
-    fd = plant.forward_dynamics
+    hold = HoldIntegrator(acceleration_function(plant), plant.m, h, substeps, disturbance, kernel=ctl.kernel)
 
     for k in range(n):
         t = ts[k]
@@ -323,16 +324,8 @@ def _sampled(
         terms.append(digital.last)  # type: ignore[arg-type]  # set by _step
         if k == n - 1:
             break
-        for j in range(substeps):  # RK4 with the torque held
-            tj = t + j * h
-            tau_j = tau if disturbance is None else tau + disturbance(tj, q, v)
-            k1v = fd(q, v, tau_j)
-            k2v = fd(q + 0.5 * h * v, v + 0.5 * h * k1v, tau_j)
-            k3v = fd(q + 0.5 * h * (v + 0.5 * h * k1v), v + 0.5 * h * k2v, tau_j)
-            k4v = fd(q + h * (v + 0.5 * h * k2v), v + h * k3v, tau_j)
-            q = q + h * v + (h * h / 6.0) * (k1v + k2v + k3v)
-            v = v + (h / 6.0) * (k1v + 2 * k2v + 2 * k3v + k4v)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.zoh)
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             failure = f"state not finite after t={t + T:.6g} s"
             n = k + 1
             break

@@ -60,6 +60,7 @@ class Sinusoid:
     offset: FloatArray | float = 0.0
     order: int = 2
     _omega: FloatArray = field(init=False, repr=False, compare=False)
+    _terms: tuple[FloatArray, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         amp = np.atleast_1d(np.asarray(self.amplitude, dtype=np.float64))
@@ -78,6 +79,19 @@ class Sinusoid:
         object.__setattr__(self, "amplitude", amp)
         object.__setattr__(self, "order", int(self.order))
         object.__setattr__(self, "_omega", 2.0 * np.pi * np.asarray(self.frequency))
+        # the factors of sample() that do not depend on t (the same operations, in the same order)
+        k = np.arange(self.order + 1)
+        omega_col = self._omega[:, None]
+        object.__setattr__(
+            self,
+            "_terms",
+            (
+                omega_col,
+                np.asarray(self.phase)[:, None],
+                k[None, :] * (np.pi / 2),
+                amp[:, None] * omega_col ** k[None, :],
+            ),
+        )
 
     @property
     def m(self) -> int:
@@ -91,10 +105,10 @@ class Sinusoid:
         return float(1.0 / pos.min()) if pos.size else 1.0
 
     def sample(self, t: float) -> FloatArray:
-        k = np.arange(self.order + 1)
-        arg = self._omega[:, None] * t + np.asarray(self.phase)[:, None] + k[None, :] * (np.pi / 2)
-        out = self.amplitude[:, None] * self._omega[:, None] ** k[None, :] * np.cos(arg)
-        out[:, 0] += np.asarray(self.offset)
+        omega_col, phase_col, quarter_turns, scale = self._terms
+        arg = omega_col * t + phase_col + quarter_turns  # 2π f t + φ + k π/2
+        out = scale * np.cos(arg)  # A ω^k cos(...): the k-th derivative
+        out[:, 0] += self.offset  # an array after __post_init__
         return out
 
     def describe(self) -> dict[str, object]:

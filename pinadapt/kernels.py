@@ -1,0 +1,247 @@
+"""Which implementation evaluates the law: the compiled kernel (numba) or the numpy reference.
+
+The numpy code in :mod:`pinadapt.controller`, :mod:`pinadapt.digital` and
+:mod:`pinadapt.gain_estimator` is the reference: it is written after the
+paper's equations and is what the tests of the law check. A 1 kHz loop cannot
+afford it, though: on the two-link arm one sampled-data step with the default
+networks and the ZOH gain limit costs about 90 µs in numpy (profiled: 40% the
+gain estimator's normalised LMS step, 35% the three RBF layers, the rest
+dozens of small-array operations at ~0.3 µs each). :mod:`pinadapt._numba_law`
+does the same arithmetic as one compiled function per step (a few µs).
+
+``kernel`` (an argument of :class:`~pinadapt.digital.DigitalController` and
+:class:`~pinadapt.controller.RobustAdaptiveController`):
+
+* ``"auto"`` (default): compiled when numba imports and the controller is
+  made of pinadapt's own classes (RBF layers, structured or direct μ̂, the
+  incremental gain estimator); the reference otherwise.
+* ``"compiled"``: compiled, or :class:`~pinadapt.errors.DesignConstantError`
+  saying why not.
+* ``"numpy"``: the reference, always.
+
+Both give the same torques and weights to rounding (1e-12 on random inputs,
+``tests/test_kernels.py``); the environment variable ``PINADAPT_KERNEL=numpy``
+makes ``"auto"`` mean ``"numpy"``. The first use in a process compiles the
+kernel once (about 10 s) or loads it from numba's cache (``cache=True``:
+about 0.5 s); :func:`warm_up` does this ahead of a real-time loop.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from dataclasses import dataclass
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pinadapt.errors import DesignConstantError
+from pinadapt.networks import DirectMu, RBFLayer, StructuredMu
+
+if TYPE_CHECKING:
+    from pinadapt.controller import RobustAdaptiveController
+    from pinadapt.gain_estimator import IncrementalGainEstimator
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+KERNELS = ("auto", "compiled", "numpy")
+
+#: Status bits returned by the compiled sampled-data step.
+ST_NONFINITE_INPUT, ST_U_NONFINITE, ST_NLMS = 1, 2, 4
+
+_module: ModuleType | None = None
+_import_error: str | None = None
+
+
+def compiled_module() -> ModuleType | None:
+    """The compiled kernels (:mod:`pinadapt._numba_law`), or None if numba cannot be imported."""
+    global _module, _import_error
+    if _module is None and _import_error is None:
+        try:
+            _module = importlib.import_module("pinadapt._numba_law")
+        except ImportError as exc:  # numba missing, or too old/new for this numpy
+            _import_error = f"{type(exc).__name__}: {exc}"
+    return _module
+
+
+def check_kernel(kernel: str) -> str:
+    """Validate a ``kernel`` argument (one of :data:`KERNELS`)."""
+    if kernel not in KERNELS:
+        raise DesignConstantError("kernel", kernel, f"one of {KERNELS}")
+    return kernel
+
+
+def _obstacle(controller: RobustAdaptiveController, estimator: Any) -> str | None:
+    """Why the compiled kernel cannot evaluate this controller (None: it can)."""
+    from pinadapt.controller import RobustAdaptiveController
+    from pinadapt.gain_estimator import IncrementalGainEstimator
+
+    if type(controller)._evaluate is not RobustAdaptiveController._evaluate:
+        return f"{type(controller).__name__} overrides the law"
+    nets = controller.networks
+    if type(nets.f_layer) is not RBFLayer or type(nets.mu) not in (StructuredMu, DirectMu):
+        return "the networks are not pinadapt's RBFLayer with StructuredMu or DirectMu"
+    if type(nets.mu.layer) is not RBFLayer:
+        return "μ̂'s layer is not an RBFLayer"
+    if estimator is not None and (
+        type(estimator) is not IncrementalGainEstimator or type(estimator.layer) is not RBFLayer
+    ):
+        return "the gain estimator is not pinadapt's IncrementalGainEstimator"
+    if compiled_module() is None:
+        return f"numba is not available ({_import_error}); pip install numba"
+    return None
+
+
+def numpy_forced(kernel: str) -> bool:
+    """True if ``kernel`` asks for the reference: ``"numpy"``, or ``"auto"`` with ``PINADAPT_KERNEL=numpy``."""
+    return kernel == "numpy" or (kernel == "auto" and os.environ.get("PINADAPT_KERNEL", "").lower() == "numpy")
+
+
+def use_compiled_or_raise(what: str) -> None:
+    """Raise the error for ``kernel="compiled"`` when numba is missing."""
+    if compiled_module() is None:
+        raise DesignConstantError("kernel", "compiled", f"'auto' or 'numpy' for {what}: numba is not available "
+                                  f"({_import_error}); pip install numba")  # fmt: skip
+
+
+def use_compiled(kernel: str, controller: RobustAdaptiveController, estimator: Any = None) -> bool:
+    """Resolve ``kernel`` for a controller (and gain estimator): True for the compiled kernel."""
+    check_kernel(kernel)
+    if numpy_forced(kernel):
+        return False
+    why = _obstacle(controller, estimator)
+    if why is not None and kernel == "compiled":
+        raise DesignConstantError("kernel", kernel, f"'auto' or 'numpy' here: {why}")
+    return why is None
+
+
+def _layer_arrays(layer: RBFLayer) -> tuple[FloatArray, IntArray, FloatArray]:
+    """(a = √π σ, inputs, √π σ ξ) of an RBF layer, as the kernel reads them."""
+    a = np.ascontiguousarray(np.sqrt(np.pi) * layer.sigma, dtype=np.float64)
+    sc = np.ascontiguousarray(layer._scaled_centres, dtype=np.float64)
+    return a, np.ascontiguousarray(layer.inputs, dtype=np.int64), sc
+
+
+@dataclass(frozen=True)
+class LawArrays:
+    """The controller's constants packed for :mod:`pinadapt._numba_law` (argument order of its functions)."""
+
+    law: tuple[Any, ...]  # A_S .. prm of _law_terms
+    k_f: FloatArray
+    prm: FloatArray
+    m: int
+
+    @property
+    def out_size(self) -> int:
+        """Length of the kernel's output: u, S, v, f̂ (each m) and 8 scalars."""
+        return 4 * self.m + 8
+
+
+def law_arrays(
+    controller: RobustAdaptiveController,
+    *,
+    sample_time: float = 0.0,
+    kappa: float = 1.0,
+    gain_limit: bool = False,
+    estimator: IncrementalGainEstimator | None = None,
+    apply_in_kernel: bool = False,
+) -> LawArrays:
+    """Pack a controller's constants (and the sampled-data settings) for the kernel."""
+    from pinadapt.gain_estimator import ESTIMATOR_DEFAULTS
+
+    c = controller.constants
+    nets = controller.networks
+    layout = controller.layout
+    m = layout.m
+    f_a, f_idx, f_sc = _layer_arrays(nets.f_layer)
+    mu_a, mu_idx, mu_sc = _layer_arrays(nets.mu.layer)
+    iu, ju = np.triu_indices(m)
+    pairs = np.ascontiguousarray(np.stack([iu, ju], axis=1), dtype=np.int64)
+    pc = np.where(iu == ju, 1.0, 2.0)
+    est_step = estimator.step if estimator is not None else ESTIMATOR_DEFAULTS["step"]
+    est_ref = estimator.du_ref if estimator is not None else ESTIMATOR_DEFAULTS["du_ref"]
+    prm = np.array(
+        [
+            c.Phi,
+            c.k_s,
+            c.sigma_v,
+            c.sigma_f,
+            c.delta_mu,
+            c.b_lower,
+            c.psi_mu,
+            c.Delta,
+            c.k_mu,
+            c.sigma_mu,
+            float(c.mu_sign),
+            sample_time,
+            kappa,
+            est_step,
+            est_ref,
+            0.0 if isinstance(nets.mu, StructuredMu) else 1.0,
+            1.0 if gain_limit else 0.0,
+            0.0 if estimator is None else 1.0,
+            1.0 if apply_in_kernel else 0.0,
+            1.0
+            if estimator is not None and estimator.layer is nets.mu.layer and isinstance(nets.mu, StructuredMu)
+            else 0.0,
+        ]
+    )
+    law = (
+        np.ascontiguousarray(controller.metric.A_S, dtype=np.float64),
+        np.ascontiguousarray(controller.metric.A_v, dtype=np.float64),
+        np.ascontiguousarray(layout.state_index, dtype=np.int64),
+        np.ascontiguousarray(layout.top_index, dtype=np.int64),
+        f_a,
+        f_idx,
+        f_sc,
+        mu_a,
+        mu_idx,
+        mu_sc,
+        pairs,
+        pc,
+        np.ascontiguousarray(controller._default_dir, dtype=np.float64),
+        prm,
+    )
+    return LawArrays(law, np.ascontiguousarray(controller.k_f, dtype=np.float64), prm, m)
+
+
+def estimator_layer_arrays(estimator: IncrementalGainEstimator | None, m: int) -> tuple[Any, ...]:
+    """The estimator's layer (a, inputs, scaled centres) and the indices of y^(r-1) in x, in kernel order."""
+    if estimator is None:  # placeholders of the right types; the kernel does not read them
+        return (np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros((1, 1)), np.zeros(m, dtype=np.int64))
+    return (*_layer_arrays(estimator.layer), np.ascontiguousarray(estimator._top, dtype=np.int64))
+
+
+def estimator_state(estimator: IncrementalGainEstimator | None, m: int) -> tuple[Any, ...]:
+    """The estimator's mutable arrays (θ, history, ζ(x_{k-1}), set-flags) that the kernel updates in place."""
+    if estimator is None:
+        return (np.zeros((1, 1)), np.zeros((4, m)), np.zeros(1), np.zeros(4, dtype=np.int64))
+    return (estimator.theta, estimator._hist, estimator._zeta_prev, estimator._set)
+
+
+def terms_from_out(out: FloatArray, m: int) -> tuple[Any, ...]:
+    """The fields of :class:`~pinadapt.controller.ControlTerms`, in order, from a kernel output (views of out)."""
+    s = out[4 * m :].tolist()
+    return (out[:m], out[m : 2 * m], s[0], s[1], out[2 * m : 3 * m], out[3 * m : 4 * m], *s[2:])
+
+
+def warm_up() -> bool:
+    """Compile (or load from cache) the kernels now; True if they are available."""
+    mod = compiled_module()
+    if mod is None:
+        return False
+    from pinadapt.controller import RobustAdaptiveController
+    from pinadapt.digital import DigitalController
+    from pinadapt.layout import OutputLayout
+    from pinadapt.networks import Networks
+    from pinadapt.scenarios import paper_constants
+
+    layer = RBFLayer(np.zeros((1, 2)), np.ones(2))
+    nets = Networks(layer, StructuredMu(RBFLayer(np.zeros((1, 1)), np.ones(1), inputs=np.array([0])), 1))
+    ctl = RobustAdaptiveController(paper_constants(1.0), nets, OutputLayout.manipulator(1))
+    DigitalController(ctl, 1e-3, kernel="compiled").step(0.0, np.array([0.1, 0.0]), np.zeros((1, 3)))
+    ctl.weight_rate(np.array([0.1, 0.0]), np.zeros((1, 3)), ctl.initial_weights())
+    return True
