@@ -102,8 +102,29 @@ def implicit_mu_step(mu0, ubar, h, sigma_mu, sign, delta_mu, b_lower, psi_mu, De
 
 
 @njit(cache=True)
-def _law_terms(x, desired, weights, A_S, A_v, state_idx, top_idx, f_a, f_idx, f_sc, mu_a, mu_idx, mu_sc, pairs, pc,
-               default_dir, prm, out, zeta_f, zeta_mu, zeta_0):  # fmt: skip
+def _law_terms(
+    x,
+    desired,
+    weights,
+    A_S,
+    A_v,
+    state_idx,
+    top_idx,
+    f_a,
+    f_idx,
+    f_sc,
+    mu_a,
+    mu_idx,
+    mu_sc,
+    pairs,
+    pc,
+    default_dir,
+    prm,
+    out,
+    zeta_f,
+    zeta_mu,
+    zeta_0,
+):
     """ControlTerms of :meth:`RobustAdaptiveController._evaluate` into out; ζ_f, ζ_μ (structured) and ζ_0."""
     m, r = A_S.shape
     e = np.empty(r)
@@ -178,8 +199,28 @@ def _law_terms(x, desired, weights, A_S, A_v, state_idx, top_idx, f_a, f_idx, f_
 
 
 @njit(cache=True)
-def weight_rate(x, desired, weights, A_S, A_v, state_idx, top_idx, f_a, f_idx, f_sc, mu_a, mu_idx, mu_sc, pairs, pc,
-                default_dir, prm, k_f, out, rate):  # fmt: skip
+def weight_rate(
+    x,
+    desired,
+    weights,
+    A_S,
+    A_v,
+    state_idx,
+    top_idx,
+    f_a,
+    f_idx,
+    f_sc,
+    mu_a,
+    mu_idx,
+    mu_sc,
+    pairs,
+    pc,
+    default_dir,
+    prm,
+    k_f,
+    out,
+    rate,
+):
     """Continuous time: the terms into out and θ̇ (54a-b) into rate (n_weights,)."""
     m = A_S.shape[0]
     l_f = f_sc.shape[0]
@@ -187,8 +228,29 @@ def weight_rate(x, desired, weights, A_S, A_v, state_idx, top_idx, f_a, f_idx, f
     zeta_mu = np.empty(mu_sc.shape[0])
     n_0 = rate.size - m * l_f
     zeta_0 = np.empty(n_0)
-    _law_terms(x, desired, weights, A_S, A_v, state_idx, top_idx, f_a, f_idx, f_sc, mu_a, mu_idx, mu_sc, pairs, pc,
-               default_dir, prm, out, zeta_f, zeta_mu, zeta_0)  # fmt: skip
+    _law_terms(
+        x,
+        desired,
+        weights,
+        A_S,
+        A_v,
+        state_idx,
+        top_idx,
+        f_a,
+        f_idx,
+        f_sc,
+        mu_a,
+        mu_idx,
+        mu_sc,
+        pairs,
+        pc,
+        default_dir,
+        prm,
+        out,
+        zeta_f,
+        zeta_mu,
+        zeta_0,
+    )
     o_s = 4 * m
     sphi = out[o_s + 1]
     rate[:] = 0.0
@@ -254,9 +316,35 @@ def _nlms(theta, pairs, da, du, zeta, step, du_ref):
 
 
 @njit(cache=True)
-def digital_step(x, desired, weights, A_S, A_v, state_idx, top_idx, f_a, f_idx, f_sc, mu_a, mu_idx, mu_sc, pairs, pc,
-                 default_dir, prm, k_f, b_a, b_idx, b_sc, b_top, theta_b, hist, zeta_prev, flags,
-                 out):  # fmt: skip
+def digital_step(
+    x,
+    desired,
+    weights,
+    A_S,
+    A_v,
+    state_idx,
+    top_idx,
+    f_a,
+    f_idx,
+    f_sc,
+    mu_a,
+    mu_idx,
+    mu_sc,
+    pairs,
+    pc,
+    default_dir,
+    prm,
+    k_f,
+    b_a,
+    b_idx,
+    b_sc,
+    b_top,
+    theta_b,
+    hist,
+    zeta_prev,
+    flags,
+    out,
+):
     """One :meth:`DigitalController._step`: u and the terms into out, θ and the estimator updated in place.
 
     ``b_*`` is the estimator's layer, ``b_top`` (m,) the indices of y^(r-1) in x,
@@ -276,8 +364,29 @@ def digital_step(x, desired, weights, A_S, A_v, state_idx, top_idx, f_a, f_idx, 
     zeta_f = np.empty(l_f)
     zeta_mu = np.empty(mu_sc.shape[0])
     zeta_0 = np.empty(weights.size - n_f)
-    _law_terms(x, desired, weights, A_S, A_v, state_idx, top_idx, f_a, f_idx, f_sc, mu_a, mu_idx, mu_sc, pairs, pc,
-               default_dir, prm, out, zeta_f, zeta_mu, zeta_0)  # fmt: skip
+    _law_terms(
+        x,
+        desired,
+        weights,
+        A_S,
+        A_v,
+        state_idx,
+        top_idx,
+        f_a,
+        f_idx,
+        f_sc,
+        mu_a,
+        mu_idx,
+        mu_sc,
+        pairs,
+        pc,
+        default_dir,
+        prm,
+        out,
+        zeta_f,
+        zeta_mu,
+        zeta_0,
+    )
     o_s = 4 * m
     norm_S, sphi, mu_hat, ubar = out[o_s], out[o_s + 1], out[o_s + 2], out[o_s + 3]
     Phi, T, dmu, sign = prm[P_PHI], prm[P_T], prm[P_DMU], prm[P_SIGN]
@@ -346,8 +455,17 @@ def digital_step(x, desired, weights, A_S, A_v, state_idx, top_idx, f_a, f_idx, 
         for j in range(zeta_0.size):
             zz += zeta_0[j] * zeta_0[j]
         if zz > 0.0:
-            mu_next = implicit_mu_step(mu_hat, ubar, T * prm[P_KMU] * sphi * zz, prm[P_SIGMU], sign, dmu,
-                                       prm[P_BLO], prm[P_PSIMU], prm[P_DELTA])  # fmt: skip
+            mu_next = implicit_mu_step(
+                mu_hat,
+                ubar,
+                T * prm[P_KMU] * sphi * zz,
+                prm[P_SIGMU],
+                sign,
+                dmu,
+                prm[P_BLO],
+                prm[P_PSIMU],
+                prm[P_DELTA],
+            )
             step0 = (mu_next - mu_hat) / zz
             for j in range(zeta_0.size):
                 weights[n_f + j] += step0 * zeta_0[j]  # (54b), backward Euler

@@ -103,8 +103,11 @@ def numpy_forced(kernel: str) -> bool:
 def use_compiled_or_raise(what: str) -> None:
     """Raise the error for ``kernel="compiled"`` when numba is missing."""
     if compiled_module() is None:
-        raise DesignConstantError("kernel", "compiled", f"'auto' or 'numpy' for {what}: numba is not available "
-                                  f"({_import_error}); pip install numba")  # fmt: skip
+        raise DesignConstantError(
+            "kernel",
+            "compiled",
+            f"'auto' or 'numpy' for {what}: numba is not available ({_import_error}); pip install numba",
+        )
 
 
 def use_compiled(kernel: str, controller: RobustAdaptiveController, estimator: Any = None) -> bool:

@@ -1,0 +1,324 @@
+"""How fast pinadapt runs: the library function behind ``pinadapt bench`` (it writes nothing).
+
+:func:`run_benchmark` measures, with BLAS limited to one thread (one core):
+
+1. **Controller step** (``DigitalController.step``, the public call with its
+   checks) in a closed loop at 1 kHz: median, p99 and mean in µs over every
+   step of ``repeats`` runs of ``steps`` samples, for the compiled kernel and
+   the numpy reference (:mod:`pinadapt.kernels`). Robots: the two-link arm
+   with the paper's case 1 (its trajectory (87), from rest at q = 0); UR5
+   (6 joints) and Panda (7, fingers locked) with gravity, following
+   :func:`home_sinusoid` from rest at q_d(0). UR5 and Panda use the paper's
+   constants and :func:`~pinadapt.placement.default_networks`: the cost of a
+   step depends on the sizes, not on the values (their designs are the
+   any-arm issue's).
+2. **Closed-loop simulation** of the paper's 2 s case
+   (:func:`~pinadapt.experiment.run_tracking`, as ``pinadapt run`` does it),
+   continuous (solve_ivp RK45) and sampled-data at 1 kHz (ZOH, RK4 with 4
+   substeps): the median wall time of ``repeats`` runs and the real-time
+   factor 2 s / wall.
+3. **``pinadapt bounds``' sampling stage**: configurations per second of
+   :func:`~pinadapt.bounds.estimate_b_bounds` (no refinement), two-link and Panda.
+4. **Peers** (:mod:`pinadapt.bench_peers`): the sampled-data 1 kHz case in
+   Drake and in Robotics Toolbox for Python, with the ratio of their wall time
+   to pinadapt's.
+
+Every table carries the machine (CPU model, cores, numpy's BLAS and its
+threads) and ``os.getloadavg()`` before and after: on a shared machine the
+load is part of the figure.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from threadpoolctl import threadpool_info, threadpool_limits
+
+from pinadapt import bench_peers, kernels
+from pinadapt._validate import positive
+from pinadapt.controller import RobustAdaptiveController
+from pinadapt.digital import DigitalController
+from pinadapt.errors import DesignConstantError
+from pinadapt.experiment import RUN_DEFAULTS
+from pinadapt.layout import OutputLayout, manipulator_state
+from pinadapt.placement import default_networks
+from pinadapt.robot import RobotModel
+from pinadapt.scenarios import paper_constants
+from pinadapt.simulation import simulate
+from pinadapt.trajectory import Sinusoid, Trajectory, paper_trajectory
+from pinadapt.zoh import HoldIntegrator, acceleration_function
+
+FloatArray = NDArray[np.float64]
+
+#: Targets of issue 8 (printed with the tables).
+TARGETS: dict[str, float] = {
+    "step_us_two_link": 30.0,
+    "step_us_panda": 80.0,
+    "sampled_1khz_wall_s": 0.1,
+    "drake_ratio": 1.5,
+    "rtb_ratio": 10.0,
+}
+ROBOTS = ("two_link", "ur5", "panda")
+PEERS = ("drake", "rtb")
+RATE_HZ = 1000.0
+
+
+def machine_info() -> dict[str, Any]:
+    """CPU model, cores, Python, numpy and its BLAS (with threads), numba, Pinocchio, and the load."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), cpu)
+    except OSError:
+        pass
+    blas = [
+        {k: lib.get(k) for k in ("internal_api", "version", "num_threads", "architecture")}
+        for lib in threadpool_info()
+        if lib.get("user_api") == "blas"
+    ]
+    import pinocchio
+
+    mod = kernels.compiled_module()
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "blas": blas,
+        "numba": None if mod is None else __import__("numba").__version__,
+        "pinocchio": pinocchio.__version__,
+        "openblas_env": {k: os.environ[k] for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE") if k in os.environ},
+        "threads_used": 1,
+    }
+
+
+def home_sinusoid(robot: RobotModel, *, amplitude: float = 0.3, frequency: float = 0.5) -> Sinusoid:
+    """q_d = home + a cos(2π f t): home the middle of each joint's limits, a <= 0.2 × its range [rad]."""
+    home = 0.5 * (robot.lower_limit + robot.upper_limit)
+    amp = np.minimum(amplitude, 0.2 * (robot.upper_limit - robot.lower_limit))
+    return Sinusoid(amplitude=amp, frequency=frequency, offset=home)
+
+
+def _setup(name: str) -> tuple[RobotModel, Trajectory, FloatArray]:
+    robot = RobotModel.load(name)
+    if name == "two_link":
+        return robot, paper_trajectory(), np.zeros(robot.m)
+    traj = home_sinusoid(robot)
+    return robot, traj, traj.sample(0.0)[:, 0].copy()
+
+
+def _percentiles(samples_us: FloatArray) -> dict[str, float]:
+    return {
+        "median_us": float(np.median(samples_us)),
+        "p99_us": float(np.percentile(samples_us, 99)),
+        "mean_us": float(np.mean(samples_us)),
+    }
+
+
+def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str, Any]:
+    """Time ``DigitalController.step`` in a closed loop at 1 kHz (see the module docstring, item 1)."""
+    plant, traj, q0 = _setup(robot)
+    ctl = RobustAdaptiveController(
+        paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(plant.m), kernel=kernel
+    )
+    T = 1.0 / RATE_HZ
+    hold = HoldIntegrator(acceleration_function(plant), plant.m, T / 4, 4)
+    times = np.empty((repeats, steps))
+    adapting = 0
+    for r in range(repeats):
+        digital = DigitalController(ctl, T, kernel=kernel)
+        q, v = q0.copy(), np.zeros(plant.m)
+        for k in range(steps):
+            t = k * T
+            x, d = manipulator_state(q, v), traj.sample(t)
+            started = time.perf_counter_ns()
+            u = digital.step(t, x, d)
+            times[r, k] = time.perf_counter_ns() - started
+            adapting += digital.last is not None and digital.last.s_phi > 0.0
+            q, v = hold(q, v, u, t)
+    return {
+        "robot": robot,
+        "dof": plant.m,
+        "weights": ctl.n_weights,
+        "kernel": "compiled" if digital.compiled else "numpy",
+        "steps": steps * repeats,
+        "adapting_fraction": adapting / (steps * repeats),
+        **_percentiles(times.ravel() / 1e3),
+    }
+
+
+def simulation_times(*, mode: str, kernel: str, repeats: int, t_final: float = 2.0) -> dict[str, Any]:
+    """Wall time of the paper's 2 s case with ``pinadapt run``'s settings, the median of ``repeats`` runs."""
+    plant = RobotModel.load("two_link")
+    traj = paper_trajectory()
+    ctl = RobustAdaptiveController(
+        paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2), kernel=kernel
+    )
+    settings = {k: RUN_DEFAULTS[k] for k in ("substeps", "method", "rtol", "atol", "max_step", "output_dt")}
+    walls, result = [], None
+    for _ in range(repeats):
+        result = simulate(
+            plant=plant, controller=ctl, trajectory=traj, mode=mode, rate_hz=RATE_HZ, t_final=t_final, **settings
+        )
+        walls.append(result.info["wall_time_s"])
+    if result is None:
+        raise DesignConstantError("repeats", repeats, ">= 1")
+    wall = float(np.median(walls))
+    info = result.info
+    return {
+        "case": "continuous" if mode == "continuous" else f"sampled {RATE_HZ / 1000:g} kHz",
+        "mode": mode,
+        "kernel": "compiled" if ctl.compiled else "numpy",
+        "sim_time_s": info["sim_time_s"],
+        "wall_s": wall,
+        "wall_all_s": walls,
+        "real_time_factor": info["sim_time_s"] / wall,
+        "integrator": info.get("solver") or info.get("plant_integrator"),
+        "nfev": info.get("nfev"),
+        "max_abs_error_deg": _window_error(result.e, result.window(t_final / 2, t_final)),
+    }
+
+
+def _window_error(e: FloatArray, window: Any) -> list[float]:
+    """max |e_i| over the steady-state window [deg] (the summary's figure)."""
+    return np.degrees(np.abs(e[window]).max(axis=0)).tolist()
+
+
+def bounds_rate(*, robot: str, samples: int, repeats: int) -> dict[str, Any]:
+    """Configurations per second of ``pinadapt bounds``' sampling stage (best of ``repeats``)."""
+    from pinadapt.bounds import estimate_b_bounds
+    from pinadapt.workspace import robot_input_matrices, robot_workspace
+
+    plant = RobotModel.load(robot)
+    ws, B_of = robot_workspace(plant), robot_input_matrices(plant)
+    rates = [
+        estimate_b_bounds(input_matrices=B_of, workspace=ws, samples=samples, refine_starts=0).rate_per_s
+        for _ in range(repeats)
+    ]
+    return {"robot": robot, "dof": plant.m, "samples": samples, "configurations_per_s": float(max(rates))}
+
+
+def peer_times(
+    *, peers: Sequence[str], repeats: int, pinadapt_wall_s: float, t_final: float = 2.0
+) -> list[dict[str, Any]]:
+    """The sampled-data 1 kHz case in each installed peer (:mod:`pinadapt.bench_peers`), with ratios."""
+    plant = RobotModel.load("two_link")
+    traj = paper_trajectory()
+    ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
+    common: dict[str, Any] = {
+        "plant": plant,
+        "controller": ctl,
+        "trajectory": traj,
+        "t_final": t_final,
+        "rate_hz": RATE_HZ,
+        "window": (t_final / 2, t_final),
+    }
+    runs: list[tuple[str, str, Callable[[], dict[str, Any]], int]] = []
+    if "drake" in peers:
+        h = 1.0 / RATE_HZ / RUN_DEFAULTS["substeps"]
+        runs.append(
+            ("drake", "default integrator", lambda: bench_peers.drake_sampled(fixed_step=None, **common), repeats)
+        )
+        runs.append(("drake", "matched step", lambda: bench_peers.drake_sampled(fixed_step=h, **common), repeats))
+    if "rtb" in peers:
+        runs.append(("rtb", "fdyn per sample", lambda: bench_peers.rtb_sampled(**common), 1))
+    rows = []
+    for peer, variant, fn, n in runs:
+        if not bench_peers.peer_available(peer):
+            rows.append(
+                {
+                    "peer": peer,
+                    "variant": variant,
+                    "skipped": f"not installed: pip install {bench_peers.PEER_PACKAGES[peer]}",
+                }
+            )
+            continue
+        results = [fn() for _ in range(n)]
+        walls = [r["wall_s"] for r in results]
+        row = {"peer": peer, "variant": variant, **results[-1], "wall_s": float(np.median(walls)), "wall_all_s": walls}
+        row["ratio"] = row["wall_s"] / pinadapt_wall_s  # > 1: pinadapt is faster
+        rows.append(row)
+    return rows
+
+
+def run_benchmark(
+    *,
+    robots: Sequence[str] = ROBOTS,
+    steps: int = 2000,
+    repeats: int = 3,
+    peers: Sequence[str] = PEERS,
+    bounds_samples: int = 100_000,
+    reference: bool = True,
+    t_final: float = 2.0,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run every measurement of the module docstring; returns plain data (JSON-ready).
+
+    Args:
+        robots: robots for the controller step (names for :meth:`RobotModel.load`).
+        steps: closed-loop samples per step-time run; repeats: runs per measurement.
+        peers: peers to run (``"drake"``, ``"rtb"``); a missing one is skipped with a note.
+        bounds_samples: configurations per ``bounds`` run.
+        reference: also time the numpy reference kernel.
+        t_final: simulated time of the simulation cases and the peers [s] (the paper's 2 s).
+        progress: called with a short line before each measurement.
+    """
+    for name, value in (("steps", steps), ("repeats", repeats), ("bounds_samples", bounds_samples)):
+        if int(value) < 1:
+            raise DesignConstantError(name, value, ">= 1")
+    t_final = positive(t_final, "t_final")
+    unknown = sorted(set(peers) - set(PEERS))
+    if unknown:
+        raise DesignConstantError("peers", unknown, f"a subset of {PEERS}")
+    say = progress or (lambda _line: None)
+    load_before = list(os.getloadavg())
+    started = time.perf_counter()
+    with threadpool_limits(limits=1):
+        t0 = time.perf_counter()
+        compiled = kernels.warm_up()
+        warm = time.perf_counter() - t0
+        kinds = (["compiled"] if compiled else []) + (["numpy"] if reference or not compiled else [])
+        step_rows = []
+        for robot in robots:
+            for kind in kinds:
+                say(f"controller step: {robot}, {kind}")
+                step_rows.append(step_times(robot=robot, kernel=kind, steps=int(steps), repeats=int(repeats)))
+        sim_rows = []
+        for mode in ("continuous", "sampled"):
+            for kind in kinds:
+                say(f"simulation: {mode}, {kind}")
+                sim_rows.append(simulation_times(mode=mode, kernel=kind, repeats=int(repeats), t_final=t_final))
+        say("bounds")
+        bounds_rows = [
+            bounds_rate(robot=r, samples=int(bounds_samples), repeats=int(repeats)) for r in ("two_link", "panda")
+        ]
+        ours = next(r for r in sim_rows if r["mode"] == "sampled" and r["kernel"] == kinds[0])
+        say("peers")
+        peer_rows = peer_times(peers=peers, repeats=int(repeats), pinadapt_wall_s=ours["wall_s"], t_final=t_final)
+    return {
+        "machine": machine_info(),
+        "load_before": load_before,
+        "load_after": list(os.getloadavg()),
+        "total_wall_s": time.perf_counter() - started,
+        "kernel_warm_up_s": warm,
+        "settings": {
+            "t_final_s": t_final,
+            "steps": steps,
+            "repeats": repeats,
+            "rate_hz": RATE_HZ,
+            "bounds_samples": bounds_samples,
+            "substeps": RUN_DEFAULTS["substeps"],
+            "blas_threads": 1,
+        },
+        "targets": TARGETS,
+        "controller_step": step_rows,
+        "simulation": sim_rows,
+        "bounds": bounds_rows,
+        "peers": peer_rows,
+    }

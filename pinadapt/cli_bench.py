@@ -1,0 +1,144 @@
+"""``pinadapt bench``: controller step time, simulation speed, ``bounds`` rate and peers, as a table and JSON.
+
+The figures come from :func:`pinadapt.benchmark.run_benchmark`; this module
+prints them and writes the JSON file (under a temporary name, renamed when
+complete). Exit code 0 whether or not the targets are met (a benchmark
+reports; it does not judge a noisy machine), 2 for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from pinadapt.cli import positive_float, whole_number
+from pinadapt.errors import DesignConstantError
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``bench`` on the subparsers ``sub``."""
+    from pinadapt.benchmark import PEERS, ROBOTS
+
+    p = sub.add_parser("bench", help="how fast: controller step, simulation, bounds, and Drake/RTB side by side")
+    p.add_argument(
+        "--out", default="pinadapt-bench.json", metavar="FILE.json", help="JSON output (default %(default)s)"
+    )
+    p.add_argument("--robots", nargs="+", default=list(ROBOTS), metavar="NAME", help="robots for the step time")
+    p.add_argument("--steps", type=whole_number, default=2000, metavar="N", help="samples per step-time run")
+    p.add_argument("--repeats", type=whole_number, default=3, metavar="K", help="runs per measurement (median)")
+    p.add_argument("--peers", nargs="*", choices=PEERS, default=list(PEERS), help="peers to run (none: --peers)")
+    p.add_argument("--bounds-samples", type=whole_number, default=100_000, metavar="N", help="configurations")
+    p.add_argument("--no-reference", action="store_true", help="skip the numpy reference kernel")
+    p.add_argument("--t-final", type=positive_float, default=2.0, metavar="S", help="simulated time (default 2)")
+    p.add_argument("--json", action="store_true", help="print the JSON to stdout instead of the table")
+    p.set_defaults(handler=bench_command)
+
+
+def bench_command(args: argparse.Namespace) -> int:
+    from pinadapt.benchmark import run_benchmark
+
+    out = Path(args.out)
+    if out.suffix != ".json":
+        raise DesignConstantError("--out", str(out), "a path ending in .json")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    report = run_benchmark(
+        robots=tuple(args.robots),
+        steps=args.steps,
+        repeats=args.repeats,
+        peers=tuple(args.peers),
+        bounds_samples=args.bounds_samples,
+        reference=not args.no_reference,
+        t_final=args.t_final,
+        progress=None if args.json else lambda line: print(f"  ... {line}", file=sys.stderr),
+    )
+    report["command"] = "pinadapt bench " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["bench"] else [])
+    tmp = out.with_name(out.name + ".part")
+    tmp.write_text(json.dumps(report, indent=2, default=str) + "\n")
+    tmp.replace(out)
+    if args.json:
+        print(json.dumps(report, indent=2, default=str))
+    else:
+        print_report(report)
+        print(f"  wrote {out}")
+    return 0
+
+
+def _met(ok: bool) -> str:
+    return "met" if ok else "NOT met"
+
+
+def _deg(values: list[float]) -> str:
+    return ", ".join(f"{v:.3f}°" for v in values)
+
+
+def print_report(r: dict[str, Any]) -> None:
+    """Print the tables of a :func:`~pinadapt.benchmark.run_benchmark` report."""
+    mc, st, tg = r["machine"], r["settings"], r["targets"]
+    blas = "; ".join(
+        f"{b['internal_api']} {b['version']} {b['architecture']}, {b['num_threads']} threads by default"
+        for b in mc["blas"]
+    )
+    load = " ".join(f"{x:.2f}" for x in r["load_before"]) + " -> " + " ".join(f"{x:.2f}" for x in r["load_after"])
+    print(f"pinadapt bench: one core (BLAS limited to 1 thread); load average (1, 5, 15 min) {load}")
+    print(
+        f"  machine: {mc['cpu']}, {mc['cores']} cores; Python {mc['python']}, numpy {mc['numpy']} (BLAS: {blas or 'none found'})"
+    )
+    env = ", ".join(f"{k}={v}" for k, v in mc["openblas_env"].items()) or "none"
+    print(f"  numba {mc['numba'] or 'not available'}, pinocchio {mc['pinocchio']}; OpenBLAS environment: {env}")
+    print(f"  kernel loaded in {r['kernel_warm_up_s']:.2f} s (compiled once after install, then from numba's cache)")
+    print(f"\ncontroller step: DigitalController.step in a closed loop at 1 kHz, {st['repeats']} x {st['steps']} steps")
+    print(
+        f"  {'robot':<9} {'dof':>3} {'weights':>7} {'kernel':<9} {'median µs':>9} {'p99 µs':>8} {'mean µs':>8}  target"
+    )
+    for s in r["controller_step"]:
+        target = {"two_link": tg["step_us_two_link"], "panda": tg["step_us_panda"]}.get(s["robot"])
+        verdict = f"<= {target:g} µs: {_met(s['median_us'] <= target)}" if target and s["kernel"] == "compiled" else ""
+        print(
+            f"  {s['robot']:<9} {s['dof']:>3} {s['weights']:>7} {s['kernel']:<9} {s['median_us']:>9.1f} "
+            f"{s['p99_us']:>8.1f} {s['mean_us']:>8.1f}  {verdict}".rstrip()
+        )
+    print(
+        f"\nclosed-loop simulation: the paper's case 1 on the two-link arm, {st['t_final_s']:g} s "
+        f"(median of {st['repeats']})"
+    )
+    print(f"  {'case':<14} {'kernel':<9} {'wall s':>7} {'x real time':>11}  {'integrator':<36} max |e| in the window")
+    sampled_wall = None
+    for s in r["simulation"]:
+        it = s["integrator"]
+        desc = (
+            f"RK45 rtol {it['rtol']:g}, {s['nfev']} evaluations"
+            if s["mode"] == "continuous"
+            else f"ZOH, RK4 {it['substeps']} substeps of {it['step_s'] * 1e3:g} ms"
+        )
+        print(
+            f"  {s['case']:<14} {s['kernel']:<9} {s['wall_s']:>7.3f} {s['real_time_factor']:>11.1f}  {desc:<36} "
+            f"{_deg(s['max_abs_error_deg'])}"
+        )
+        if s["mode"] == "sampled" and sampled_wall is None:
+            sampled_wall = s["wall_s"]
+            scale = st["t_final_s"] / 2.0
+            print(
+                f"  {'':<14} target: <= {tg['sampled_1khz_wall_s'] * scale:g} s wall: "
+                f"{_met(s['wall_s'] <= tg['sampled_1khz_wall_s'] * scale)}"
+            )
+    print(f"\nbounds sampling stage (estimate_b_bounds, no refinement, best of {st['repeats']})")
+    for b in r["bounds"]:
+        print(f"  {b['robot']:<9} {b['dof']:>3} joints  {b['configurations_per_s']:>12,.0f} configurations/s")
+    print(
+        "\npeers: the sampled 1 kHz case; same URDF, trajectory and DigitalController; ratio = peer wall / pinadapt's"
+    )
+    print(f"  {'simulator':<10} {'integrator':<48} {'wall s':>7} {'ratio':>7}  {'max |e| in the window':<22} target")
+    if sampled_wall is not None:
+        print(f"  {'pinadapt':<10} {'RK4, 4 fixed steps per sample':<48} {sampled_wall:>7.3f} {1.0:>7.2f}")
+    for p in r["peers"]:
+        if "skipped" in p:
+            print(f"  {p['peer']:<10} skipped: {p['skipped']}")
+            continue
+        need = tg["drake_ratio"] if p["peer"] == "drake" else tg["rtb_ratio"]
+        print(
+            f"  {p['peer']:<10} {p['integrator'][:48]:<48} {p['wall_s']:>7.3f} {p['ratio']:>7.2f}  "
+            f"{_deg(p['max_abs_error_deg']):<22} >= {need:g}: {_met(p['ratio'] >= need)}"
+        )
