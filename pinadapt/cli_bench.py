@@ -84,7 +84,8 @@ def print_report(r: dict[str, Any]) -> None:
     load = " ".join(f"{x:.2f}" for x in r["load_before"]) + " -> " + " ".join(f"{x:.2f}" for x in r["load_after"])
     print(f"pinadapt bench: one core (BLAS limited to 1 thread); load average (1, 5, 15 min) {load}")
     print(
-        f"  machine: {mc['cpu']}, {mc['cores']} cores; Python {mc['python']}, numpy {mc['numpy']} (BLAS: {blas or 'none found'})"
+        f"  machine: {mc['cpu']}, {mc['cores']} cores; Python {mc['python']}, numpy {mc['numpy']} "
+        f"(BLAS: {blas or 'none found'})"
     )
     env = ", ".join(f"{k}={v}" for k, v in mc["openblas_env"].items()) or "none"
     print(f"  numba {mc['numba'] or 'not available'}, pinocchio {mc['pinocchio']}; OpenBLAS environment: {env}")
