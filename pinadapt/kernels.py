@@ -57,11 +57,11 @@ _import_error: str | None = None
 
 
 def compiled_module() -> ModuleType | None:
-    """The compiled kernels (:mod:`pinadapt._numba_law`), or None if numba cannot be imported."""
+    """The compiled kernels (:mod:`pinadapt._numba_loop`, which also serves ``weight_rate``), or None without numba."""
     global _module, _import_error
     if _module is None and _import_error is None:
         try:
-            _module = importlib.import_module("pinadapt._numba_law")
+            _module = importlib.import_module("pinadapt._numba_loop")
         except ImportError as exc:  # numba missing, or too old/new for this numpy
             _import_error = f"{type(exc).__name__}: {exc}"
     return _module
