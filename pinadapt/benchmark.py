@@ -276,6 +276,8 @@ def run_benchmark(
     unknown = sorted(set(peers) - set(PEERS))
     if unknown:
         raise DesignConstantError("peers", unknown, f"a subset of {PEERS}")
+    for robot in robots:  # a bad name fails now, not after minutes of measuring
+        RobotModel.load(robot)
     say = progress or (lambda _line: None)
     load_before = list(os.getloadavg())
     started = time.perf_counter()

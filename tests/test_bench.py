@@ -1,0 +1,77 @@
+"""``pinadapt bench``: it prints the tables, writes the JSON, skips a missing peer with a note, rejects bad input.
+
+Speed is not asserted here (a shared machine is noisy): the benchmark prints figures.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pinadapt import bench_peers, paper_constants, paper_trajectory
+from pinadapt.cli import main
+
+TINY = ["--steps", "20", "--repeats", "1", "--bounds-samples", "2000", "--t-final", "0.05", "--robots", "two_link"]
+
+
+def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(bench_peers, "peer_available", lambda name: False)  # as on a machine without the extras
+    out = tmp_path / "sub" / "bench.json"
+    assert main(["bench", *TINY, "--peers", "drake", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    for heading in ("controller step", "closed-loop simulation", "bounds sampling stage", "peers", "load average"):
+        assert heading in text
+    assert "skipped: not installed: pip install drake" in text
+    report = json.loads(out.read_text())
+    assert not list(tmp_path.glob("sub/*.part"))
+    assert {"machine", "load_before", "load_after", "controller_step", "simulation", "bounds", "peers"} <= set(report)
+    assert report["machine"]["cores"] >= 1 and report["machine"]["blas"]
+    kinds = {(r["robot"], r["kernel"]) for r in report["controller_step"]}
+    assert kinds == {("two_link", "compiled"), ("two_link", "numpy")}
+    for row in report["controller_step"]:
+        assert row["steps"] == 20 and 0 < row["median_us"] <= row["p99_us"]
+    modes = [(r["mode"], r["kernel"]) for r in report["simulation"]]
+    assert ("sampled", "compiled") in modes and ("continuous", "numpy") in modes
+    for row in report["simulation"]:
+        assert row["sim_time_s"] == pytest.approx(0.05) and row["real_time_factor"] > 0
+    assert [b["robot"] for b in report["bounds"]] == ["two_link", "panda"]
+    assert report["peers"] == [
+        {"peer": "drake", "variant": "default integrator", "skipped": "not installed: pip install drake"},
+        {"peer": "drake", "variant": "matched step", "skipped": "not installed: pip install drake"},
+    ]
+
+
+def test_bench_rejects_bad_input_in_one_line(tmp_path, capsys):
+    assert main(["bench", "--out", str(tmp_path / "bench.txt")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pinadapt: error: ") and err.count("\n") == 1 and ".json" in err
+    assert main(["bench", "--steps", "0"]) == 2
+    assert main(["bench", "--peers", "gazebo"]) == 2
+    assert not list(tmp_path.iterdir())
+
+
+def _peer_inputs():
+    from pinadapt import OutputLayout, RobustAdaptiveController, default_networks
+    from pinadapt.robot import RobotModel
+
+    traj = paper_trajectory()
+    ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
+    return {"plant": RobotModel.load("two_link"), "controller": ctl, "trajectory": traj, "rate_hz": 1000.0}
+
+
+def test_drake_simulates_the_same_arm_and_loop():
+    pytest.importorskip("pydrake")
+    row = bench_peers.drake_sampled(t_final=0.05, fixed_step=2.5e-4, window=(0.0, 0.05), **_peer_inputs())
+    assert row["arm_check_max_abs"] < 1e-8  # its q̈ is Pinocchio's
+    assert row["samples"] == 50 and row["steps"] == 200
+    assert np.all(np.isfinite(row["max_abs_error_deg"]))
+
+
+def test_rtb_simulates_the_same_arm_and_loop():
+    pytest.importorskip("roboticstoolbox")
+    row = bench_peers.rtb_sampled(t_final=0.005, window=(0.0, 0.005), **_peer_inputs())
+    assert row["arm_check_max_abs"] < 1e-8
+    assert row["samples"] == 6 and row["fdyn_calls"] == 5
+    assert row["max_abs_error_deg"] == pytest.approx([30.0, 45.0], abs=0.5)  # from rest at 0, q_d(0) = (30°, 45°)
