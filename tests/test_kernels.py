@@ -14,10 +14,10 @@ from pinadapt import (
     ShapeError,
     Sinusoid,
     default_networks,
+    kernels,
     paper_constants,
     paper_trajectory,
 )
-from pinadapt import kernels
 from pinadapt.layout import manipulator_state
 from pinadapt.zoh import HoldIntegrator, rk4_hold
 
