@@ -204,46 +204,105 @@ def bounds_rate(*, robot: str, samples: int, repeats: int) -> dict[str, Any]:
     return {"robot": robot, "dof": plant.m, "samples": samples, "configurations_per_s": float(max(rates))}
 
 
-def peer_times(
-    *, peers: Sequence[str], repeats: int, pinadapt_wall_s: float, t_final: float = 2.0
-) -> list[dict[str, Any]]:
-    """The sampled-data 1 kHz case in each installed peer (:mod:`pinadapt.bench_peers`), with ratios."""
+#: Drake's settings in the peer table: its default, tighter accuracies, and pinadapt's step (matched steps).
+DRAKE_CONFIGS: tuple[dict[str, float], ...] = ({}, {"accuracy": 1e-6}, {"accuracy": 1e-8}, {"fixed_step": 0.25e-3})
+#: RK4 substeps per sample of the reference solution the replays are compared with.
+REFERENCE_SUBSTEPS = 64
+
+
+def _replay(plant: RobotModel, torques: FloatArray, T: float, substeps: int) -> FloatArray:
+    """q at the samples (N, m) [rad] from rest at 0 with ``torques`` (N, m) [N·m] held, by RK4."""
+    hold = HoldIntegrator(acceleration_function(plant), plant.m, T / substeps, substeps)
+    q, v = np.zeros(plant.m), np.zeros(plant.m)
+    out = np.empty_like(torques)
+    for k in range(len(torques)):
+        out[k] = q
+        q, v = hold(q, v, torques[k], k * T)
+    return out
+
+
+def _error_deg(q: FloatArray, q_ref: FloatArray) -> float:
+    n = min(len(q), len(q_ref))
+    return float(np.degrees(np.abs(q[:n] - q_ref[:n]).max()))
+
+
+def peer_times(*, peers: Sequence[str], repeats: int, t_final: float = 2.0) -> list[dict[str, Any]]:
+    """The sampled-data 1 kHz case in pinadapt and each installed peer (:mod:`pinadapt.bench_peers`).
+
+    Each row: wall time of the closed loop (median of ``repeats``; RTB once), max |e| in the
+    window, and ``integration_error_deg``: the largest |q - q_ref| at the samples when the
+    simulator replays pinadapt's torque sequence open-loop, q_ref from RK4 with
+    :data:`REFERENCE_SUBSTEPS` substeps. ``ratio`` = row wall / pinadapt's (default substeps).
+    """
     plant = RobotModel.load("two_link")
     traj = paper_trajectory()
     ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
+    T, window = 1.0 / RATE_HZ, (t_final / 2, t_final)
+    rows: list[dict[str, Any]] = []
+    q_ref: FloatArray | None = None
+    torques: FloatArray | None = None
+    for sub in (int(RUN_DEFAULTS["substeps"]), 1):
+        walls, result = [], None
+        for _ in range(repeats):
+            result = simulate(
+                plant=plant,
+                controller=ctl,
+                trajectory=traj,
+                t_final=t_final,
+                mode="sampled",
+                rate_hz=RATE_HZ,
+                substeps=sub,
+            )
+            walls.append(result.info["wall_time_s"])
+        assert result is not None
+        if torques is None:
+            torques = result.u
+            q_ref = _replay(plant, torques, T, REFERENCE_SUBSTEPS)
+        assert q_ref is not None
+        rows.append(
+            {
+                "simulator": "pinadapt",
+                "integrator": f"pinadapt RK4, {sub} step{'s' if sub > 1 else ''} per sample",
+                "wall_s": float(np.median(walls)),
+                "wall_all_s": walls,
+                "steps": sub * (len(result.t) - 1),
+                "max_abs_error_deg": bench_peers.window_error_deg(result.t, result.e, window),
+                "integration_error_deg": _error_deg(_replay(plant, torques, T, sub), q_ref),
+            }
+        )
+    assert torques is not None and q_ref is not None
     common: dict[str, Any] = {
         "plant": plant,
         "controller": ctl,
         "trajectory": traj,
         "t_final": t_final,
         "rate_hz": RATE_HZ,
-        "window": (t_final / 2, t_final),
+        "window": window,
     }
-    runs: list[tuple[str, str, Callable[[], dict[str, Any]], int]] = []
+    runs: list[tuple[str, Callable[..., dict[str, Any]], dict[str, Any], int]] = []
     if "drake" in peers:
-        h = 1.0 / RATE_HZ / RUN_DEFAULTS["substeps"]
-        runs.append(
-            ("drake", "default integrator", lambda: bench_peers.drake_sampled(fixed_step=None, **common), repeats)
-        )
-        runs.append(("drake", "matched step", lambda: bench_peers.drake_sampled(fixed_step=h, **common), repeats))
+        runs += [("drake", bench_peers.drake_sampled, dict(cfg), repeats) for cfg in DRAKE_CONFIGS]
     if "rtb" in peers:
-        runs.append(("rtb", "fdyn per sample", lambda: bench_peers.rtb_sampled(**common), 1))
-    rows = []
-    for peer, variant, fn, n in runs:
+        runs.append(("rtb", bench_peers.rtb_sampled, {}, 1))
+    for peer, fn, cfg, n in runs:
         if not bench_peers.peer_available(peer):
-            rows.append(
-                {
-                    "peer": peer,
-                    "variant": variant,
-                    "skipped": f"not installed: pip install {bench_peers.PEER_PACKAGES[peer]}",
-                }
-            )
+            if not any(r.get("simulator") == peer for r in rows):
+                rows.append(
+                    {"simulator": peer, "skipped": f"not installed: pip install {bench_peers.PEER_PACKAGES[peer]}"}
+                )
             continue
-        results = [fn() for _ in range(n)]
-        walls = [r["wall_s"] for r in results]
-        row = {"peer": peer, "variant": variant, **results[-1], "wall_s": float(np.median(walls)), "wall_all_s": walls}
-        row["ratio"] = row["wall_s"] / pinadapt_wall_s  # > 1: pinadapt is faster
+        results = [fn(**common, **cfg) for _ in range(n)]
+        replay = fn(**common, **cfg, torques=torques)
+        row = {"simulator": peer, **results[-1]}
+        del row["q"]
+        row["wall_s"] = float(np.median([r["wall_s"] for r in results]))
+        row["wall_all_s"] = [r["wall_s"] for r in results]
+        row["integration_error_deg"] = _error_deg(replay["q"], q_ref)
         rows.append(row)
+    base = rows[0]["wall_s"]
+    for row in rows:
+        if "wall_s" in row:
+            row["ratio"] = row["wall_s"] / base  # > 1: slower than pinadapt with its default substeps
     return rows
 
 
@@ -300,9 +359,8 @@ def run_benchmark(
         bounds_rows = [
             bounds_rate(robot=r, samples=int(bounds_samples), repeats=int(repeats)) for r in ("two_link", "panda")
         ]
-        ours = next(r for r in sim_rows if r["mode"] == "sampled" and r["kernel"] == kinds[0])
         say("peers")
-        peer_rows = peer_times(peers=peers, repeats=int(repeats), pinadapt_wall_s=ours["wall_s"], t_final=t_final)
+        peer_rows = peer_times(peers=peers, repeats=int(repeats), t_final=t_final)
     return {
         "machine": machine_info(),
         "load_before": load_before,
@@ -323,4 +381,5 @@ def run_benchmark(
         "simulation": sim_rows,
         "bounds": bounds_rows,
         "peers": peer_rows,
+        "reference": f"RK4, {REFERENCE_SUBSTEPS} substeps per sample (integration_error_deg)",
     }

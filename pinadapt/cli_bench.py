@@ -106,7 +106,6 @@ def print_report(r: dict[str, Any]) -> None:
         f"(median of {st['repeats']})"
     )
     print(f"  {'case':<14} {'kernel':<9} {'wall s':>7} {'x real time':>11}  {'integrator':<36} max |e| in the window")
-    sampled_wall = None
     for s in r["simulation"]:
         it = s["integrator"]
         desc = (
@@ -118,8 +117,7 @@ def print_report(r: dict[str, Any]) -> None:
             f"  {s['case']:<14} {s['kernel']:<9} {s['wall_s']:>7.3f} {s['real_time_factor']:>11.1f}  {desc:<36} "
             f"{_deg(s['max_abs_error_deg'])}"
         )
-        if s["mode"] == "sampled" and sampled_wall is None:
-            sampled_wall = s["wall_s"]
+        if s["mode"] == "sampled" and s["kernel"] == "compiled":
             scale = st["t_final_s"] / 2.0
             print(
                 f"  {'':<14} target: <= {tg['sampled_1khz_wall_s'] * scale:g} s wall: "
@@ -128,18 +126,40 @@ def print_report(r: dict[str, Any]) -> None:
     print(f"\nbounds sampling stage (estimate_b_bounds, no refinement, best of {st['repeats']})")
     for b in r["bounds"]:
         print(f"  {b['robot']:<9} {b['dof']:>3} joints  {b['configurations_per_s']:>12,.0f} configurations/s")
-    print(
-        "\npeers: the sampled 1 kHz case; same URDF, trajectory and DigitalController; ratio = peer wall / pinadapt's"
-    )
-    print(f"  {'simulator':<10} {'integrator':<48} {'wall s':>7} {'ratio':>7}  {'max |e| in the window':<22} target")
-    if sampled_wall is not None:
-        print(f"  {'pinadapt':<10} {'RK4, 4 fixed steps per sample':<48} {sampled_wall:>7.3f} {1.0:>7.2f}")
-    for p in r["peers"]:
+    _print_peers(r["peers"], tg)
+
+
+def _print_peers(rows: list[dict[str, Any]], tg: dict[str, float]) -> None:
+    print("\npeers: the sampled 1 kHz case, same URDF, trajectory and DigitalController; ratio = wall / pinadapt's")
+    print("  integration error: max |q - q_ref| when each replays pinadapt's torque sequence open-loop")
+    print(f"  {'integrator':<52} {'steps':>6} {'wall s':>7} {'ratio':>6} {'integr. err °':>13}  max |e| in the window")
+    for p in rows:
         if "skipped" in p:
-            print(f"  {p['peer']:<10} skipped: {p['skipped']}")
+            print(f"  {p['simulator']:<52} skipped: {p['skipped']}")
             continue
-        need = tg["drake_ratio"] if p["peer"] == "drake" else tg["rtb_ratio"]
+        steps = "" if p.get("steps") is None else str(p["steps"])
         print(
-            f"  {p['peer']:<10} {p['integrator'][:48]:<48} {p['wall_s']:>7.3f} {p['ratio']:>7.2f}  "
-            f"{_deg(p['max_abs_error_deg']):<22} >= {need:g}: {_met(p['ratio'] >= need)}"
+            f"  {p['integrator'][:52]:<52} {steps:>6} {p['wall_s']:>7.3f} {p['ratio']:>6.2f} "
+            f"{p['integration_error_deg']:>13.1e}  {_deg(p['max_abs_error_deg'])}"
         )
+    ours = next((p for p in rows if p.get("simulator") == "pinadapt"), None)
+    if ours is None:
+        return
+    for peer, need in (("drake", tg["drake_ratio"]), ("rtb", tg["rtb_ratio"])):
+        mine = [p for p in rows if p.get("simulator") == peer and "wall_s" in p]
+        if not mine:
+            continue
+        fair = [p for p in mine if p["integration_error_deg"] <= ours["integration_error_deg"]]
+        pick = min(fair, key=lambda p: p["wall_s"]) if fair else min(mine, key=lambda p: p["integration_error_deg"])
+        how = "the fastest setting at least as accurate" if fair else "none is as accurate; the most accurate"
+        print(
+            f"  same work, {peer}: {how} ({pick['integrator']}) takes {pick['ratio']:.2f}x pinadapt's wall time: "
+            f"target >= {need:g}x {_met(pick['ratio'] >= need)}"
+        )
+        default = next((p for p in mine if "default" in p["integrator"]), None)
+        if default is not None and default is not pick:
+            worse = default["integration_error_deg"] / max(ours["integration_error_deg"], 1e-300)
+            print(
+                f"    ({default['integrator']}: {default['ratio']:.2f}x the wall time, "
+                f"{worse:.0f}x the integration error)"
+            )

@@ -37,10 +37,10 @@ def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypat
     for row in report["simulation"]:
         assert row["sim_time_s"] == pytest.approx(0.05) and row["real_time_factor"] > 0
     assert [b["robot"] for b in report["bounds"]] == ["two_link", "panda"]
-    assert report["peers"] == [
-        {"peer": "drake", "variant": "default integrator", "skipped": "not installed: pip install drake"},
-        {"peer": "drake", "variant": "matched step", "skipped": "not installed: pip install drake"},
-    ]
+    ours, *others = report["peers"]
+    assert ours["simulator"] == "pinadapt" and ours["ratio"] == 1.0 and ours["steps"] == 4 * 50
+    assert 0 < ours["integration_error_deg"] < 1e-6  # RK4 with 4 substeps against 64
+    assert others[-1] == {"simulator": "drake", "skipped": "not installed: pip install drake"}
 
 
 def test_bench_rejects_bad_input_in_one_line(tmp_path, capsys):
@@ -65,7 +65,8 @@ def test_drake_simulates_the_same_arm_and_loop():
     pytest.importorskip("pydrake")
     row = bench_peers.drake_sampled(t_final=0.05, fixed_step=2.5e-4, window=(0.0, 0.05), **_peer_inputs())
     assert row["arm_check_max_abs"] < 1e-8  # its q̈ is Pinocchio's
-    assert row["samples"] == 50 and row["steps"] == 200
+    assert row["samples"] == 51 and row["q"].shape == (51, 2)  # t = 0, 1 ms, ..., 50 ms
+    assert 200 <= row["steps"] <= 202
     assert np.all(np.isfinite(row["max_abs_error_deg"]))
 
 
