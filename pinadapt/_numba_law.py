@@ -17,7 +17,9 @@ inputs, μ̂ nodes l on n inputs, P = m(m+1)/2 pairs):
   ``top_idx`` (m,): indices of y_d and y_d^(r) in the flat desired sample.
 * RBF layer: ``a`` = √π σ (n,), ``idx`` inputs (n,), ``sc`` = √π σ ξ (l, n).
 * ``pairs`` (P, 2) int (i <= j) and ``pc`` (P,): c_ii = 1, c_ij = 2.
-* ``prm``: the scalars, at the ``P_*`` indices below.
+* ``prm``: the scalars, at the ``P_*`` indices below; ``k_f`` (m,) the gains of (54a).
+* ``law``: the tuple (A_S, A_v, state_idx, top_idx, f_a, f_idx, f_sc, mu_a,
+  mu_idx, mu_sc, pairs, pc, default_dir, prm, k_f) (:func:`pinadapt.kernels.law_arrays`).
 * ``out`` (4m + 8,): u, S, v, f̂ (m each), then ‖S‖, S_Φ, μ̂, ū, u_0, u', ρ
   and the μ̂ that (53) used (the order of ``ControlTerms``' scalar fields).
 """
@@ -102,30 +104,9 @@ def implicit_mu_step(mu0, ubar, h, sigma_mu, sign, delta_mu, b_lower, psi_mu, De
 
 
 @njit(cache=True)
-def _law_terms(
-    x,
-    desired,
-    weights,
-    A_S,
-    A_v,
-    state_idx,
-    top_idx,
-    f_a,
-    f_idx,
-    f_sc,
-    mu_a,
-    mu_idx,
-    mu_sc,
-    pairs,
-    pc,
-    default_dir,
-    prm,
-    out,
-    zeta_f,
-    zeta_mu,
-    zeta_0,
-):
+def _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0):
     """ControlTerms of :meth:`RobustAdaptiveController._evaluate` into out; ζ_f, ζ_μ (structured) and ζ_0."""
+    A_S, A_v, state_idx, top_idx, f_a, f_idx, f_sc, mu_a, mu_idx, mu_sc, pairs, pc, default_dir, prm, _k_f = law
     m, r = A_S.shape
     e = np.empty(r)
     for k in range(r):
@@ -199,58 +180,16 @@ def _law_terms(
 
 
 @njit(cache=True)
-def weight_rate(
-    x,
-    desired,
-    weights,
-    A_S,
-    A_v,
-    state_idx,
-    top_idx,
-    f_a,
-    f_idx,
-    f_sc,
-    mu_a,
-    mu_idx,
-    mu_sc,
-    pairs,
-    pc,
-    default_dir,
-    prm,
-    k_f,
-    out,
-    rate,
-):
+def weight_rate(x, desired, weights, law, out, rate):
     """Continuous time: the terms into out and θ̇ (54a-b) into rate (n_weights,)."""
-    m = A_S.shape[0]
+    f_sc, mu_sc, prm, k_f = law[6], law[9], law[13], law[14]
+    m = law[0].shape[0]
     l_f = f_sc.shape[0]
     zeta_f = np.empty(l_f)
     zeta_mu = np.empty(mu_sc.shape[0])
     n_0 = rate.size - m * l_f
     zeta_0 = np.empty(n_0)
-    _law_terms(
-        x,
-        desired,
-        weights,
-        A_S,
-        A_v,
-        state_idx,
-        top_idx,
-        f_a,
-        f_idx,
-        f_sc,
-        mu_a,
-        mu_idx,
-        mu_sc,
-        pairs,
-        pc,
-        default_dir,
-        prm,
-        out,
-        zeta_f,
-        zeta_mu,
-        zeta_0,
-    )
+    _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0)
     o_s = 4 * m
     sphi = out[o_s + 1]
     rate[:] = 0.0

@@ -95,40 +95,13 @@ def _nlms(theta, pairs, da, du, zeta, step, du_ref):
 
 
 @njit(cache=True)
-def digital_step(
-    x,
-    desired,
-    weights,
-    A_S,
-    A_v,
-    state_idx,
-    top_idx,
-    f_a,
-    f_idx,
-    f_sc,
-    mu_a,
-    mu_idx,
-    mu_sc,
-    pairs,
-    pc,
-    default_dir,
-    prm,
-    k_f,
-    b_a,
-    b_idx,
-    b_sc,
-    b_top,
-    theta_b,
-    hist,
-    zeta_prev,
-    flags,
-    out,
-):
+def digital_step(x, desired, weights, law, est, state, out):
     """One :meth:`DigitalController._step`: u and the terms into out, θ and the estimator updated in place.
 
-    ``b_*`` is the estimator's layer, ``b_top`` (m,) the indices of y^(r-1) in x,
-    ``theta_b`` (P, l_b), ``hist`` (4, m), ``zeta_prev`` (l_b,), ``flags`` (4,)
-    int: set-flags of the history rows. Returns status bits ``ST_*``; with
+    ``law``: the law's arrays (:mod:`pinadapt._numba_law`). ``est`` = (b_a, b_idx,
+    b_sc, b_top): the estimator's layer and the indices of y^(r-1) in x (m,);
+    ``state`` = (theta_b (P, l_b), hist (4, m), zeta_prev (l_b,), flags (4,) int):
+    its weights, sample history and the set-flags of the history rows. Returns status bits ``ST_*``; with
     ``ST_NONFINITE_INPUT`` nothing was changed.
     """
     for k in range(x.size):
@@ -137,35 +110,16 @@ def digital_step(
     for k in range(desired.size):
         if not math.isfinite(desired[k]):
             return ST_NONFINITE_INPUT
-    m = A_S.shape[0]
+    f_sc, mu_sc, pairs, pc, default_dir, prm, k_f = law[6], law[9], law[10], law[11], law[12], law[13], law[14]
+    b_a, b_idx, b_sc, b_top = est
+    theta_b, hist, zeta_prev, flags = state
+    m = law[0].shape[0]
     l_f = f_sc.shape[0]
     n_f = m * l_f
     zeta_f = np.empty(l_f)
     zeta_mu = np.empty(mu_sc.shape[0])
     zeta_0 = np.empty(weights.size - n_f)
-    _law_terms(
-        x,
-        desired,
-        weights,
-        A_S,
-        A_v,
-        state_idx,
-        top_idx,
-        f_a,
-        f_idx,
-        f_sc,
-        mu_a,
-        mu_idx,
-        mu_sc,
-        pairs,
-        pc,
-        default_dir,
-        prm,
-        out,
-        zeta_f,
-        zeta_mu,
-        zeta_0,
-    )
+    _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0)
     o_s = 4 * m
     norm_S, sphi, mu_hat, ubar = out[o_s], out[o_s + 1], out[o_s + 2], out[o_s + 3]
     Phi, T, dmu, sign = prm[P_PHI], prm[P_T], prm[P_DMU], prm[P_SIGN]

@@ -144,8 +144,7 @@ class RobustAdaptiveController:
                 np.ascontiguousarray(x, dtype=np.float64),
                 np.ascontiguousarray(desired, dtype=np.float64).ravel(),
                 np.ascontiguousarray(weights, dtype=np.float64),
-                *pack.law,
-                pack.k_f,
+                pack.law,
                 out,
                 rate,
             )

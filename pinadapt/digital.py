@@ -174,7 +174,7 @@ class DigitalController:
                 estimator=estimator,
                 apply_in_kernel=self.input_delay == 0,
             )
-            self._kernel_args = (*pack.law, pack.k_f, *kernels.estimator_layer_arrays(estimator, pack.m))
+            self._kernel_args = (pack.law, kernels.estimator_layer_arrays(estimator, pack.m))
             self._no_estimator = kernels.estimator_state(None, pack.m)
             self._out_size = pack.out_size
 
@@ -243,9 +243,9 @@ class DigitalController:
             return None
         out = np.empty(self._out_size)
         est = self.estimator
-        state = self._no_estimator if est is None else (est.theta, est._hist, est._zeta_prev, est._set)
+        state = self._no_estimator if est is None else kernels.estimator_state(est, self.controller.layout.m)
         x_c, d_c = np.ascontiguousarray(x), np.ascontiguousarray(desired).ravel()
-        status = mod.digital_step(x_c, d_c, self.weights, *args, *state, out)
+        status = mod.digital_step(x_c, d_c, self.weights, *args, state, out)
         if status & kernels.ST_NONFINITE_INPUT:  # nothing changed; step() applies on_nonfinite
             return None
         if status & kernels.ST_NLMS and est is not None:

@@ -132,8 +132,7 @@ def _layer_arrays(layer: RBFLayer) -> tuple[FloatArray, IntArray, FloatArray]:
 class LawArrays:
     """The controller's constants packed for :mod:`pinadapt._numba_law` (argument order of its functions)."""
 
-    law: tuple[Any, ...]  # A_S .. prm of _law_terms
-    k_f: FloatArray
+    law: tuple[Any, ...]  # (A_S, ..., prm, k_f): the ``law`` argument of the kernels
     prm: FloatArray
     m: int
 
@@ -207,8 +206,9 @@ def law_arrays(
         pc,
         np.ascontiguousarray(controller._default_dir, dtype=np.float64),
         prm,
+        np.ascontiguousarray(controller.k_f, dtype=np.float64),
     )
-    return LawArrays(law, np.ascontiguousarray(controller.k_f, dtype=np.float64), prm, m)
+    return LawArrays(law, prm, m)
 
 
 def estimator_layer_arrays(estimator: IncrementalGainEstimator | None, m: int) -> tuple[Any, ...]:
