@@ -160,9 +160,9 @@ def drake_sampled(
         config.accuracy = accuracy
     ApplySimulatorConfig(config, sim)
     sim.Initialize()
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     sim.AdvanceTo(t_final + 0.5 * loop.T)  # the update at t_final included, as in pinadapt's loop
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     integrator = sim.get_integrator()
     if fixed_step is not None:
         how = f"fixed step {fixed_step * 1e3:g} ms"
@@ -171,6 +171,7 @@ def drake_sampled(
     scheme = {"runge_kutta3": "RK3"}.get(config.integration_scheme, config.integration_scheme)
     return {
         "wall_s": wall,
+        "cpu_s": cpu,
         "integrator": f"Drake {scheme}, {how}",
         "steps": int(integrator.get_num_steps_taken()),
         "evaluations": int(integrator.get_num_derivative_evaluations()),
@@ -203,7 +204,7 @@ def rtb_sampled(
     n = int(np.floor(t_final * rate_hz + 1e-9))
     q, v = np.zeros(plant.m), np.zeros(plant.m)
     calls = 0
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     for k in range(n + 1):
         u = loop(k * loop.T, q, v)
         if k == n:
@@ -215,9 +216,10 @@ def rtb_sampled(
         out = robot.fdyn(loop.T, q, held, qd0=v)
         q, v = np.asarray(out.q[-1]), np.asarray(out.qd[-1])
         calls += 1
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     return {
         "wall_s": wall,
+        "cpu_s": cpu,
         "integrator": "RTB fdyn, SciPy RK45 defaults, one call per sample",
         "steps": None,
         "evaluations": None,

@@ -129,7 +129,7 @@ def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str
     )
     T = 1.0 / RATE_HZ
     hold = HoldIntegrator(acceleration_function(plant), plant.m, T / 4, 4)
-    times = np.empty((repeats, steps))
+    times, cpu_times = np.empty((repeats, steps)), np.empty((repeats, steps))
     adapting = 0
     for r in range(repeats):
         digital = DigitalController(ctl, T, kernel=kernel)
@@ -137,9 +137,10 @@ def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str
         for k in range(steps):
             t = k * T
             x, d = manipulator_state(q, v), traj.sample(t)
-            started = time.perf_counter_ns()
+            started, cpu = time.perf_counter_ns(), time.thread_time_ns()
             u = digital.step(t, x, d)
             times[r, k] = time.perf_counter_ns() - started
+            cpu_times[r, k] = time.thread_time_ns() - cpu
             adapting += digital.last is not None and digital.last.s_phi > 0.0
             q, v = hold(q, v, u, t)
     return {
@@ -150,6 +151,7 @@ def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str
         "steps": steps * repeats,
         "adapting_fraction": adapting / (steps * repeats),
         **_percentiles(times.ravel() / 1e3),
+        "cpu_median_us": float(np.median(cpu_times) / 1e3),
     }
 
 
@@ -161,11 +163,13 @@ def simulation_times(*, mode: str, kernel: str, repeats: int, t_final: float = 2
         paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2), kernel=kernel
     )
     settings = {k: RUN_DEFAULTS[k] for k in ("substeps", "method", "rtol", "atol", "max_step", "output_dt")}
-    walls, result = [], None
+    walls, cpus, result = [], [], None
     for _ in range(repeats):
+        cpu = time.process_time()
         result = simulate(
             plant=plant, controller=ctl, trajectory=traj, mode=mode, rate_hz=RATE_HZ, t_final=t_final, **settings
         )
+        cpus.append(time.process_time() - cpu)
         walls.append(result.info["wall_time_s"])
     if result is None:
         raise DesignConstantError("repeats", repeats, ">= 1")
@@ -178,6 +182,7 @@ def simulation_times(*, mode: str, kernel: str, repeats: int, t_final: float = 2
         "sim_time_s": info["sim_time_s"],
         "wall_s": wall,
         "wall_all_s": walls,
+        "cpu_s": float(np.median(cpus)),
         "real_time_factor": info["sim_time_s"] / wall,
         "integrator": info.get("solver") or info.get("plant_integrator"),
         "nfev": info.get("nfev"),
@@ -242,8 +247,9 @@ def peer_times(*, peers: Sequence[str], repeats: int, t_final: float = 2.0) -> l
     q_ref: FloatArray | None = None
     torques: FloatArray | None = None
     for sub in (int(RUN_DEFAULTS["substeps"]), 1):
-        walls, result = [], None
+        walls, cpus, result = [], [], None
         for _ in range(repeats):
+            cpu = time.process_time()
             result = simulate(
                 plant=plant,
                 controller=ctl,
@@ -253,6 +259,7 @@ def peer_times(*, peers: Sequence[str], repeats: int, t_final: float = 2.0) -> l
                 rate_hz=RATE_HZ,
                 substeps=sub,
             )
+            cpus.append(time.process_time() - cpu)
             walls.append(result.info["wall_time_s"])
         assert result is not None
         if torques is None:
@@ -265,6 +272,7 @@ def peer_times(*, peers: Sequence[str], repeats: int, t_final: float = 2.0) -> l
                 "integrator": f"pinadapt RK4, {sub} step{'s' if sub > 1 else ''} per sample",
                 "wall_s": float(np.median(walls)),
                 "wall_all_s": walls,
+                "cpu_s": float(np.median(cpus)),
                 "steps": sub * (len(result.t) - 1),
                 "max_abs_error_deg": bench_peers.window_error_deg(result.t, result.e, window),
                 "integration_error_deg": _error_deg(_replay(plant, torques, T, sub), q_ref),
@@ -297,12 +305,14 @@ def peer_times(*, peers: Sequence[str], repeats: int, t_final: float = 2.0) -> l
         del row["q"]
         row["wall_s"] = float(np.median([r["wall_s"] for r in results]))
         row["wall_all_s"] = [r["wall_s"] for r in results]
+        row["cpu_s"] = float(np.median([r["cpu_s"] for r in results]))
         row["integration_error_deg"] = _error_deg(replay["q"], q_ref)
         rows.append(row)
-    base = rows[0]["wall_s"]
+    base, base_cpu = rows[0]["wall_s"], rows[0]["cpu_s"]
     for row in rows:
         if "wall_s" in row:
             row["ratio"] = row["wall_s"] / base  # > 1: slower than pinadapt with its default substeps
+            row["cpu_ratio"] = row["cpu_s"] / base_cpu
     return rows
 
 

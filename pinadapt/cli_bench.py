@@ -83,6 +83,7 @@ def print_report(r: dict[str, Any]) -> None:
     )
     load = " ".join(f"{x:.2f}" for x in r["load_before"]) + " -> " + " ".join(f"{x:.2f}" for x in r["load_after"])
     print(f"pinadapt bench: one core (BLAS limited to 1 thread); load average (1, 5, 15 min) {load}")
+    print("  wall time is what the targets use; CPU time (this process only) shows what other load took from it")
     print(
         f"  machine: {mc['cpu']}, {mc['cores']} cores; Python {mc['python']}, numpy {mc['numpy']} "
         f"(BLAS: {blas or 'none found'})"
@@ -92,20 +93,24 @@ def print_report(r: dict[str, Any]) -> None:
     print(f"  kernel loaded in {r['kernel_warm_up_s']:.2f} s (compiled once after install, then from numba's cache)")
     print(f"\ncontroller step: DigitalController.step in a closed loop at 1 kHz, {st['repeats']} x {st['steps']} steps")
     print(
-        f"  {'robot':<9} {'dof':>3} {'weights':>7} {'kernel':<9} {'median µs':>9} {'p99 µs':>8} {'mean µs':>8}  target"
+        f"  {'robot':<9} {'dof':>3} {'weights':>7} {'kernel':<9} {'median µs':>9} {'p99 µs':>8} {'mean µs':>8} "
+        f"{'CPU µs':>7}  target"
     )
     for s in r["controller_step"]:
         target = {"two_link": tg["step_us_two_link"], "panda": tg["step_us_panda"]}.get(s["robot"])
         verdict = f"<= {target:g} µs: {_met(s['median_us'] <= target)}" if target and s["kernel"] == "compiled" else ""
         print(
             f"  {s['robot']:<9} {s['dof']:>3} {s['weights']:>7} {s['kernel']:<9} {s['median_us']:>9.1f} "
-            f"{s['p99_us']:>8.1f} {s['mean_us']:>8.1f}  {verdict}".rstrip()
+            f"{s['p99_us']:>8.1f} {s['mean_us']:>8.1f} {s['cpu_median_us']:>7.1f}  {verdict}".rstrip()
         )
     print(
         f"\nclosed-loop simulation: the paper's case 1 on the two-link arm, {st['t_final_s']:g} s "
         f"(median of {st['repeats']})"
     )
-    print(f"  {'case':<14} {'kernel':<9} {'wall s':>7} {'x real time':>11}  {'integrator':<36} max |e| in the window")
+    print(
+        f"  {'case':<14} {'kernel':<9} {'wall s':>7} {'CPU s':>6} {'x real time':>11}  {'integrator':<36} "
+        "max |e| in the window"
+    )
     for s in r["simulation"]:
         it = s["integrator"]
         desc = (
@@ -114,7 +119,9 @@ def print_report(r: dict[str, Any]) -> None:
             else f"ZOH, RK4 {it['substeps']} substeps of {it['step_s'] * 1e3:g} ms"
         )
         print(
-            f"  {s['case']:<14} {s['kernel']:<9} {s['wall_s']:>7.3f} {s['real_time_factor']:>11.1f}  {desc:<36} "
+            f"  {s['case']:<14} {s['kernel']:<9} {s['wall_s']:>7.3f} {s['cpu_s']:>6.3f} "
+            f"{s['real_time_factor']:>11.1f}  "
+            f"{desc:<36} "
             f"{_deg(s['max_abs_error_deg'])}"
         )
         if s["mode"] == "sampled" and s["kernel"] == "compiled":
@@ -130,16 +137,21 @@ def print_report(r: dict[str, Any]) -> None:
 
 
 def _print_peers(rows: list[dict[str, Any]], tg: dict[str, float]) -> None:
-    print("\npeers: the sampled 1 kHz case, same URDF, trajectory and DigitalController; ratio = wall / pinadapt's")
+    print("\npeers: the sampled 1 kHz case, same URDF, trajectory and DigitalController")
+    print("  ratio: wall time / pinadapt's (RK4, 4 steps per sample); CPU: the same for CPU time")
     print("  integration error: max |q - q_ref| when each replays pinadapt's torque sequence open-loop")
-    print(f"  {'integrator':<52} {'steps':>6} {'wall s':>7} {'ratio':>6} {'integr. err °':>13}  max |e| in the window")
+    print(
+        f"  {'integrator':<52} {'steps':>6} {'wall s':>7} {'CPU s':>6} {'ratio':>6} {'CPU':>5} {'integr. err °':>13}  "
+        "max |e| in the window"
+    )
     for p in rows:
         if "skipped" in p:
             print(f"  {p['simulator']:<52} skipped: {p['skipped']}")
             continue
         steps = "" if p.get("steps") is None else str(p["steps"])
         print(
-            f"  {p['integrator'][:52]:<52} {steps:>6} {p['wall_s']:>7.3f} {p['ratio']:>6.2f} "
+            f"  {p['integrator'][:52]:<52} {steps:>6} {p['wall_s']:>7.3f} {p['cpu_s']:>6.3f} {p['ratio']:>6.2f} "
+            f"{p['cpu_ratio']:>5.2f} "
             f"{p['integration_error_deg']:>13.1e}  {_deg(p['max_abs_error_deg'])}"
         )
     ours = next((p for p in rows if p.get("simulator") == "pinadapt"), None)
@@ -153,8 +165,8 @@ def _print_peers(rows: list[dict[str, Any]], tg: dict[str, float]) -> None:
         pick = min(fair, key=lambda p: p["wall_s"]) if fair else min(mine, key=lambda p: p["integration_error_deg"])
         how = "the fastest setting at least as accurate" if fair else "none is as accurate; the most accurate"
         print(
-            f"  same work, {peer}: {how} ({pick['integrator']}) takes {pick['ratio']:.2f}x pinadapt's wall time: "
-            f"target >= {need:g}x {_met(pick['ratio'] >= need)}"
+            f"  same work, {peer}: {how} ({pick['integrator']}) takes {pick['ratio']:.2f}x pinadapt's wall time "
+            f"({pick['cpu_ratio']:.2f}x its CPU time): target >= {need:g}x {_met(pick['ratio'] >= need)}"
         )
         default = next((p for p in mine if "default" in p["integrator"]), None)
         if default is not None and default is not pick:

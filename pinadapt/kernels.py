@@ -4,10 +4,14 @@ The numpy code in :mod:`pinadapt.controller`, :mod:`pinadapt.digital` and
 :mod:`pinadapt.gain_estimator` is the reference: it is written after the
 paper's equations and is what the tests of the law check. A 1 kHz loop cannot
 afford it, though: on the two-link arm one sampled-data step with the default
-networks and the ZOH gain limit costs about 90 µs in numpy (profiled: 40% the
-gain estimator's normalised LMS step, 35% the three RBF layers, the rest
-dozens of small-array operations at ~0.3 µs each). :mod:`pinadapt._numba_law`
-does the same arithmetic as one compiled function per step (a few µs).
+networks and the ZOH gain limit costs about 90 µs in numpy. Line-profiled, a
+third of it is the gain estimator (its normalised LMS step alone a quarter),
+a third the law's evaluation (the RBF layers a fifth of the step, one of them
+computed twice), and the rest the gain limit, the backward-Euler μ̂ step and
+input checks: dozens of operations on arrays of 2-256 entries at ~0.3 µs of
+numpy overhead each. :mod:`pinadapt._numba_law` and :mod:`pinadapt._numba_loop`
+do the same arithmetic in one compiled call per step (~10 µs, of which ~2 µs
+is numba's argument dispatch).
 
 ``kernel`` (an argument of :class:`~pinadapt.digital.DigitalController` and
 :class:`~pinadapt.controller.RobustAdaptiveController`):
@@ -21,9 +25,18 @@ does the same arithmetic as one compiled function per step (a few µs).
 
 Both give the same torques and weights to rounding (1e-12 on random inputs,
 ``tests/test_kernels.py``); the environment variable ``PINADAPT_KERNEL=numpy``
-makes ``"auto"`` mean ``"numpy"``. The first use in a process compiles the
-kernel once (about 10 s) or loads it from numba's cache (``cache=True``:
-about 0.5 s); :func:`warm_up` does this ahead of a real-time loop.
+makes ``"auto"`` mean ``"numpy"``. The law is not smooth (the boundary layer
+‖S‖ = Φ, the ramp of ρ, the max of the gain limit), so in a long closed-loop
+run a rounding-level difference can flip one of its branches at some sample,
+after which the two runs differ by ~1e-3 rad: for the paper's case at 1 kHz,
+max |e| in [1, 2] s is 1.323°, 0.529° with numpy and 1.280°, 0.514° compiled
+(at 5 kHz and in continuous time they agree to 1e-4°). Any change of
+rounding (another BLAS, another numpy) does the same.
+
+The first use after installing compiles the kernels (about 5 s on a 2-core
+machine) and stores them in numba's cache (``cache=True``); later processes
+load them in well under a second. :func:`warm_up` does this ahead of a
+real-time loop, so that no ``step`` call ever waits for a compiler.
 """
 
 from __future__ import annotations
