@@ -316,6 +316,41 @@ def peer_times(*, peers: Sequence[str], repeats: int, t_final: float = 2.0) -> l
     return rows
 
 
+def same_work(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Pair each pinadapt row with each peer's fastest setting at least as accurate (integration error),
+    or, if none is, its most accurate one; and with the peer's default setting. Ratios are wall (CPU)
+    time of the peer row over the pinadapt row's; a ratio above 1 means pinadapt is faster."""
+    out = []
+    ours = [r for r in rows if r.get("simulator") == "pinadapt"]
+    for peer, target in (("drake", TARGETS["drake_ratio"]), ("rtb", TARGETS["rtb_ratio"])):
+        theirs = [r for r in rows if r.get("simulator") == peer and "wall_s" in r]
+        for mine in ours if theirs else []:
+            fair = [r for r in theirs if r["integration_error_deg"] <= mine["integration_error_deg"]]
+            picks = [
+                ("at least as accurate, fastest", min(fair, key=lambda r: r["wall_s"]))
+                if fair
+                else ("none as accurate; the most accurate", min(theirs, key=lambda r: r["integration_error_deg"]))
+            ]
+            default = next((r for r in theirs if "default" in r["integrator"]), None)
+            if default is not None and default is not picks[0][1]:
+                picks.append(("the peer's default", default))
+            for how, r in picks:
+                ratio = r["wall_s"] / mine["wall_s"]
+                out.append(
+                    {
+                        "pinadapt": mine["integrator"],
+                        "peer": r["integrator"],
+                        "match": how,
+                        "ratio": ratio,
+                        "cpu_ratio": r["cpu_s"] / mine["cpu_s"],
+                        "error_ratio": r["integration_error_deg"] / max(mine["integration_error_deg"], 1e-300),
+                        "target": target,
+                        "met": ratio >= target,
+                    }
+                )
+    return out
+
+
 def run_benchmark(
     *,
     robots: Sequence[str] = ROBOTS,
@@ -391,5 +426,6 @@ def run_benchmark(
         "simulation": sim_rows,
         "bounds": bounds_rows,
         "peers": peer_rows,
+        "same_work": same_work(peer_rows),
         "reference": f"RK4, {REFERENCE_SUBSTEPS} substeps per sample (integration_error_deg)",
     }

@@ -133,10 +133,11 @@ def print_report(r: dict[str, Any]) -> None:
     print(f"\nbounds sampling stage (estimate_b_bounds, no refinement, best of {st['repeats']})")
     for b in r["bounds"]:
         print(f"  {b['robot']:<9} {b['dof']:>3} joints  {b['configurations_per_s']:>12,.0f} configurations/s")
-    _print_peers(r["peers"], tg)
+    _print_peers(r["peers"])
+    _print_same_work(r["same_work"])
 
 
-def _print_peers(rows: list[dict[str, Any]], tg: dict[str, float]) -> None:
+def _print_peers(rows: list[dict[str, Any]]) -> None:
     print("\npeers: the sampled 1 kHz case, same URDF, trajectory and DigitalController")
     print("  ratio: wall time / pinadapt's (RK4, 4 steps per sample); CPU: the same for CPU time")
     print("  integration error: max |q - q_ref| when each replays pinadapt's torque sequence open-loop")
@@ -154,24 +155,16 @@ def _print_peers(rows: list[dict[str, Any]], tg: dict[str, float]) -> None:
             f"{p['cpu_ratio']:>5.2f} "
             f"{p['integration_error_deg']:>13.1e}  {_deg(p['max_abs_error_deg'])}"
         )
-    ours = next((p for p in rows if p.get("simulator") == "pinadapt"), None)
-    if ours is None:
+
+
+def _print_same_work(pairs: list[dict[str, Any]]) -> None:
+    if not pairs:
         return
-    for peer, need in (("drake", tg["drake_ratio"]), ("rtb", tg["rtb_ratio"])):
-        mine = [p for p in rows if p.get("simulator") == peer and "wall_s" in p]
-        if not mine:
-            continue
-        fair = [p for p in mine if p["integration_error_deg"] <= ours["integration_error_deg"]]
-        pick = min(fair, key=lambda p: p["wall_s"]) if fair else min(mine, key=lambda p: p["integration_error_deg"])
-        how = "the fastest setting at least as accurate" if fair else "none is as accurate; the most accurate"
+    print("\nsame work: each pinadapt setting against the peer's fastest setting at least as accurate (or its most")
+    print("  accurate one), and against its default; ratio: peer wall / pinadapt wall; err: peer error / pinadapt's")
+    print(f"  {'pinadapt':<34} {'peer':<52} {'ratio':>6} {'CPU':>6} {'err':>9}  target")
+    for p in pairs:
         print(
-            f"  same work, {peer}: {how} ({pick['integrator']}) takes {pick['ratio']:.2f}x pinadapt's wall time "
-            f"({pick['cpu_ratio']:.2f}x its CPU time): target >= {need:g}x {_met(pick['ratio'] >= need)}"
+            f"  {p['pinadapt'][:34]:<34} {p['peer'][:52]:<52} {p['ratio']:>6.2f} {p['cpu_ratio']:>6.2f} "
+            f"{p['error_ratio']:>8.3g}x  >= {p['target']:g}: {_met(p['met'])} ({p['match']})"
         )
-        default = next((p for p in mine if "default" in p["integrator"]), None)
-        if default is not None and default is not pick:
-            worse = default["integration_error_deg"] / max(ours["integration_error_deg"], 1e-300)
-            print(
-                f"    ({default['integrator']}: {default['ratio']:.2f}x the wall time, "
-                f"{worse:.0f}x the integration error)"
-            )

@@ -76,3 +76,29 @@ def test_rtb_simulates_the_same_arm_and_loop():
     assert row["arm_check_max_abs"] < 1e-8
     assert row["samples"] == 6 and row["fdyn_calls"] == 5
     assert row["max_abs_error_deg"] == pytest.approx([30.0, 45.0], abs=0.5)  # from rest at 0, q_d(0) = (30°, 45°)
+
+
+def test_same_work_pairs_each_setting_with_a_peer_setting_at_least_as_accurate():
+    from pinadapt.benchmark import same_work
+
+    def row(sim, name, wall, err):
+        return {"simulator": sim, "integrator": name, "wall_s": wall, "cpu_s": wall, "integration_error_deg": err}
+
+    rows = [
+        row("pinadapt", "RK4 x4", 1.0, 1e-8),
+        row("pinadapt", "RK4 x1", 0.5, 1e-5),
+        row("drake", "RK3 (Drake's default)", 0.8, 1e-4),
+        row("drake", "RK3 1e-6", 1.2, 5e-6),
+        row("drake", "RK3 1e-8", 4.0, 1e-7),
+        {"simulator": "rtb", "skipped": "not installed"},
+    ]
+    pairs = {(p["pinadapt"], p["peer"]): p for p in same_work(rows)}
+    assert set(pairs) == {
+        ("RK4 x4", "RK3 1e-8"),  # none is as accurate: the most accurate
+        ("RK4 x4", "RK3 (Drake's default)"),
+        ("RK4 x1", "RK3 1e-6"),  # the fastest at least as accurate
+        ("RK4 x1", "RK3 (Drake's default)"),
+    }
+    assert pairs[("RK4 x1", "RK3 1e-6")]["ratio"] == pytest.approx(2.4) and pairs[("RK4 x1", "RK3 1e-6")]["met"]
+    assert not pairs[("RK4 x4", "RK3 (Drake's default)")]["met"]  # 0.8x: slower than Drake's default
+    assert pairs[("RK4 x4", "RK3 1e-8")]["error_ratio"] == pytest.approx(10.0)
