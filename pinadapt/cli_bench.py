@@ -22,18 +22,34 @@ def add_parser(sub: Any) -> None:
     """Register ``bench`` on the subparsers ``sub``."""
     from pinadapt.benchmark import PEERS, ROBOTS
 
-    p = sub.add_parser("bench", help="how fast: controller step, simulation, bounds, and Drake/RTB side by side")
+    p = sub.add_parser(
+        "bench",
+        help="how fast: controller step, simulation, bounds, and Drake/RTB side by side",
+        description="Time the controller step (1 kHz closed loop), the paper's 2 s case (continuous and sampled "
+        "at 1 kHz), the bounds sampling stage, and the same sampled loop in Drake and Robotics Toolbox "
+        "(pip install 'pinadapt[bench]'). One core; prints the machine and the load; writes JSON.",
+    )
     p.add_argument(
         "--out", default="pinadapt-bench.json", metavar="FILE.json", help="JSON output (default %(default)s)"
     )
-    p.add_argument("--robots", nargs="+", default=list(ROBOTS), metavar="NAME", help="robots for the step time")
-    p.add_argument("--steps", type=whole_number, default=2000, metavar="N", help="samples per step-time run")
-    p.add_argument("--repeats", type=whole_number, default=3, metavar="K", help="runs per measurement (median)")
-    p.add_argument("--peers", nargs="*", choices=PEERS, default=list(PEERS), help="peers to run (none: --peers)")
-    p.add_argument("--bounds-samples", type=whole_number, default=100_000, metavar="N", help="configurations")
+    p.add_argument(
+        "--robots",
+        nargs="+",
+        default=list(ROBOTS),
+        metavar="NAME",
+        help="robots for the step time (default %(default)s)",
+    )
+    p.add_argument("--steps", type=whole_number, default=2000, metavar="N", help="samples per step run (default 2000)")
+    p.add_argument("--repeats", type=whole_number, default=3, metavar="K", help="runs per figure, median (default 3)")
+    p.add_argument(
+        "--peers", nargs="*", choices=PEERS, default=list(PEERS), help="peers to run (default both; none: --peers)"
+    )
+    p.add_argument(
+        "--bounds-samples", type=whole_number, default=100_000, metavar="N", help="bounds configurations (default 1e5)"
+    )
     p.add_argument("--no-reference", action="store_true", help="skip the numpy reference kernel")
-    p.add_argument("--t-final", type=positive_float, default=2.0, metavar="S", help="simulated time (default 2)")
-    p.add_argument("--json", action="store_true", help="print the JSON to stdout instead of the table")
+    p.add_argument("--t-final", type=positive_float, default=2.0, metavar="S", help="simulated time (default 2 s)")
+    p.add_argument("--json", action="store_true", help="print the JSON to stdout instead of the tables")
     p.set_defaults(handler=bench_command)
 
 
