@@ -70,7 +70,7 @@ def bench_command(args: argparse.Namespace) -> int:
         t_final=args.t_final,
         progress=None if args.json else lambda line: print(f"  ... {line}", file=sys.stderr),
     )
-    report["command"] = "pinadapt bench " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["bench"] else [])
+    report["options"] = {k: v for k, v in vars(args).items() if k not in ("handler", "command")}
     tmp = out.with_name(out.name + ".part")
     tmp.write_text(json.dumps(report, indent=2, default=str) + "\n")
     tmp.replace(out)
