@@ -109,9 +109,10 @@ class DigitalController:
             layer (or f̂'s, for a direct μ̂) when ``gain_limit`` is on.
         input_delay: samples between computing a torque and its reaching the
             plant (your loop's latency), >= 0.
-        kernel: what evaluates :meth:`step`: ``"auto"`` (default: the compiled
-            kernel when numba is available), ``"compiled"`` or ``"numpy"`` (the
-            reference code of this module); see :mod:`pinadapt.kernels`.
+        kernel: what evaluates :meth:`step`: ``"auto"`` (the compiled kernel
+            when numba is available), ``"compiled"`` or ``"numpy"`` (the
+            reference code of this module); default the controller's
+            ``kernel``. See :mod:`pinadapt.kernels`.
 
     Attributes:
         weights: θ, updated by every :meth:`step`.
@@ -130,7 +131,7 @@ class DigitalController:
         kappa: float = DEFAULT_KAPPA,
         estimator: IncrementalGainEstimator | None = None,
         input_delay: int = 0,
-        kernel: str = "auto",
+        kernel: str | None = None,
     ) -> None:
         self.controller = controller
         self.sample_time = positive(sample_time, "sample_time")
@@ -162,9 +163,10 @@ class DigitalController:
         self._u_hold = np.zeros(controller.layout.m)
         self._pending: deque[FloatArray] = deque()
         self._reset_pending()
-        self.kernel = kernels.check_kernel(kernel)
+        self.kernel = kernels.check_kernel(controller.kernel if kernel is None else kernel)
         self._kernel_args: tuple[Any, ...] | None = None
-        self._kernel_module = kernels.compiled_module() if kernels.use_compiled(kernel, controller, estimator) else None
+        use = kernels.use_compiled(self.kernel, controller, estimator)
+        self._kernel_module = kernels.compiled_module() if use else None
         if self._kernel_module is not None:
             pack = kernels.law_arrays(
                 controller,

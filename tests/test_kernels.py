@@ -141,7 +141,10 @@ def test_the_compiled_step_keeps_the_checks_and_the_nonfinite_policy():
 
 def test_the_kernel_is_chosen_explicitly(monkeypatch):
     assert _controller(2, "structured").compiled
-    assert not _controller(2, "structured", kernel="numpy").compiled
+    reference = _controller(2, "structured", kernel="numpy")
+    assert not reference.compiled
+    assert not DigitalController(reference, 1e-3).compiled  # the loop follows its controller's choice
+    assert DigitalController(reference, 1e-3, kernel="compiled").compiled
     monkeypatch.setenv("PINADAPT_KERNEL", "numpy")
     assert not _controller(2, "structured").compiled  # "auto" follows the environment
     assert _controller(2, "structured", kernel="compiled").compiled  # an explicit choice does not
