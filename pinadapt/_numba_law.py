@@ -181,7 +181,11 @@ def _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0):
 
 @njit(cache=True)
 def weight_rate(x, desired, weights, law, out, rate):
-    """Continuous time: the terms into out and θ̇ (54a-b) into rate (n_weights,)."""
+    """Continuous time: the terms into out and θ̇ (54a-b) into rate (n_weights,).
+
+    Returns True if u and θ̇ are finite (the numpy reference would have met an
+    overflow under ``np.errstate(over="raise")`` otherwise).
+    """
     f_sc, mu_sc, prm, k_f = law[6], law[9], law[13], law[14]
     m = law[0].shape[0]
     l_f = f_sc.shape[0]
@@ -194,7 +198,7 @@ def weight_rate(x, desired, weights, law, out, rate):
     sphi = out[o_s + 1]
     rate[:] = 0.0
     if sphi <= 0.0:
-        return  # dead zone
+        return _finite(out[:m])  # dead zone
     Phi = prm[P_PHI]
     for i in range(m):
         gi = k_f[i] * out[m + i] * (sphi / (sphi + Phi))  # (54a)
@@ -207,3 +211,13 @@ def weight_rate(x, desired, weights, law, out, rate):
     n_f = m * l_f
     for j in range(n_0):
         rate[n_f + j] = (g + p) * zeta_0[j]  # (54b)
+    return _finite(out[:m]) and _finite(rate)
+
+
+@njit(cache=True)
+def _finite(values):
+    """True if every entry is finite."""
+    for v in values:
+        if not math.isfinite(v):
+            return False
+    return True

@@ -140,7 +140,7 @@ class RobustAdaptiveController:
         if pack is not None and mod is not None:
             out = np.empty(pack.out_size)
             rate = np.empty(self.n_weights)
-            mod.weight_rate(
+            finite = mod.weight_rate(
                 np.ascontiguousarray(x, dtype=np.float64),
                 np.ascontiguousarray(desired, dtype=np.float64).ravel(),
                 np.ascontiguousarray(weights, dtype=np.float64),
@@ -148,6 +148,9 @@ class RobustAdaptiveController:
                 out,
                 rate,
             )
+            if not finite and "raise" in (np.geterr()["over"], np.geterr()["invalid"]):
+                # what numpy's errstate makes of the reference (simulate's continuous mode uses it)
+                raise FloatingPointError("overflow in the compiled law: the torque or a weight rate is not finite")
             return out[: self.layout.m], rate
         terms, zeta_f, zeta_0 = self._evaluate(x, desired, weights)
         return terms.u, self._rate(terms, zeta_f, zeta_0)

@@ -171,3 +171,18 @@ def test_without_numba_auto_falls_back_and_compiled_says_why(monkeypatch):
     with pytest.raises(DesignConstantError, match="pip install numba"):
         DigitalController(ctl, 1e-3, kernel="compiled")
     assert not HoldIntegrator(np.add, 1, 1e-3, 1).compiled
+
+
+@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
+def test_an_overflowing_continuous_run_stops_with_a_reason(two_link, kernel):
+    # simulate() integrates under np.errstate(over="raise"); the compiled law must stop the run as numpy does
+    from pinadapt.simulation import simulate
+
+    traj = paper_trajectory()
+    ctl = RobustAdaptiveController(
+        paper_constants(1.0), default_networks(traj, n_f=16), OutputLayout.manipulator(2), kernel=kernel
+    )
+    res = simulate(
+        plant=two_link, controller=ctl, trajectory=traj, t_final=0.5, disturbance=lambda t, q, v: np.full(2, 1e150 * t)
+    )
+    assert not res.completed and "overflow" in res.failure
