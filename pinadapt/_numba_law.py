@@ -217,7 +217,7 @@ def weight_rate(x, desired, weights, law, out, rate):
 @njit(cache=True)
 def _finite(values):
     """True if every entry is finite."""
-    for v in values:
+    for v in values:  # noqa: SIM110  # a plain loop: numba compiles no generator into all()
         if not math.isfinite(v):
             return False
     return True
