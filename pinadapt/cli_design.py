@@ -7,7 +7,9 @@ condition fails), 2 (bad input, or a condition the procedure cannot meet).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import sys
 import unicodedata
 from pathlib import Path
 from typing import Any
@@ -62,6 +64,12 @@ def add_parser(sub: Any) -> None:
         default=DESIGN_DEFAULTS["margin"],
         help="factor >= 1 on the lower bounds of k_s, σ_v, σ_f, σ_μ (default 1)",
     )
+    rate = p.add_argument_group("sample rate (pinadapt.sampled_design: rules (R1)-(R2) for a zero-order-hold loop)")
+    rate.add_argument("--rate", type=positive_float, metavar="HZ", help="control loop rate; adapts Φ, λ, k_s to it")
+    rate.add_argument("--robot", metavar="NAME|PATH.urdf", help="compute b̄, F̄, Q̄ on the robot's default trajectory")
+    rate.add_argument("--b-upper", type=positive_float, metavar="B", help="b̄, max eigenvalue of ½(B+Bᵀ) on the tube")
+    rate.add_argument("--f-max", type=finite_float, metavar="F", help="F̄ = max ‖f(x)‖ on the tube [rad/s²]")
+    rate.add_argument("--qdd-max", type=finite_float, metavar="Q", help="Q̄ = max ‖q̈_d‖ [rad/s²]")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(handler=run_command)
 
@@ -87,8 +95,17 @@ def run_command(args: argparse.Namespace) -> int:
         if isinstance(dof, bool) or not isinstance(dof, int):
             raise DesignConstantError("dof", dof, "a whole number >= 1")
         report = check_design(constants=DesignConstants(**values), dof=dof, bound_deg=bound)
-        _emit(report, args.json, "check")
-        return 0 if report.all_hold else 1
+        warnings: list[str] = []
+        sampled: dict[str, Any] | None = None
+        if args.rate is not None:
+            from pinadapt.sampled_design import check_sampled
+
+            tube = _tube_bounds(args, report.constants.b_lower)
+            warnings = check_sampled(report.constants, m=dof, rate_hz=args.rate, bounds=tube)
+            sampled = {"rate_hz": args.rate, "tube_bounds": tube.to_dict(), "warnings": warnings}
+        _emit(report, args.json, "check", sampled)
+        _warn(warnings)
+        return 0 if report.all_hold and not warnings else 1
     missing = [f"--{name.replace('_', '-')}" for name in REQUIRED_FOR_DESIGN if getattr(args, name) is None]
     if missing:
         raise MissingOptionError(
@@ -105,8 +122,60 @@ def run_command(args: argparse.Namespace) -> int:
         margin=args.margin,
         **fixed,
     )
-    _emit(report, args.json, "design")
-    return 0
+    if args.rate is None:
+        _emit(report, args.json, "design")
+        return 0
+    from pinadapt.sampled_design import sampled_design
+
+    tube = _tube_bounds(args, args.b_lower)
+    sd = sampled_design(report.constants, m=args.dof, rate_hz=args.rate, bounds=tube)
+    final = check_design(constants=sd.constants, dof=args.dof, bound_deg=args.bound)
+    final = dataclasses.replace(
+        final,
+        steps=(
+            *report.steps,
+            f"(6) sample rate {args.rate:g} Hz, T = {1.0 / args.rate:.4g} s (pinadapt.sampled_design): "
+            f"Φ >= Φ_min = {sd.phi_min:.4g} (R1), λ <= λ_max = {sd.lambda_max:.4g} (R2); "
+            f"keeping Φ/λ and k_sΦ: Φ {report.constants.Phi:g} -> {sd.constants.Phi:.4g}, "
+            f"T·K_BL = {sd.loop_gain_T:.3g}, T·K_λ = {sd.lambda_gain_T:.3g}",
+        ),
+    )
+    _emit(final, args.json, "design", {**sd.to_dict(), "tube_bounds": tube.to_dict()})
+    _warn(list(sd.warnings))
+    return 0 if sd.feasible else 1
+
+
+def _tube_bounds(args: argparse.Namespace, b_lower: float) -> Any:
+    """b̲, b̄, F̄, Q̄ for the rate rule: from --robot (its default trajectory) or from the options."""
+    from pinadapt.sampled_design import TubeBounds, tube_bounds
+
+    if args.robot is not None:
+        from pinadapt.experiment import default_trajectory
+        from pinadapt.robot import RobotModel
+
+        plant = RobotModel.load(args.robot)
+        trajectory = default_trajectory(plant)
+        if trajectory is None:
+            raise MissingOptionError(
+                f"--rate with --robot {args.robot}: no default trajectory for {plant.m} joints; "
+                "give --b-upper, --f-max and --qdd-max instead"
+            )
+        return tube_bounds(plant, trajectory)
+    missing = [
+        flag
+        for flag, v in (("--b-upper", args.b_upper), ("--f-max", args.f_max), ("--qdd-max", args.qdd_max))
+        if v is None
+    ]
+    if missing:
+        raise MissingOptionError(
+            f"--rate needs --robot, or all of --b-upper, --f-max, --qdd-max (missing {', '.join(missing)})"
+        )
+    return TubeBounds(b_lower=b_lower, b_upper=args.b_upper, f_max=args.f_max, qdd_max=args.qdd_max)
+
+
+def _warn(warnings: list[str]) -> None:
+    for text in warnings:
+        print(f"pinadapt: warning: {text}", file=sys.stderr)
 
 
 def _load(path: str) -> tuple[dict[str, Any], int | None, Any]:
@@ -125,9 +194,10 @@ def _load(path: str) -> tuple[dict[str, Any], int | None, Any]:
     return values, data.get("dof"), data.get("bound_deg")
 
 
-def _emit(report: DesignReport, as_json: bool, mode: str) -> None:
+def _emit(report: DesignReport, as_json: bool, mode: str, sampled: dict[str, Any] | None = None) -> None:
     if as_json:
-        print(json.dumps({"mode": mode, **report.to_dict()}, indent=2))
+        extra = {} if sampled is None else {"sampled": sampled}
+        print(json.dumps({"mode": mode, **report.to_dict(), **extra}, indent=2))
         return
     c = report.constants
     bound = "" if report.bound_deg is None else f", bound ±{_vec(report.bound_deg)}°"

@@ -158,7 +158,7 @@ def run_command(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(s, indent=2, default=str))
     else:
-        _print_report(s, args.out)
+        _print_report(s, args.out, figures=not args.no_figures)
     if args.record or args.view:
         _view_and_record(run, record=args.record, view=args.view, report=sys.stderr if args.json else sys.stdout)
     return 0 if s["met"] else 1
@@ -204,7 +204,7 @@ def _view_and_record(run: Any, *, record: Path | None, view: bool, report: Any) 
         view_live(run.robot, **motion, log=lambda line: print(line, file=sys.stderr, flush=True))
 
 
-def _print_report(s: dict[str, Any], out: str) -> None:
+def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
     p = s["params"]
     c = p["controller"]["constants"]
     sim = p["simulation"]
@@ -248,12 +248,17 @@ def _print_report(s: dict[str, Any], out: str) -> None:
         print(f"  reason: {s['reason']}")
     print(f"  peak |τ|: {_fmt(s['peak_torque_Nm'], 1)} N·m, RMS τ: {_fmt(s['rms_torque_Nm'], 1)} N·m")
     last = s["adaptation_last_active_s"]
+    where = (
+        "after the last adaptation, so ρ·S_Φ = 0 there and the flips act on nothing"
+        if last is not None and last < s["window_s"][0]
+        else "adaptation still acts in the window"
+    )
     print(
         f"  adaptation (S_Φ > 0) last active at t = {last:.3g} s; ρ final {s['rho_final']:.3g}, "
-        f"{s['rho_switches_in_window']} switches of ρ in the window (in the dead zone, where ρ has no effect)"
+        f"{s['rho_switches_in_window']} switches of ρ in the window ({where})"
     )
     print(f"  simulated {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
-    print(f"  wrote {out}/summary.json, timeseries.npz and figures")
+    print(f"  wrote {out}/summary.json, timeseries.npz" + (" and figures" if figures else ""))
 
 
 def sampled_settings(sim: dict[str, Any]) -> str:
