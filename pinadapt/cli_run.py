@@ -85,6 +85,11 @@ def add_parser(sub: Any) -> None:
         metavar="FILE.html",
         help="write the run as one standalone HTML page (meshcat animation; plays offline in any browser)",
     )
+    run.add_argument(
+        "--no-rate-rule",
+        action="store_true",
+        help="sampled mode: run the constants as given, without adapting Φ, λ, k_s to --rate by (R1)-(R2)",
+    )
     grp = run.add_argument_group("design constants (override the paper's values)")
     grp.add_argument("--b-lower", type=positive_float, metavar="B")
     grp.add_argument("--psi-f", type=finite_float, metavar="F")
@@ -138,6 +143,8 @@ def run_command(args: argparse.Namespace) -> int:
             given_sources=given,
         )
         base, overrides, sources, design = auto.constants, {}, auto.sources, auto.to_dict()
+    if args.mode == "sampled" and not args.no_rate_rule:
+        robot, base, overrides, design = _apply_rate_rule(args, robot, base, overrides, sources, design)
     window = tuple(args.window) if args.window else None
     run = run_tracking(
         robot=robot,
@@ -162,6 +169,33 @@ def run_command(args: argparse.Namespace) -> int:
     if args.record or args.view:
         _view_and_record(run, record=args.record, view=args.view, report=sys.stderr if args.json else sys.stdout)
     return 0 if s["met"] else 1
+
+
+def _apply_rate_rule(
+    args: argparse.Namespace,
+    robot: Any,
+    base: Any,
+    overrides: dict[str, Any],
+    sources: dict[str, str],
+    design: dict[str, Any] | None,
+) -> tuple[Any, Any, dict[str, Any], dict[str, Any]]:
+    """Adapt Φ, λ, k_s to the loop rate by pinadapt.sampled_design (R1)-(R2); record what changed and why."""
+    from pinadapt.experiment import default_trajectory
+    from pinadapt.robot import RobotModel
+    from pinadapt.sampled_design import sampled_design, tube_bounds
+
+    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=args.lock)
+    trajectory = default_trajectory(plant)
+    if trajectory is None:
+        raise RobotModelError(f"--mode sampled: no default trajectory for {plant.name} ({plant.m} joints) yet")
+    given = base.replace(**overrides) if overrides else base
+    sd = sampled_design(given, m=plant.m, rate_hz=args.rate, bounds=tube_bounds(plant, trajectory))
+    for name in ("Phi", "lambdas", "k_s"):
+        if getattr(sd.constants, name) != getattr(given, name):
+            sources[name] = f"sampled_design (R1)-(R2) at {args.rate:g} Hz, from {sources.get(name, 'given')}"
+    for text in sd.warnings:
+        print(f"pinadapt: warning: {text}", file=sys.stderr)
+    return plant, sd.constants, {}, {**(design or {}), "sampled": sd.to_dict()}
 
 
 def _flag(opt: str) -> str:
@@ -211,8 +245,9 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
     print(f"pinadapt run: robot {s['robot']} ({s['dof']} joints: {', '.join(s['joint_names'] or [])})")
     print("  design constants: " + ", ".join(f"{k}={v}" for k, v in c.items()))
     print(f"  guaranteed steady-state bound λ^(1-r)Φ: {_fmt(p['guaranteed_bound_deg'])} deg")
-    if "design" in p:
-        d, src = p["design"], p["constants_source"]
+    d = p.get("design") or {}
+    if "procedure" in d:
+        src = p["constants_source"]
         procedure = d["procedure"]
         n_ok = sum(i["holds"] for i in procedure["inequalities"])
         for name, symbol in (("b_lower", "b̲"), ("psi_f", "ψ_f"), ("psi_mu", "ψ_μ")):
@@ -220,6 +255,13 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         print(
             f"  design auto: δ_1..3 = {', '.join(f'{v:.4g}' for v in procedure['deltas'].values())} (65a-c); "
             f"{n_ok} of {len(procedure['inequalities'])} conditions hold (every constant's source in summary.json)"
+        )
+    if "sampled" in d:
+        sd = d["sampled"]
+        print(
+            f"  rate rule at {sd['rate_hz']:g} Hz (pinadapt.sampled_design): Φ >= Φ_min = {sd['phi_min']:.4g} (R1), "
+            f"λ <= λ_max = {sd['lambda_max']:.4g} (R2), Φ/λ and k_sΦ kept; "
+            + ("feasible" if sd["feasible"] else "NOT feasible: " + "; ".join(sd["warnings"]))
         )
     nets = p["controller"]["networks"]
     print(

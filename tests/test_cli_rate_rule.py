@@ -1,4 +1,4 @@
-"""``pinadapt design --rate HZ``: the continuous design adapted to a zero-order-hold loop (issue 9)."""
+"""The rate rule (R1)-(R2) from the command line: `design --rate HZ` and `run --mode sampled` (issue 9)."""
 
 from __future__ import annotations
 
@@ -38,3 +38,23 @@ def test_rate_without_tube_bounds_is_one_line_exit_2(capsys):
     assert main([*BASE, "--rate", "1000"]) == 2
     err = capsys.readouterr().err.strip()
     assert "--rate needs --robot, or all of --b-upper, --f-max, --qdd-max" in err and len(err.splitlines()) == 1
+
+
+def test_run_at_1khz_applies_the_rate_rule_and_meets_the_paper_bound(tmp_path):
+    out = tmp_path / "o"
+    assert main(["run", "--mode", "sampled", "--rate", "1000", "--no-figures", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["met"] and max(s["max_abs_error_deg"]) <= 1.0
+    src = s["params"]["constants_source"]
+    assert src["Phi"]["source"].startswith("sampled_design (R1)-(R2) at 1000 Hz") and src["Phi"]["value"] > 0.3
+    assert s["params"]["design"]["sampled"]["feasible"] is True
+
+
+def test_no_rate_rule_runs_the_paper_constants_as_given(tmp_path):
+    out = tmp_path / "o"
+    argv = ["run", "--mode", "sampled", "--rate", "1000", "--no-rate-rule", "--t-final", "0.5"]
+    argv += ["--window", "0.4", "0.5"]
+    main([*argv, "--no-figures", "--out", str(out)])
+    s = json.loads((out / "summary.json").read_text())
+    assert s["params"]["controller"]["constants"]["Phi"] == 0.3
+    assert "sampled" not in (s["params"].get("design") or {})
