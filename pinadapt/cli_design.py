@@ -18,6 +18,7 @@ from pinadapt.cli import finite_float, positive_float, whole_number
 from pinadapt.cli_run import CONSTANT_OPTIONS
 from pinadapt.design import DESIGN_DEFAULTS, DesignReport
 from pinadapt.errors import DesignConstantError, PinadaptError
+from pinadapt.scenarios import DEFAULT_K_F, DEFAULT_K_MU
 
 #: option dest -> DesignConstants field (those of ``run``, and sgn(μ))
 OPTION_FIELDS = {**CONSTANT_OPTIONS, "mu_sign": "mu_sign"}
@@ -90,8 +91,8 @@ def run_command(args: argparse.Namespace) -> int:
             )
         from pinadapt.constants import DesignConstants
 
-        values.setdefault("k_f", 1.0)
-        values.setdefault("k_mu", 1.0)
+        values.setdefault("k_f", DEFAULT_K_F)  # not part of the procedure: pinadapt's defaults
+        values.setdefault("k_mu", DEFAULT_K_MU)
         if isinstance(dof, bool) or not isinstance(dof, int):
             raise DesignConstantError("dof", dof, "a whole number >= 1")
         report = check_design(constants=DesignConstants(**values), dof=dof, bound_deg=bound)

@@ -21,7 +21,7 @@ Choices where the paper leaves freedom (each printed with the result):
   (a larger Φ needs a smaller k_s by (78a)).
 * k_s, σ_v, σ_f, σ_μ: ``margin`` × their lower bound, rounded up to 2
   significant digits (margin 1: the procedure's minimum).
-* k_f, k_μ: not part of the procedure; pinadapt's default 1.
+* k_f, k_μ: not part of the procedure; pinadapt's defaults (scenarios.DEFAULT_K_F, DEFAULT_K_MU).
 
 Any constant may be given instead of chosen; a given constant that breaks its
 condition raises :class:`~pinadapt.errors.InfeasibleDesignError`.
