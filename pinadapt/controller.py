@@ -123,6 +123,10 @@ class RobustAdaptiveController:
         terms, zeta_f, zeta_0 = self._evaluate(x, desired, weights)
         return terms.u, self._rate(terms, zeta_f, zeta_0)
 
+    def evaluate(self, x: FloatArray, desired: FloatArray, weights: FloatArray) -> ControlTerms:
+        """The law's terms at one instant, for the recorded time series. No input checks (fast path)."""
+        return self._evaluate(x, desired, weights)[0]
+
     def _evaluate(
         self, x: FloatArray, desired: FloatArray, weights: FloatArray
     ) -> tuple[ControlTerms, FloatArray, FloatArray]:

@@ -20,8 +20,13 @@ Two modes:
   computational latency). The controller is told d (``input_delay``).
 
 The plant is any object with ``forward_dynamics(q, q̇, τ)`` and ``m``
-(:mod:`pinadapt.plant`). The controller sees only x = [q_1, q̇_1, ...] and
-the desired sample.
+(:mod:`pinadapt.plant`). The controller is any
+:class:`~pinadapt.control_interface.Controller` (the paper's law or a
+baseline); in sampled mode the paper's law runs as a
+:class:`~pinadapt.digital.DigitalController` and any other law as a
+:class:`~pinadapt.control_interface.ForwardEulerLoop`. The controller sees
+only x = [q_1, q̇_1, ...] and the desired sample. ``input_limit`` ends a run
+whose input blows up (|u_i| reaches the limit), keeping the run up to then.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from pinadapt._validate import as_array, positive
+from pinadapt.control_interface import Controller, ForwardEulerLoop
 from pinadapt.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.digital import DigitalController
 from pinadapt.errors import DesignConstantError, PinadaptError
@@ -54,7 +60,7 @@ MODES = ("continuous", "sampled")
 def simulate(
     *,
     plant: Plant,
-    controller: RobustAdaptiveController,
+    controller: Controller,
     trajectory: Trajectory,
     t_final: float,
     q0: ArrayLike | None = None,
@@ -74,12 +80,14 @@ def simulate(
     delay_samples: int = 0,
     seed: int | None = None,
     gain_limit: bool = True,
+    input_limit: float | None = None,
 ) -> SimulationResult:
     """Run the closed loop from rest (or q0, q̇0) for t_final seconds.
 
     Args:
         plant: q̈ = plant.forward_dynamics(q, q̇, τ).
-        controller: the law; its layout must be a manipulator's (r_i = 2).
+        controller: the law (any :class:`~pinadapt.control_interface.Controller`);
+            its layout must be a manipulator's (r_i = 2).
         trajectory: y_d(t) with order >= 2.
         t_final: duration [s].
         q0: initial joint positions, shape (m,) [rad]; default zeros.
@@ -101,6 +109,8 @@ def simulate(
             recorded in ``info["seed"]``).
         gain_limit: sampled mode: the ZOH gain limit of
             :class:`~pinadapt.digital.DigitalController` (default on).
+        input_limit: end the run when some |u_i| reaches this [N·m] (the input
+            blew up); the run up to then is kept. None = no limit.
 
     Returns:
         A :class:`SimulationResult`; ``completed`` is False (with ``failure``)
@@ -122,6 +132,7 @@ def simulate(
     )
     limit = None if torque_limit is None else as_array(torque_limit, (m,), "torque_limit")
     loop = loop_conditions(mode=mode, noise=noise, delay_samples=delay_samples, seed=seed)
+    u_stop = None if input_limit is None else positive(input_limit, "input_limit")
     started = time.perf_counter()
     if mode == "continuous":
         out = _continuous(
@@ -139,6 +150,7 @@ def simulate(
             positive(output_dt, "output_dt"),
             limit,
             disturbance,
+            u_stop,
         )
     else:
         if int(substeps) < 1:
@@ -157,6 +169,7 @@ def simulate(
             disturbance,
             loop,
             bool(gain_limit),
+            u_stop,
         )
     out.info["wall_time_s"] = time.perf_counter() - started
     out.info["sim_time_s"] = float(out.t[-1]) if out.t.size else 0.0
@@ -165,6 +178,7 @@ def simulate(
     out.info["qdot0_rad_s"] = v_init.tolist()
     out.info["torque_limit_Nm"] = None if limit is None else limit.tolist()
     out.info["disturbance"] = None if disturbance is None else getattr(disturbance, "__name__", repr(disturbance))
+    out.info["input_limit_Nm"] = u_stop
     return out
 
 
@@ -174,7 +188,7 @@ def _apply(u: FloatArray, limit: FloatArray | None) -> FloatArray:
 
 def _continuous(
     plant: Plant,
-    ctl: RobustAdaptiveController,
+    ctl: Controller,
     traj: Trajectory,
     t_final: float,
     q0: FloatArray,
@@ -187,6 +201,7 @@ def _continuous(
     output_dt: float,
     limit: FloatArray | None,
     disturbance: Disturbance | None,
+    u_stop: float | None,
 ) -> SimulationResult:
     m = plant.m
 
@@ -206,14 +221,31 @@ def _continuous(
     t_eval = np.linspace(0.0, (n_out - 1) * output_dt, n_out)
     z0 = np.concatenate([q0, v0, w0])
     failure: str | None = None
+    events = None if u_stop is None else [_input_event(ctl, traj, m, u_stop)]
+    t_hit: float | None = None
     try:
+        if events is not None and not events[0](0.0, z0) > 0.0:  # blown up at the start
+            t_hit = 0.0
+            raise FloatingPointError(f"input blew up at t=0 s: max |u_i| >= input_limit {u_stop:g} N*m")
         with np.errstate(over="raise", invalid="raise"):
             sol = solve_ivp(
-                rhs, (0.0, t_eval[-1]), z0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step
+                rhs,
+                (0.0, t_eval[-1]),
+                z0,
+                method=method,
+                t_eval=t_eval,
+                rtol=rtol,
+                atol=atol,
+                max_step=max_step,
+                events=events,
             )
-        if not sol.success:
-            failure = f"solver {method} failed at t={sol.t[-1] if sol.t.size else 0.0:.6g} s: {sol.message}"
         ts, zs = sol.t, sol.y.T
+        if sol.status == 1:  # the input event: keep the state where it fired as the last sample
+            t_hit = float(sol.t_events[0][0])
+            failure = f"input blew up at t={t_hit:.6g} s: max |u_i| reached input_limit {u_stop:g} N*m"
+            ts, zs = np.append(ts, t_hit), np.vstack([zs, sol.y_events[0][:1]])
+        elif not sol.success:
+            failure = f"solver {method} failed at t={sol.t[-1] if sol.t.size else 0.0:.6g} s: {sol.message}"
         nfev = int(sol.nfev)
     except (FloatingPointError, PinadaptError, ValueError) as exc:
         failure = f"integration stopped: {exc}"
@@ -227,6 +259,7 @@ def _continuous(
             "solver": {"method": method, "rtol": rtol, "atol": atol, "max_step_s": max_step},
             "output_dt_s": output_dt,
             "nfev": nfev,
+            "input_limit_hit_s": t_hit,
         }
     )
     result.completed = failure is None
@@ -234,8 +267,20 @@ def _continuous(
     return result
 
 
+def _input_event(ctl: Controller, traj: Trajectory, m: int, u_stop: float) -> Callable[[float, FloatArray], float]:
+    """A terminal solve_ivp event: input_limit - max_i |u_i| (crosses zero when the input blows up)."""
+
+    def input_margin(t: float, z: FloatArray) -> float:
+        u, _ = ctl.weight_rate(manipulator_state(z[:m], z[m : 2 * m]), traj.sample(t), z[2 * m :])
+        peak = float(np.max(np.abs(u)))
+        return u_stop - peak if np.isfinite(peak) else -math.inf
+
+    input_margin.terminal = True  # type: ignore[attr-defined]
+    return input_margin
+
+
 def _record(
-    ctl: RobustAdaptiveController,
+    ctl: Controller,
     traj: Trajectory,
     ts: FloatArray,
     qs: FloatArray,
@@ -249,7 +294,7 @@ def _record(
     for t, q, v, w in zip(ts, qs, vs, ws, strict=False):
         d = traj.sample(float(t))
         desired.append(d)
-        terms.append(ctl._evaluate(manipulator_state(q, v), d, w)[0])
+        terms.append(ctl.evaluate(manipulator_state(q, v), d, w))
     return _assemble(ts, qs, vs, np.stack(desired), terms, ws[-1].copy(), limit)
 
 
@@ -283,7 +328,7 @@ def _assemble(
 
 def _sampled(
     plant: Plant,
-    ctl: RobustAdaptiveController,
+    ctl: Controller,
     traj: Trajectory,
     t_final: float,
     q0: FloatArray,
@@ -295,10 +340,15 @@ def _sampled(
     disturbance: Disturbance | None,
     loop: LoopConditions,
     gain_limit: bool,
+    u_stop: float | None,
 ) -> SimulationResult:
     T = 1.0 / rate_hz
     n = math.floor(t_final * rate_hz + 1e-9) + 1
-    digital = DigitalController(ctl, T, weights=w0, gain_limit=gain_limit, input_delay=loop.delay)
+    digital: DigitalController | ForwardEulerLoop
+    if isinstance(ctl, RobustAdaptiveController):
+        digital = DigitalController(ctl, T, weights=w0, gain_limit=gain_limit, input_delay=loop.delay)
+    else:
+        digital = ForwardEulerLoop(ctl, T, weights=w0)
     rng = loop.generator()
     pending = deque(np.zeros(plant.m) for _ in range(loop.delay))
     applied = np.empty((n, plant.m))
@@ -310,6 +360,7 @@ def _sampled(
     terms: list[ControlTerms] = []
     failure: str | None = None
     fd = plant.forward_dynamics
+    t_hit: float | None = None
 
     for k in range(n):
         t = ts[k]
@@ -321,6 +372,11 @@ def _sampled(
         tau = _apply(pending.popleft(), limit)
         applied[k] = tau
         terms.append(digital.last)  # type: ignore[arg-type]  # set by _step
+        if u_stop is not None and not np.max(np.abs(tau)) < u_stop:
+            failure = f"input blew up at t={t:.6g} s: max |u_i| reached input_limit {u_stop:g} N*m"
+            t_hit = float(t)
+            n = k + 1
+            break
         if k == n - 1:
             break
         for j in range(substeps):  # RK4 with the torque held
@@ -338,7 +394,7 @@ def _sampled(
             break
     result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit)
     result.u = applied[:n]  # the torque the plant received (delayed, clipped)
-    limited = [tm.mu_law != tm.mu_hat for tm in terms[:n]]
+    limited = [tm.mu_law != tm.mu_hat for tm in terms[:n]] if isinstance(digital, DigitalController) else []
     result.info.update(
         {
             "mode": "sampled",
@@ -347,6 +403,7 @@ def _sampled(
             "plant_integrator": {"method": "RK4, zero-order-hold torque", "substeps": substeps, "step_s": h},
             "digital": digital.describe(),
             "gain_limit_active_fraction": float(np.mean(limited)) if limited else 0.0,
+            "input_limit_hit_s": t_hit,
             **loop.describe(),
         }
     )
