@@ -62,10 +62,13 @@ u_k it returns is held (zero-order hold) over [t_k, t_k + T).
    torque; it tells the gain estimator which torque was applied over each
    period (the one computed d samples earlier).
 
-An optional ``on_nonfinite`` policy decides what a NaN/inf measurement does:
+An optional ``on_nonfinite`` policy decides what a NaN/inf measurement (or
+desired sample) does, and what a non-finite output of the law does (possible
+only past float64's range, e.g. |x| or θ of order 1e154 and more):
 ``"raise"`` (default, :class:`~pinadapt.errors.NonFiniteError`) or
-``"hold"`` (return the last finite torque, weights untouched, the gain
-estimator's sample history forgotten).
+``"hold"`` (return the last finite torque, zero before the first, weights
+untouched, the gain estimator's sample history forgotten). Either way
+:meth:`DigitalController.step` never returns a NaN or inf torque.
 """
 
 from __future__ import annotations
@@ -186,13 +189,17 @@ class DigitalController:
         xa = as_array(x, (ctl.layout.r,), "x", finite=False)
         da = as_array(desired, ctl.layout.desired_shape, "desired", finite=False)
         if not (np.all(np.isfinite(xa)) and np.all(np.isfinite(da))):
-            if self.on_nonfinite == "hold":
-                if self.estimator is not None:
-                    self.estimator.break_history()
-                self._applied(self._u_hold)
-                return self._u_hold.copy()
-            raise NonFiniteError(f"step at t={t}: measurement or desired sample is not finite: x={xa.tolist()}")
+            return self._nonfinite(f"step at t={t}: measurement or desired sample is not finite: x={xa.tolist()}")
         return self._step(xa, da)
+
+    def _nonfinite(self, message: str) -> FloatArray:
+        """The ``on_nonfinite`` policy: hold the last finite torque, or raise."""
+        if self.on_nonfinite == "hold":
+            if self.estimator is not None:
+                self.estimator.break_history()
+            self._applied(self._u_hold)
+            return self._u_hold.copy()
+        raise NonFiniteError(message)
 
     def _step(self, x: FloatArray, desired: FloatArray) -> FloatArray:
         ctl = self.controller
@@ -204,6 +211,8 @@ class DigitalController:
             if self.gain_limit:
                 terms = self._limit_gain(terms, x, zeta_b)
         self.last = terms
+        if not np.all(np.isfinite(terms.u)):  # before the weights move
+            return self._nonfinite(f"controller output not finite: u={terms.u.tolist()} for x={x.tolist()}")
         if terms.s_phi > 0.0:
             n_f = ctl.n_f
             self.weights[:n_f] += (
@@ -224,8 +233,7 @@ class DigitalController:
                 )
                 self.weights[n_f:] += ((mu_next - terms.mu_hat) / zz) * zeta_0  # (54b), backward Euler
         u = terms.u
-        if np.all(np.isfinite(u)):
-            self._u_hold = u
+        self._u_hold = u
         self._applied(u)
         return u
 

@@ -11,7 +11,7 @@ import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -29,6 +29,10 @@ from pinadapt.scenarios import paper_constants
 from pinadapt.simulation import simulate
 from pinadapt.summary import summarize
 from pinadapt.trajectory import Trajectory, paper_trajectory
+
+if TYPE_CHECKING:
+    from pinadapt.guard import RunGuard
+    from pinadapt.perturbation import Perturbation
 
 #: Solver settings of ``pinadapt run`` (printed with every result).
 RUN_DEFAULTS: dict[str, Any] = {
@@ -92,6 +96,9 @@ def run_tracking(
     delay_samples: int = 0,
     seed: int | None = None,
     gain_limit: bool = True,
+    qdot0: ArrayLike | None = None,
+    perturbation: Perturbation | None = None,
+    guard: RunGuard | None = None,
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
 
@@ -117,6 +124,12 @@ def run_tracking(
         noise, delay_samples, seed, gain_limit: sampled mode only, see
             :func:`~pinadapt.simulation.simulate` (measurement noise (σ_q, σ_q̇),
             torque delay in samples, noise seed, the ZOH gain limit).
+        qdot0: initial joint velocities [rad/s]; default zeros.
+        perturbation: how the simulated arm differs from ``robot`` (payload,
+            friction, step torque; :mod:`pinadapt.perturbation`). The
+            controller, its constants and networks stay the nominal ones.
+        guard: a :class:`~pinadapt.guard.RunGuard` that ends the run when the
+            state leaves Ω or the wall time runs out; default none.
 
     Raises:
         RobotModelError: the robot cannot be loaded or has no default set-up.
@@ -146,12 +159,16 @@ def run_tracking(
     guaranteed = controller.metric.error_bound(constants.Phi)
     if window is None:
         window = (t_final / 2.0, t_final)
+    sim_plant: Any = plant if perturbation is None else perturbation.plant(plant)
     result = simulate(
-        plant=plant,
+        plant=sim_plant,
         controller=controller,
         trajectory=trajectory,
         t_final=t_final,
         q0=q0,
+        qdot0=qdot0,
+        disturbance=None if perturbation is None else perturbation.disturbance(plant.m),
+        guard=guard,
         mode=mode,
         rate_hz=rate_hz,
         substeps=substeps,
@@ -181,6 +198,8 @@ def run_tracking(
     }
     if design is not None:
         params["design"] = design
+    if perturbation is not None:
+        params["perturbation"] = perturbation.describe()
     summary = summarize(
         result, bound_deg=bound_deg, window=window, robot=plant.describe(), params=params, Phi=constants.Phi
     )

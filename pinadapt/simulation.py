@@ -19,6 +19,11 @@ Two modes:
   computed at t_k reaches the plant at t_{k+d} (d = 1: one sample of
   computational latency). The controller is told d (``input_delay``).
 
+No non-finite torque reaches the plant: a NaN/inf output of the law ends the
+run (``completed = False``, the reason in ``failure``) before it is applied.
+An optional :class:`~pinadapt.guard.RunGuard` ends a run whose state leaves
+Ω (|e_i|, |q̇_i| too large) or that exceeds its wall-time budget.
+
 The plant is any object with ``forward_dynamics(q, q̇, τ)`` and ``m``
 (:mod:`pinadapt.plant`). The controller sees only x = [q_1, q̇_1, ...] and
 the desired sample.
@@ -38,7 +43,8 @@ from scipy.integrate import solve_ivp
 from pinadapt._validate import as_array, positive
 from pinadapt.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.digital import DigitalController
-from pinadapt.errors import DesignConstantError, PinadaptError
+from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptError
+from pinadapt.guard import GuardTrippedError, RunGuard
 from pinadapt.layout import manipulator_state
 from pinadapt.loop_conditions import LoopConditions, loop_conditions
 from pinadapt.plant import Plant
@@ -74,6 +80,7 @@ def simulate(
     delay_samples: int = 0,
     seed: int | None = None,
     gain_limit: bool = True,
+    guard: RunGuard | None = None,
 ) -> SimulationResult:
     """Run the closed loop from rest (or q0, q̇0) for t_final seconds.
 
@@ -101,10 +108,13 @@ def simulate(
             recorded in ``info["seed"]``).
         gain_limit: sampled mode: the ZOH gain limit of
             :class:`~pinadapt.digital.DigitalController` (default on).
+        guard: end the run when the state leaves Ω or the wall time runs out
+            (:class:`~pinadapt.guard.RunGuard`); None = no guard.
 
     Returns:
         A :class:`SimulationResult`; ``completed`` is False (with ``failure``)
-        if the state left the finite range or the solver failed.
+        if the state left the finite range or the guard's Ω, the law's output
+        was not finite (it is not applied), or the solver failed.
     """
     m = plant.m
     layout = controller.layout
@@ -139,6 +149,7 @@ def simulate(
             positive(output_dt, "output_dt"),
             limit,
             disturbance,
+            guard,
         )
     else:
         if int(substeps) < 1:
@@ -157,6 +168,7 @@ def simulate(
             disturbance,
             loop,
             bool(gain_limit),
+            guard,
         )
     out.info["wall_time_s"] = time.perf_counter() - started
     out.info["sim_time_s"] = float(out.t[-1]) if out.t.size else 0.0
@@ -165,6 +177,7 @@ def simulate(
     out.info["qdot0_rad_s"] = v_init.tolist()
     out.info["torque_limit_Nm"] = None if limit is None else limit.tolist()
     out.info["disturbance"] = None if disturbance is None else getattr(disturbance, "__name__", repr(disturbance))
+    out.info["guard"] = None if guard is None else guard.describe()
     return out
 
 
@@ -187,13 +200,20 @@ def _continuous(
     output_dt: float,
     limit: FloatArray | None,
     disturbance: Disturbance | None,
+    guard: RunGuard | None,
 ) -> SimulationResult:
     m = plant.m
+    started = time.perf_counter()
 
     def rhs(t: float, z: FloatArray) -> FloatArray:
         q, v, w = z[:m], z[m : 2 * m], z[2 * m :]
-        u, dw = ctl.weight_rate(manipulator_state(q, v), traj.sample(t), w)
+        d = traj.sample(t)
+        if guard is not None and (reason := guard.check(t, q, v, d[:, 0], started)):
+            raise GuardTrippedError(reason)
+        u, dw = ctl.weight_rate(manipulator_state(q, v), d, w)
         tau = _apply(u, limit)
+        if not np.all(np.isfinite(tau)):
+            raise NonFiniteError(f"controller output not finite at t={t:.6g} s: u={u.tolist()}; not applied")
         if disturbance is not None:
             tau = tau + disturbance(t, q, v)
         out = np.empty_like(z)
@@ -215,6 +235,9 @@ def _continuous(
             failure = f"solver {method} failed at t={sol.t[-1] if sol.t.size else 0.0:.6g} s: {sol.message}"
         ts, zs = sol.t, sol.y.T
         nfev = int(sol.nfev)
+    except GuardTrippedError as exc:
+        failure = str(exc)
+        ts, zs, nfev = np.zeros(0), np.zeros((0, z0.size)), 0
     except (FloatingPointError, PinadaptError, ValueError) as exc:
         failure = f"integration stopped: {exc}"
         ts, zs, nfev = np.zeros(0), np.zeros((0, z0.size)), 0
@@ -295,6 +318,7 @@ def _sampled(
     disturbance: Disturbance | None,
     loop: LoopConditions,
     gain_limit: bool,
+    guard: RunGuard | None,
 ) -> SimulationResult:
     T = 1.0 / rate_hz
     n = math.floor(t_final * rate_hz + 1e-9) + 1
@@ -310,14 +334,26 @@ def _sampled(
     terms: list[ControlTerms] = []
     failure: str | None = None
     fd = plant.forward_dynamics
+    started = time.perf_counter()
 
     for k in range(n):
         t = ts[k]
-        qs[k], vs[k] = q, v
         d = traj.sample(t)
+        if k and guard is not None and (reason := guard.check(t, q, v, d[:, 0], started)):
+            failure = reason
+            n = k
+            break
+        qs[k], vs[k] = q, v
         desired[k] = d
         q_m, v_m = loop.measure(q, v, rng)
-        pending.append(digital._step(manipulator_state(q_m, v_m), d))
+        try:
+            pending.append(digital._step(manipulator_state(q_m, v_m), d))
+        except NonFiniteError as exc:  # never apply it: the run ends here, with no torque
+            failure = f"at t={t:.6g} s: {exc}; not applied"
+            applied[k] = 0.0
+            terms.append(digital.last)  # type: ignore[arg-type]  # set by _step
+            n = k + 1
+            break
         tau = _apply(pending.popleft(), limit)
         applied[k] = tau
         terms.append(digital.last)  # type: ignore[arg-type]  # set by _step
