@@ -17,6 +17,7 @@ from pinadapt.design import DesignReport, Inequality, check_design, deltas, desi
 from pinadapt.digital import DigitalController
 from pinadapt.errors import (
     AssumptionError,
+    ConfigError,
     DesignConstantError,
     InfeasibleDesignError,
     NonFiniteError,
@@ -44,6 +45,7 @@ __all__ = [
     "AutoDesign",
     "BBounds",
     "CallablePlant",
+    "ConfigError",
     "ControlTerms",
     "DesignConstantError",
     "DesignConstants",

@@ -61,7 +61,13 @@ def finite_float(text: str) -> float:
 
 #: Modules that each add one subcommand: ``add_parser(sub)`` registers it,
 #: ``run(args) -> int`` carries it out.
-COMMAND_MODULES = ("pinadapt.cli_run", "pinadapt.cli_bounds", "pinadapt.cli_design", "pinadapt.cli_rates")
+COMMAND_MODULES = (
+    "pinadapt.cli_run",
+    "pinadapt.cli_bounds",
+    "pinadapt.cli_design",
+    "pinadapt.cli_rates",
+    "pinadapt.cli_sweep",
+)
 
 
 def get_argument_parser() -> argparse.ArgumentParser:

@@ -77,6 +77,14 @@ class TrajectoryError(PinadaptError, ValueError):
     """A desired trajectory is malformed or leaves the robot's limits."""
 
 
+class ConfigError(PinadaptError, ValueError):
+    """A configuration file (e.g. of ``pinadapt sweep``) is malformed or holds a bad value."""
+
+
+class CampaignError(PinadaptError, RuntimeError):
+    """A sweep cannot reach its workers (a Dask scheduler) or lost them; finished rows are kept."""
+
+
 class AssumptionError(PinadaptError, ValueError):
     """An assumption of the paper does not hold (for example Assumption 1)."""
 
