@@ -87,15 +87,17 @@ def sweep_command(args: argparse.Namespace) -> int:
     missing = [i for i in range(n) if i not in rows]
     workers = min(os.cpu_count() or 1, len(missing)) if args.workers is None else args.workers
     where = f"Dask scheduler {args.scheduler}" if client is not None else _local(workers)
-    print(f"pinadapt sweep: robot {setup.robot} ({len(setup.joint_names)} joints), N = {n}, seed {args.seed}, {out}")
+    report = sys.stderr if args.json else sys.stdout  # --json keeps stdout for the JSON
+    print(f"pinadapt sweep: robot {setup.robot} ({len(setup.joint_names)} joints), N = {n}, seed {args.seed}, {out}", file=report)
     for line in describe_ranges(config):
-        print(f"  {line}")
+        print(f"  {line}", file=report)
     print(
         f"  rows in {out}: {len(rows)} kept"
         + (f", {skipped} damaged line(s) dropped" if skipped else "")
-        + f"; running {len(missing)} on {where}"
+        + f"; running {len(missing)} on {where}",
+        file=report,
     )
-    sys.stdout.flush()
+    report.flush()
     write_sweep(out, meta, setup.columns, [rows[i] for i in sorted(rows)])  # atomic; a cut-off last line goes
     tasks = [
         SweepTask(args.robot, None if args.lock is None else tuple(args.lock), config, int(args.seed), i)
