@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from pinadapt.cli import positive_float, whole_number
+from pinadapt.cli_rates import _vec as rates_vec
 from pinadapt.errors import ConfigError
 
 
@@ -45,13 +46,10 @@ def add_parser(sub: Any) -> None:
 
 def sweep_command(args: argparse.Namespace) -> int:
     from pinadapt.sweep import SweepTask, prepare_sweep, summarize_sweep
-    from pinadapt.sweep_config import SweepConfig, describe_ranges, load_config
     from pinadapt.sweep_exec import connect, iter_rows
-    from pinadapt.sweep_store import RowAppender, read_sweep, write_sweep
+    from pinadapt.sweep_store import RowAppender, write_sweep
 
-    config = load_config(args.config) if args.config else SweepConfig()
-    changes = {"t_final_s": args.t_final, "rates_hz": args.rates, "design": args.design}
-    config = config.replace(**{k: v for k, v in changes.items() if v is not None})
+    config = _config(args)
     if args.show_config:
         print(config.to_toml(), end="")
         return 0
@@ -59,50 +57,35 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise ConfigError("pinadapt sweep needs --n N and --out FILE (or --show-config)")
     out = _out_path(args.out)
     setup = prepare_sweep(robot=args.robot, lock=args.lock, config=config)
-    n = int(args.n)
+    n, seed = int(args.n), int(args.seed)
     meta = {
         "format": "pinadapt sweep v1",
         "robot": args.robot,
         "lock": args.lock,
-        "seed": int(args.seed),
+        "seed": seed,
         "n": n,
         "joint_names": list(setup.joint_names),
         "config": config.to_dict(),
         "kinds": setup.kinds,
         "seeding": "run i: numpy.random.SeedSequence(seed, spawn_key=(i,))",
     }
-    rows: dict[int, dict[str, Any]] = {}
-    skipped = 0
-    if out.exists():
-        if not args.resume:
-            raise ConfigError(f"{out} exists: pass --resume to continue it, or remove it to start again")
-        old = read_sweep(out)
-        _check_same_sweep(out, old.meta, meta, old.columns, setup.columns)
-        if old.rows and max(old.rows) >= n:
-            raise ConfigError(
-                f"{out} has rows up to index {max(old.rows)}: --n {n} is too small (it had n = {old.meta['n']})"
-            )
-        rows, skipped = old.rows, old.skipped
+    rows, skipped = _existing_rows(out, args.resume, meta, setup.columns)
     client = connect(args.scheduler) if args.scheduler else None
     missing = [i for i in range(n) if i not in rows]
     workers = min(os.cpu_count() or 1, len(missing)) if args.workers is None else args.workers
     where = f"Dask scheduler {args.scheduler}" if client is not None else _local(workers)
     report = sys.stderr if args.json else sys.stdout  # --json keeps stdout for the JSON
-    print(f"pinadapt sweep: robot {setup.robot} ({len(setup.joint_names)} joints), N = {n}, seed {args.seed}, {out}", file=report)
-    for line in describe_ranges(config):
-        print(f"  {line}", file=report)
+    _print_header(report, setup.robot, len(setup.joint_names), n, seed, out, config)
     print(
         f"  rows in {out}: {len(rows)} kept"
         + (f", {skipped} damaged line(s) dropped" if skipped else "")
         + f"; running {len(missing)} on {where}",
         file=report,
+        flush=True,
     )
-    report.flush()
     write_sweep(out, meta, setup.columns, [rows[i] for i in sorted(rows)])  # atomic; a cut-off last line goes
-    tasks = [
-        SweepTask(args.robot, None if args.lock is None else tuple(args.lock), config, int(args.seed), i)
-        for i in missing
-    ]
+    lock = None if args.lock is None else tuple(args.lock)
+    tasks = [SweepTask(args.robot, lock, config, seed, i) for i in missing]
     started = time.perf_counter()
     try:
         with RowAppender(out, setup.columns, setup.kinds) as appender, _Progress(n, len(rows)) as progress:
@@ -113,16 +96,50 @@ def sweep_command(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
-    elapsed = time.perf_counter() - started
     summary = summarize_sweep(rows, n=n, joint_names=setup.joint_names, bound_deg=config.bound_deg)
-    summary.update(
-        {"file": str(out), "seed": int(args.seed), "elapsed_s": elapsed, "ran": len(missing), "where": where}
-    )
+    elapsed = time.perf_counter() - started
+    summary.update({"file": str(out), "seed": seed, "elapsed_s": elapsed, "ran": len(missing), "where": where})
     if args.json:
         print(json.dumps(summary, indent=2, default=str))
     else:
         _print_summary(summary, setup.joint_names, config.bound_deg)
     return 0 if summary["met"] == n else 1
+
+
+def _config(args: argparse.Namespace) -> Any:
+    """The defaults, then --config, then the options."""
+    from pinadapt.sweep_config import SweepConfig, load_config
+
+    config = load_config(args.config) if args.config else SweepConfig()
+    changes = {"t_final_s": args.t_final, "rates_hz": args.rates, "design": args.design}
+    return config.replace(**{k: v for k, v in changes.items() if v is not None})
+
+
+def _existing_rows(
+    out: Path, resume: bool, meta: dict[str, Any], columns: list[str]
+) -> tuple[dict[int, dict[str, Any]], int]:
+    """The rows FILE already has (with --resume) and the number of damaged lines; checks it is the same sweep."""
+    from pinadapt.sweep_store import read_sweep
+
+    if not out.exists():
+        return {}, 0
+    if not resume:
+        raise ConfigError(f"{out} exists: pass --resume to continue it, or remove it to start again")
+    old = read_sweep(out)
+    _check_same_sweep(out, old.meta, meta, old.columns, columns)
+    n = meta["n"]
+    if old.rows and max(old.rows) >= n:
+        top = max(old.rows)
+        raise ConfigError(f"{out} has rows up to index {top}: --n {n} is too small (it had n = {old.meta['n']})")
+    return old.rows, old.skipped
+
+
+def _print_header(report: Any, robot: str, m: int, n: int, seed: int, out: Path, config: Any) -> None:
+    from pinadapt.sweep_config import describe_ranges
+
+    print(f"pinadapt sweep: robot {robot} ({m} joints), N = {n}, seed {seed}, {out}", file=report)
+    for line in describe_ranges(config):
+        print(f"  {line}", file=report)
 
 
 def _out_path(text: str) -> Path:
@@ -189,7 +206,10 @@ def _print_summary(s: dict[str, Any], joints: tuple[str, ...], bound: float) -> 
         print(f"  INCOMPLETE: {len(s['missing'])} rows missing; rerun with --resume")
     print(
         f"  spec met (|e_i| <= {bound:g}° in the window): {s['met']} of {k} ({100 * s['fraction_met']:.1f}%); "
-        f"not met: {s['not_met']}, of which {s['ended_early']} ended early (guard or non-finite state) and "
+        f"not met: {s['not_met']}"
+    )
+    print(
+        f"  of those: {s['ended_early']} ended early (left Ω by the guard, or a non-finite state), "
         f"{s['errors']} failed with an error"
     )
     print(
@@ -207,28 +227,29 @@ def _print_summary(s: dict[str, Any], joints: tuple[str, ...], bound: float) -> 
     why = w.get("error") or w.get("reason") or "met"
     peak = _vec([w.get(f"peak_torque_Nm_{j}") for j in joints], 0)
     print(f"  worst case: run {w['index']}: max |e| {_vec(errs)} deg, peak |τ| {peak} N·m; {why}")
-    print("    conditions: " + worst_conditions(w, joints))
+    first, *rest = worst_conditions(w, joints)
+    print(f"    conditions: {first}")
+    for part in rest:
+        print(f"                {part}")
 
 
-def worst_conditions(w: dict[str, Any], joints: tuple[str, ...]) -> str:
-    """The sampled conditions of a row, as one line."""
+def worst_conditions(w: dict[str, Any], joints: tuple[str, ...]) -> list[str]:
+    """The sampled conditions of a row, as printable lines."""
 
     def per(stem: str, digits: int = 3) -> str:
         return _vec([w.get(f"{stem}_{j}") for j in joints], digits)
 
     if w.get("rate_hz") is None or (isinstance(w.get("rate_hz"), float) and math.isnan(w["rate_hz"])):
-        return "n/a"
-    return (
+        return ["n/a"]
+    return [
         f"rate {w['rate_hz']:g} Hz (Φ = {w['Phi']:.4g}, λ = {w['lambda']:.4g}, k_s = {w['k_s']:.4g}); "
-        f"e(0) {per('e0_rad')} rad, ė(0) {per('edot0_rad_s')} rad/s; "
+        f"e(0) {per('e0_rad')} rad, ė(0) {per('edot0_rad_s')} rad/s",
         f"payload {w['payload_kg']:.3g} kg ({100 * w['payload_fraction']:.0f}% of the last link); "
         f"friction D {per('friction_Nms_rad')} N·m·s/rad; "
-        f"step {per('step_torque_Nm', 1)} N·m at t = {w['step_time_s']:.3g} s; "
-        f"noise σ_q = {w['noise_q_rad']:.3g} rad, σ_q̇ = {w['noise_qdot_rad_s']:.3g} rad/s (seed {w['noise_seed']})"
-    )
+        f"step {per('step_torque_Nm', 1)} N·m at t = {w['step_time_s']:.3g} s",
+        f"noise σ_q = {w['noise_q_rad']:.3g} rad, σ_q̇ = {w['noise_qdot_rad_s']:.3g} rad/s (seed {w['noise_seed']})",
+    ]
 
 
 def _vec(values: Any, digits: int = 3) -> str:
-    if values is None:
-        return "n/a"
-    return "[" + ", ".join("n/a" if v is None or not math.isfinite(v) else f"{v:.{digits}f}" for v in values) + "]"
+    return rates_vec(values, digits)  # "[0.812, n/a]": None and non-finite as n/a

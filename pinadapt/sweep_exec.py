@@ -10,6 +10,8 @@ kept and ``--resume`` runs the rest.
 * ``workers=0``: one run after the other in this process (debugging).
 * ``workers=k``: a :class:`concurrent.futures.ProcessPoolExecutor` of k
   processes started with ``spawn`` (no state shared with this process).
+  Each worker exits within a second of this process dying (even by
+  SIGKILL), instead of waiting for work forever.
 * ``client``: a ``dask.distributed.Client`` (:func:`connect`); the workers
   need pinadapt installed. Dask retries a task whose worker died, and reports
   it as failed (``KilledWorker``) after its retries: that run is then a row
@@ -19,6 +21,9 @@ kept and ``--resume`` runs the rest.
 from __future__ import annotations
 
 import multiprocessing
+import os
+import threading
+import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -61,7 +66,12 @@ def failed_row(task: SweepTask, exc: BaseException) -> dict[str, Any]:
 
 
 def _pool(tasks: Sequence[SweepTask], workers: int) -> Iterator[dict[str, Any]]:
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_exit_with_parent,
+        initargs=(os.getpid(),),
+    )
     try:
         futures = {pool.submit(run_task, task): task for task in tasks}
         for fut in as_completed(futures):
@@ -77,6 +87,17 @@ def _pool(tasks: Sequence[SweepTask], workers: int) -> Iterator[dict[str, Any]]:
             yield row
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Pool initializer: a daemon thread ends this worker once ``parent`` is gone."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="pinadapt-parent-watch", daemon=True).start()
 
 
 def _dask(tasks: Sequence[SweepTask], client: Any) -> Iterator[dict[str, Any]]:

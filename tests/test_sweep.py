@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -24,6 +25,19 @@ SHORT = ["--t-final", "0.3"]
 def _conditions_of(row: dict) -> dict:
     skip = ("wall_time_s",)
     return {k: v for k, v in row.items() if k not in skip}
+
+
+def _children(pid: int) -> list[int]:
+    with open(f"/proc/{pid}/task/{pid}/children") as fh:
+        return [int(c) for c in fh.read().split()]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has exited
+    except FileNotFoundError:
+        return False
 
 
 def test_run_i_is_drawn_from_seed_and_i_alone():
@@ -120,7 +134,7 @@ def test_a_killed_sweep_resumes_with_only_the_missing_rows(tmp_path, capsys):
         [sys.executable, "-m", "pinadapt", *argv, "--workers", "1"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
-        start_new_session=True,  # its own process group: the pool's worker dies with it
+        start_new_session=True,  # its own process group, cleaned up at the end
         env=env,
     )
     deadline = time.monotonic() + 120
@@ -134,8 +148,16 @@ def test_a_killed_sweep_resumes_with_only_the_missing_rows(tmp_path, capsys):
             if done >= 2:
                 break
             time.sleep(0.05)
+        workers = _children(proc.pid)
+        os.kill(proc.pid, signal.SIGKILL)  # the main process only: its pool workers must not outlive it
+        proc.wait()
+        gone_by = time.monotonic() + 10
+        while time.monotonic() < gone_by and any(_alive(w) for w in workers):
+            time.sleep(0.1)
+        assert workers and not any(_alive(w) for w in workers), "pool workers outlived the sweep"
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)  # whatever is left of its process group
         proc.wait()
     before = read_sweep(out)
     assert 2 <= len(before.rows) < n, "the sweep was not killed half-way"
