@@ -176,7 +176,7 @@ def condition_cells(cond: RunConditions, joint_names: tuple[str, ...]) -> dict[s
     }
     for stem, values in (
         ("e0_rad", cond.initial_error_rad),
-        ("edot0_rad_s", cond.initial_error_rate),
+        ("edot0_rad_s", cond.initial_error_rate_rad_s),
         ("friction_Nms_rad", cond.friction_Nms_rad),
         ("step_torque_Nm", cond.step_torque_Nm),
     ):
@@ -211,7 +211,7 @@ def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, con
             mode="sampled",
             rate_hz=cond.rate_hz,
             q0=d0[:, 0] + np.asarray(cond.initial_error_rad),
-            qdot0=d0[:, 1] + np.asarray(cond.initial_error_rate),
+            qdot0=d0[:, 1] + np.asarray(cond.initial_error_rate_rad_s),
             noise=(cond.noise_q_rad, cond.noise_qdot_rad_s),
             seed=cond.noise_seed,
             perturbation=perturbation,

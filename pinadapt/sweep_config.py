@@ -11,24 +11,27 @@ order in which runs finish, or how often the sweep was resumed.
 Defaults (two-link arm, chosen so that the spec holds at the nominal point
 and the campaign probes its edges):
 
-======================  =====================  =======================================
-key                     default                meaning
-======================  =====================  =======================================
-t_final_s               2.0                    run length [s]; window = its second half
-bound_deg               1.0                    spec |e_i| <= bound in the window [deg]
-design                  "rule"                 constants per rate: the ZOH rule or "paper"
-rates_hz                [1000, 2000, 5000]     control rate, one of these (sampled mode)
-initial_error_rad       [-0.8, 0.8]            e_i(0) = q_i(0) - q_d,i(0) [rad]
-initial_error_rate      [-1.0, 1.0]            ė_i(0) [rad/s]
-payload_fraction        [0.0, 0.5]             point mass at the tool, × last link's mass
-friction_Nms_rad        [0.0, 2.0]             viscous friction D_i [N·m·s/rad]
-step_torque_Nm          [-20.0, 20.0]          step disturbance per joint [N·m]
-step_time_fraction      [0.5, 0.75]            its time t0 as a fraction of t_final_s
-noise_q_rad             [0.0, 2e-4]            σ of white noise on q [rad]
-noise_qdot_rad_s        [0.0, 2e-3]            σ of white noise on q̇ [rad/s]
-[guard]                 π/2 rad, 100 rad/s,    the run guard (:mod:`pinadapt.guard`):
-                        120 s                  max_error_rad, max_velocity_rad_s, max_wall_s
-======================  =====================  =======================================
+========================  ====================  ==========================================
+key                       default               meaning
+========================  ====================  ==========================================
+t_final_s                 2.0                   run length [s]; window = its second half
+bound_deg                 1.0                   spec |e_i| <= bound in the window [deg]
+design                    "rule"                constants per rate: the ZOH rule or "paper"
+rates_hz                  [1000, 2000, 5000]    control rate, one of these (sampled mode)
+initial_error_rad         [-0.8, 0.8]           e_i(0) = q_i(0) - q_d,i(0) [rad]
+initial_error_rate_rad_s  [-1.0, 1.0]           ė_i(0) [rad/s]
+payload_fraction          [0.0, 0.5]            point mass at the tool, × last link's mass
+friction_Nms_rad          [0.0, 2.0]            viscous friction D_i [N·m·s/rad]
+step_torque_Nm            [-20.0, 20.0]         step disturbance per joint [N·m]
+step_time_fraction        [0.5, 0.75]           its time t0 as a fraction of t_final_s
+noise_q_rad               [0.0, 2e-4]           σ of white noise on q [rad]
+noise_qdot_rad_s          [0.0, 2e-3]           σ of white noise on q̇ [rad/s]
+[guard]                   π/2 rad, 100 rad/s,   the run guard (:mod:`pinadapt.guard`):
+                          120 s                 max_error_rad, max_velocity_rad_s, max_wall_s
+========================  ====================  ==========================================
+
+bound_deg 1 or 0.5 selects the paper's case 1 or 2 as the base design; any
+other bound uses case 1's constants (as ``pinadapt rates``).
 """
 
 from __future__ import annotations
@@ -50,7 +53,7 @@ Pair = tuple[float, float]
 NONNEGATIVE = ("payload_fraction", "friction_Nms_rad", "noise_q_rad", "noise_qdot_rad_s")
 RANGES = (
     "initial_error_rad",
-    "initial_error_rate",
+    "initial_error_rate_rad_s",
     "payload_fraction",
     "friction_Nms_rad",
     "step_torque_Nm",
@@ -82,7 +85,7 @@ class SweepConfig:
     design: str = "rule"
     rates_hz: tuple[float, ...] = (1000.0, 2000.0, 5000.0)
     initial_error_rad: Pair = (-0.8, 0.8)
-    initial_error_rate: Pair = (-1.0, 1.0)
+    initial_error_rate_rad_s: Pair = (-1.0, 1.0)
     payload_fraction: Pair = (0.0, 0.5)
     friction_Nms_rad: Pair = (0.0, 2.0)
     step_torque_Nm: Pair = (-20.0, 20.0)
@@ -175,7 +178,7 @@ class RunConditions:
     index: int
     rate_hz: float
     initial_error_rad: tuple[float, ...]
-    initial_error_rate: tuple[float, ...]
+    initial_error_rate_rad_s: tuple[float, ...]
     payload_fraction: float
     payload_kg: float
     friction_Nms_rad: tuple[float, ...]
@@ -201,7 +204,7 @@ def sample_conditions(config: SweepConfig, *, seed: int, index: int, m: int, las
 
     rate = float(config.rates_hz[int(rng.integers(len(config.rates_hz)))])
     e0 = tuple(draw("initial_error_rad", m).tolist())
-    ed0 = tuple(draw("initial_error_rate", m).tolist())
+    ed0 = tuple(draw("initial_error_rate_rad_s", m).tolist())
     frac = float(draw("payload_fraction"))
     friction = tuple(draw("friction_Nms_rad", m).tolist())
     t_step = float(draw("step_time_fraction")) * config.t_final_s
@@ -210,7 +213,7 @@ def sample_conditions(config: SweepConfig, *, seed: int, index: int, m: int, las
         index=index,
         rate_hz=rate,
         initial_error_rad=e0,
-        initial_error_rate=ed0,
+        initial_error_rate_rad_s=ed0,
         payload_fraction=frac,
         payload_kg=frac * last_link_kg,
         friction_Nms_rad=friction,
@@ -229,7 +232,7 @@ def describe_ranges(config: SweepConfig) -> list[str]:
     g = c.guard
     return [
         f"control rate: one of {rates} Hz (sampled-data, ZOH; constants: {c.design} design per rate)",
-        f"initial state: e_i(0) ~ U{_rng(c.initial_error_rad)} rad, ė_i(0) ~ U{_rng(c.initial_error_rate)} rad/s "
+        f"initial state: e_i(0) ~ U{_rng(c.initial_error_rad)} rad, ė_i(0) ~ U{_rng(c.initial_error_rate_rad_s)} rad/s "
         "(about q_d(0), q̇_d(0))",
         f"payload: point mass at the tool, U{_rng(c.payload_fraction)} × the last link's mass",
         f"joint friction: τ_f = -D q̇, D_i ~ U{_rng(c.friction_Nms_rad)} N·m·s/rad",
