@@ -186,8 +186,8 @@ class _Progress:
         errs = [row.get(f"max_abs_error_deg_{j}") for j in joints]
         text = f"run {row['index']}: {status}, max |e| {_vec(errs)} deg, {row.get('wall_time_s') or 0.0:.2f} s"
         if self.bar is not None:
-            self.bar.update(1)
             self.bar.set_postfix_str(text, refresh=False)
+            self.bar.update(1)
         else:
             print(f"sweep: {self.count}/{self.n} rows ({text})", file=sys.stderr, flush=True)
 
