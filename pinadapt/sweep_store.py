@@ -55,6 +55,16 @@ class SweepFile:
     rows: dict[int, dict[str, Any]]
     skipped: int
 
+    @property
+    def missing(self) -> list[int]:
+        """Indices below N that have no row yet (a sweep killed or interrupted before the end)."""
+        return [i for i in range(int(self.meta.get("n", 0))) if i not in self.rows]
+
+    @property
+    def complete(self) -> bool:
+        """True when the file holds a row for every index 0..N-1."""
+        return not self.missing
+
 
 def format_row(columns: list[str], kinds: Mapping[str, str], row: Mapping[str, Any]) -> str:
     """One CSV line with its CRC and the newline."""

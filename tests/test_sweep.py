@@ -161,13 +161,14 @@ def test_a_killed_sweep_resumes_with_only_the_missing_rows(tmp_path, capsys):
         proc.wait()
     before = read_sweep(out)
     assert 2 <= len(before.rows) < n, "the sweep was not killed half-way"
+    assert not before.complete and len(before.missing) == n - len(before.rows)  # it does not look complete
     with open(out, "a") as fh:
         fh.write("7,true,tr")  # as if killed in the middle of writing a row
     assert main([*argv, "--resume", "--workers", "0"]) in (0, 1)
     text = capsys.readouterr().out
     assert f"{len(before.rows)} kept, 1 damaged line(s) dropped; running {n - len(before.rows)}" in text
     after = read_sweep(out)
-    assert sorted(after.rows) == list(range(n)) and after.skipped == 0
+    assert sorted(after.rows) == list(range(n)) and after.skipped == 0 and after.complete
     assert len(out.read_text().splitlines()) == 2 + n  # header, columns, exactly N rows
     for i, row in before.rows.items():
         assert after.rows[i] == row  # kept, not run again
