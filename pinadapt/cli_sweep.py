@@ -100,10 +100,21 @@ def sweep_command(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - started
     summary.update({"file": str(out), "seed": seed, "elapsed_s": elapsed, "ran": len(missing), "where": where})
     if args.json:
-        print(json.dumps(summary, indent=2, default=str))
+        print(json.dumps(_strict(summary), indent=2, default=str, allow_nan=False))
     else:
         _print_summary(summary, setup.joint_names, config.bound_deg)
     return 0 if summary["met"] == n else 1
+
+
+def _strict(value: Any) -> Any:
+    """NaN and inf as null, so that the JSON is strict (jq, JavaScript)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v) for v in value]
+    return value
 
 
 def _config(args: argparse.Namespace) -> Any:

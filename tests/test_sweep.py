@@ -222,6 +222,7 @@ def test_a_payload_far_beyond_the_assumptions_ends_runs_early_not_the_sweep(tmp_
     assert main(["sweep", "--n", "1", "--workers", "0", "--config", str(cfg), "--out", str(out), "--json"]) == 1
     summary = json.loads(capsys.readouterr().out)
     assert summary["rows"] == 1 and summary["met"] == 0 and summary["ended_early"] == 1
+    assert summary["worst"]["max_abs_error_deg_joint1"] is None  # no steady-state figure: null, not NaN
     row = read_sweep(out).rows[0]
     assert row["completed"] is False and row["reason"].startswith("left Ω at t=") and row["error"] is None
     assert row["payload_kg"] == pytest.approx(200.0)
