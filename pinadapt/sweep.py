@@ -235,8 +235,8 @@ def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, con
 
 # ---------------------------------------------------------------- summary
 def severity(row: dict[str, Any], joint_names: tuple[str, ...], bound_deg: float) -> float:
-    """max_i max|e_i| / bound; +inf for a run with an error or no steady-state figure."""
-    if row.get("error"):
+    """max_i max|e_i| / bound; +inf for a run that failed, ended early or has no steady-state figure."""
+    if row.get("error") or not row.get("completed"):
         return math.inf
     errs = [row.get(f"max_abs_error_deg_{j}") for j in joint_names]
     if any(e is None or not math.isfinite(e) for e in errs):

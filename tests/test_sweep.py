@@ -220,9 +220,9 @@ def test_a_payload_far_beyond_the_assumptions_ends_runs_early_not_the_sweep(tmp_
     cfg.write_text("payload_fraction = [100, 100]\nrates_hz = [1000]\nt_final_s = 0.6\n")
     out = tmp_path / "s.csv"
     assert main(["sweep", "--n", "1", "--workers", "0", "--config", str(cfg), "--out", str(out), "--json"]) == 1
-    summary = json.loads(capsys.readouterr().out)
+    summary = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"not strict JSON: {c}"))
     assert summary["rows"] == 1 and summary["met"] == 0 and summary["ended_early"] == 1
-    assert summary["worst"]["max_abs_error_deg_joint1"] is None  # no steady-state figure: null, not NaN
+    assert summary["worst"]["index"] == 0 and summary["worst_severity"] is None  # an ended run ranks worst: inf -> null
     row = read_sweep(out).rows[0]
     assert row["completed"] is False and row["reason"].startswith("left Ω at t=") and row["error"] is None
     assert row["payload_kg"] == pytest.approx(200.0)
