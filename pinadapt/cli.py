@@ -66,6 +66,7 @@ COMMAND_MODULES = (
     "pinadapt.cli_bounds",
     "pinadapt.cli_design",
     "pinadapt.cli_rates",
+    "pinadapt.cli_sweep",
     "pinadapt.cli_compare",
 )
 

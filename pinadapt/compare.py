@@ -9,7 +9,8 @@ plants:
 
 * **nominal**: the URDF arm;
 * **perturbed**: a payload on the last link, viscous joint friction and a step
-  torque disturbance (:func:`~pinadapt.compare_runs.perturbation_settings`).
+  torque disturbance (:mod:`pinadapt.perturbation`, with the numbers of
+  :func:`~pinadapt.compare_runs.default_perturbation`).
   The controllers keep their nominal design; computed torque keeps the
   nominal model.
 
@@ -34,9 +35,8 @@ from pinadapt.compare_runs import (
     PERTURBATION_DEFAULTS,
     LoopSettings,
     default_input_limit,
+    default_perturbation,
     input_blowup,
-    perturbation_settings,
-    perturbed_plant,
 )
 from pinadapt.compare_setup import CONTROLLER_KEYS, DEFAULT_GAMMA, Entry, build_entries, prior_weights
 from pinadapt.constants import DesignConstants
@@ -139,14 +139,14 @@ def compare_controllers(
         constants, sampled = sd.constants, sd.to_dict()
     limit = default_input_limit(plant) if input_limit is None else positive(input_limit, "input_limit")
     loop = LoopSettings(mode, positive(rate_hz, "rate_hz"), t_final, limit)
-    pert = perturbation_settings(
+    pert, pert_info = default_perturbation(
         plant, win, payload_fraction=payload_fraction, friction=friction, step_torque=step_torque, step_time=step_time
     )
     networks = default_networks(traj)
     entries = build_entries(
         robot=plant, trajectory=traj, constants=constants, networks=networks, keys=controllers, gamma=gamma
     )
-    heavy, step = perturbed_plant(plant, pert)
+    heavy, step = pert.plant(plant), pert.disturbance(plant.m)
     cmp = Comparison(plant.name, {}, entries, [])
     for entry in entries:
         for condition in CONDITIONS:
@@ -169,7 +169,7 @@ def compare_controllers(
         "constants_51": constants.to_dict(),
         "networks": networks.describe(),
         "sampled_design": sampled,
-        "perturbation": pert,
+        "perturbation": pert_info,
         "loop": loop.describe(),
         "defaults": dict(PERTURBATION_DEFAULTS),
         "demo_starts_mu0_over_b_lower": list(DEMO_STARTS) if demo else None,

@@ -99,9 +99,10 @@ def markdown(cmp: Comparison) -> str:
         f"Trajectory {s['trajectory'].get('kind', '?')}, from {s['initial_state']}; spec |e_i| <= "
         f"{s['bound_deg']:g} deg in the window {s['window_s'][0]:g}-{s['window_s'][1]:g} s.",
         "Loop: " + ", ".join(f"{k}={v}" for k, v in loop.items()) + ".",
-        f"Perturbed plant: payload {p['payload_kg']:.4g} kg ({p['payload_fraction_of_last_link']:.0%} of the last "
-        f"link's {p['last_link_mass_kg']:.4g} kg) at the tool; viscous friction D = [{_vec(p['friction_Nms_rad'], 3)}] "
-        f"N·m·s/rad; step torque [{_vec(p['step_torque_Nm'], 2)}] N·m from t = {p['step_time_s']:g} s.",
+        f"Perturbed plant (pinadapt.perturbation): payload {p['payload']['mass_kg']:.4g} kg "
+        f"({p['rule']['payload_fraction_of_last_link']:.0%} of the last link's {p['rule']['last_link_mass_kg']:.4g} kg)"
+        f" at the {p['payload']['position_m']} point; viscous friction D = [{_vec(p['friction_Nms_rad'], 3)}] "
+        f"N·m·s/rad; step torque [{_vec(p['step']['torque_Nm'], 2)}] N·m from t = {p['step']['t0_s']:g} s.",
         "Design constants of (51): " + ", ".join(f"{k}={v}" for k, v in c.items()) + ".",
         "",
         "## Nominal plant",
@@ -158,7 +159,7 @@ def error_figure(cmp: Comparison, path: Path) -> Path:
                 ax.plot(res.t[-1], max(err[-1], 1e-4), "x", color=colours(i), ms=9)
         ax.axhline(s["bound_deg"], color="k", ls="--", lw=1, label=f"bound {s['bound_deg']:g}°")
         if condition == "perturbed":
-            ax.axvline(s["perturbation"]["step_time_s"], color="0.4", ls=":", lw=1, label="torque step")
+            ax.axvline(s["perturbation"]["step"]["t0_s"], color="0.4", ls=":", lw=1, label="torque step")
         ax.set_title(f"{cmp.robot}: {condition} plant")
         ax.set_xlabel("t [s]")
         ax.set_ylim(1e-4, 200.0)

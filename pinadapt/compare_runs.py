@@ -2,9 +2,9 @@
 
 Every controller of ``pinadapt compare`` runs through :class:`LoopSettings.run`
 with the same mode, rate, duration and input limit. :func:`input_blowup`
-decides whether a run's input blew up; :func:`perturbation_settings` gives
-the perturbed plant's numbers for a robot (pinadapt's defaults scale with
-its effort limits).
+decides whether a run's input blew up; :func:`default_perturbation` gives the
+perturbed plant for a robot (a :class:`~pinadapt.perturbation.Perturbation`;
+pinadapt's defaults scale with the robot's effort limits).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from pinadapt.control_interface import Controller
 from pinadapt.experiment import RUN_DEFAULTS
+from pinadapt.perturbation import Payload, Perturbation, StepDisturbance, last_link_mass
 from pinadapt.plant import Plant
 from pinadapt.result import SimulationResult
 from pinadapt.robot import RobotModel
@@ -99,7 +100,7 @@ def default_input_limit(robot: RobotModel) -> float:
 
 
 def input_blowup(result: SimulationResult, input_limit: float, mu_sign: int = 1) -> dict[str, Any]:
-    """Did the input blow up? True if the run hit ``input_limit`` or some recorded u is not finite.
+    """Did the input blow up? True if the run hit ``input_limit`` or the law's output was not finite.
 
     Also reports the smallest sgn(μ)·μ̂ after t = 0 (``min_mu_hat``, in the sign
     convention of μ) and whether μ̂ reached zero or the wrong sign then
@@ -111,11 +112,11 @@ def input_blowup(result: SimulationResult, input_limit: float, mu_sign: int = 1)
         input_limit: the |u_i| that counts as blown up [N·m].
         mu_sign: sgn(μ) (Assumption 1), +1 for an arm.
     """
-    hit = result.info.get("input_limit_hit_s")
+    hit, nonfinite = result.info.get("input_limit_hit_s"), result.info.get("input_nonfinite_s")
     finite = np.isfinite(result.u).all(axis=1)
     peak = np.abs(np.where(np.isfinite(result.u), result.u, np.inf)).max(axis=1)
     over = np.nonzero(peak >= input_limit)[0]
-    times = [float(t) for t in (hit, result.t[over[0]] if over.size else None) if t is not None]
+    times = [float(t) for t in (hit, nonfinite, result.t[over[0]] if over.size else None) if t is not None]
     if not finite.all():
         times.append(float(result.t[int(np.argmin(finite))]))
     later = result.mu_hat[1:] if result.mu_hat.size > 1 else result.mu_hat
@@ -129,7 +130,7 @@ def input_blowup(result: SimulationResult, input_limit: float, mu_sign: int = 1)
     }
 
 
-def perturbation_settings(
+def default_perturbation(
     robot: RobotModel,
     window: tuple[float, float],
     *,
@@ -137,55 +138,35 @@ def perturbation_settings(
     friction: float | None = None,
     step_torque: float | None = None,
     step_time: float | None = None,
-) -> dict[str, Any]:
-    """The perturbed plant's numbers: payload [kg] at the tool, D [N·m·s/rad], step τ_d [N·m] from t0 [s].
+) -> tuple[Perturbation, dict[str, Any]]:
+    """The perturbed plant of the comparison (:mod:`pinadapt.perturbation`) and how its numbers were chosen.
 
-    Defaults (:data:`PERTURBATION_DEFAULTS`): payload 30% of the last link's
-    mass, D_i = 1% of joint i's effort limit per rad/s, τ_d,i = 10% of it,
-    t0 a quarter into the steady-state window. ``friction`` and ``step_torque``
-    give one value for every joint.
+    Defaults (:data:`PERTURBATION_DEFAULTS`): a point payload of 30% of the
+    last link's mass at the tool point, viscous friction D_i = 1% of joint i's
+    effort limit per rad/s, a step torque τ_d,i = 10% of it from a quarter into
+    the steady-state window. ``friction`` [N·m·s/rad] and ``step_torque`` [N·m]
+    give one value for every joint, ``step_time`` the step's time [s].
+
+    Returns:
+        The perturbation, and its description (``Perturbation.describe()``) with the rule.
     """
     effort = effort_or_fallback(robot)
     d = PERTURBATION_DEFAULTS
-    last = float(robot.model.inertias[robot.model.njoints - 1].mass)
+    last = last_link_mass(robot)
     frac = d["payload_fraction"] if payload_fraction is None else float(payload_fraction)
     fric = d["friction_fraction"] * effort if friction is None else np.full(robot.m, float(friction))
     step = d["step_fraction"] * effort if step_torque is None else np.full(robot.m, float(step_torque))
     t0 = window[0] + d["step_window_fraction"] * (window[1] - window[0]) if step_time is None else float(step_time)
-    return {
-        "payload_kg": frac * last,
+    pert = Perturbation(
+        payload=Payload(mass_kg=frac * last),
+        friction_Nms_rad=tuple(fric.tolist()),
+        step=StepDisturbance(t0, tuple(step.tolist())),
+    )
+    rule = {
         "payload_fraction_of_last_link": frac,
         "last_link_mass_kg": last,
-        "payload_at": "the tool point (last frame on the last joint)",
-        "friction_Nms_rad": fric.tolist(),
-        "step_torque_Nm": step.tolist(),
-        "step_time_s": t0,
+        "friction": "given" if friction is not None else f"{d['friction_fraction']:g} x effort limit per rad/s",
+        "step": "given" if step_torque is not None else f"{d['step_fraction']:g} x effort limit",
+        "step_time": "given" if step_time is not None else f"{d['step_window_fraction']:g} into the window",
     }
-
-
-# ---------------------------------------------------------------- temporary adapter (until issue 7's perturbation)
-def perturbed_plant(robot: RobotModel, pert: dict[str, Any]) -> tuple[Plant, Disturbance]:
-    """TEMPORARY adapter: payload, friction and step as a plant + disturbance; replaced by pinadapt.perturbation."""
-    import pinocchio as pin
-
-    model = pin.Model(robot.model)
-    jid = model.njoints - 1
-    tool = np.zeros(3)
-    for frame in model.frames:
-        if frame.parentJoint == jid:
-            tool = np.asarray(frame.placement.translation, dtype=np.float64).copy()
-    model.inertias[jid] = model.inertias[jid] + pin.Inertia(pert["payload_kg"], tool, np.zeros((3, 3)))
-    heavy = RobotModel(model, name=robot.name, source=robot.source + " + payload")
-    d = np.asarray(pert["friction_Nms_rad"])
-    step, t0 = np.asarray(pert["step_torque_Nm"]), float(pert["step_time_s"])
-
-    class _Plant:
-        m = robot.m
-
-        def forward_dynamics(self, q: Any, qdot: Any, tau: Any) -> Any:
-            return heavy.forward_dynamics(q, qdot, tau - d * qdot)
-
-    def step_disturbance(t: float, q: Any, qdot: Any) -> Any:
-        return step if t >= t0 else np.zeros_like(step)
-
-    return _Plant(), step_disturbance
+    return pert, {**pert.describe(), "rule": rule}

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from pinadapt._validate import as_array, positive
 from pinadapt.controller import ControlTerms
 from pinadapt.error_metric import ErrorMetric
+from pinadapt.errors import NonFiniteError
 from pinadapt.layout import OutputLayout
 
 FloatArray = NDArray[np.float64]
@@ -95,7 +96,9 @@ class ForwardEulerLoop:
     """Any :class:`Controller` at a fixed sample time T: u_k = u(x_k), θ_{k+1} = θ_k + T θ̇(x_k).
 
     The textbook digital implementation of a continuous adaptive law
-    (forward Euler on θ, zero-order hold on u).
+    (forward Euler on θ, zero-order hold on u). A non-finite u raises
+    :class:`~pinadapt.errors.NonFiniteError` before θ moves (the simulator
+    then ends the run without applying it).
 
     Args:
         controller: the law.
@@ -118,6 +121,8 @@ class ForwardEulerLoop:
     def _step(self, x: FloatArray, desired: FloatArray) -> FloatArray:
         self.last = self.controller.evaluate(x, desired, self.weights)
         u, rate = self.controller.weight_rate(x, desired, self.weights)
+        if not np.all(np.isfinite(u)):  # before the weights move; as DigitalController's default policy
+            raise NonFiniteError(f"controller output not finite: u={u.tolist()} for x={x.tolist()}")
         self.weights = self.weights + self.sample_time * rate
         return u
 
