@@ -148,7 +148,7 @@ def build_entries(
                 f"({fit.fit_samples} fit, {fit.held_out_samples} held-out samples, seed {fit.seed})"
             )
             ctl = KnownApproximationController(constants, networks, layout, fit.weights, fit_note=note)
-            label, chosen = "(26) known f^a, μ^a (offline fit)", same
+            label, chosen = "(26) known f^a, μ^a (offline fit)", f"{same}; f^a, μ^a from {note}"
         elif key == "computed_torque":
             rule = f"K_P = λ², K_D = 2λ with λ = {_vec(lam)} (both error poles at -λ)"
             ctl = ComputedTorqueController(robot, lam, gain_note=rule)
