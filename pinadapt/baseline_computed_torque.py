@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pinadapt._validate import positive_vector
-from pinadapt.control_interface import model_free_terms
+from pinadapt.control_interface import Stateless, model_free_terms
 from pinadapt.controller import ControlTerms
 from pinadapt.error_metric import ErrorMetric
 from pinadapt.layout import OutputLayout, unpack_manipulator_state
@@ -33,7 +33,7 @@ FloatArray = NDArray[np.float64]
 __all__ = ["ComputedTorqueController"]
 
 
-class ComputedTorqueController:
+class ComputedTorqueController(Stateless):
     """τ = M(q)(q̈_d - 2λė - λ²e) + h(q, q̇) with the model of ``model``.
 
     Args:
@@ -50,15 +50,6 @@ class ComputedTorqueController:
         self.k_p = lam**2
         self.k_d = 2.0 * lam
         self.gain_note = gain_note
-
-    @property
-    def n_weights(self) -> int:
-        """No internal state."""
-        return 0
-
-    def initial_weights(self) -> FloatArray:
-        """θ is empty."""
-        return np.zeros(0)
 
     def weight_rate(self, x: FloatArray, desired: FloatArray, weights: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(τ, empty): inverse dynamics of the commanded acceleration. No checks (fast path)."""

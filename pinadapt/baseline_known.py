@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pinadapt.baseline_ce import CertaintyEquivalenceController
 from pinadapt.constants import DesignConstants
+from pinadapt.control_interface import Stateless
 from pinadapt.controller import ControlTerms
 from pinadapt.layout import OutputLayout
 from pinadapt.networks import Networks
@@ -35,7 +36,7 @@ FloatArray = NDArray[np.float64]
 __all__ = ["KnownApproximationController"]
 
 
-class KnownApproximationController:
+class KnownApproximationController(Stateless):
     """(26) with fixed network weights θ_fit = [vec(Θ_f), θ_0] (no internal state).
 
     Args:
@@ -60,15 +61,6 @@ class KnownApproximationController:
         self.constants = constants
         self.layout = layout
         self.fit_note = fit_note
-
-    @property
-    def n_weights(self) -> int:
-        """No internal state: the weights are fixed."""
-        return 0
-
-    def initial_weights(self) -> FloatArray:
-        """θ is empty."""
-        return np.zeros(0)
 
     def weight_rate(self, x: FloatArray, desired: FloatArray, weights: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(u, empty) with u from (26). No checks (fast path)."""

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pinadapt._validate import positive, positive_vector
-from pinadapt.control_interface import model_free_terms
+from pinadapt.control_interface import Stateless, model_free_terms
 from pinadapt.controller import ControlTerms
 from pinadapt.error_metric import ErrorMetric
 from pinadapt.layout import OutputLayout
@@ -32,7 +32,7 @@ def pd_gain_from_design(k_s: float, b_lower: float) -> float:
     return positive(k_s, "k_s") / positive(b_lower, "b_lower")
 
 
-class PDController:
+class PDController(Stateless):
     """τ = -K_D (ė + λe) per joint, with no internal state.
 
     Args:
@@ -49,15 +49,6 @@ class PDController:
         self.k_d = positive_vector(k_d, m, "k_d")
         self.k_p = self.k_d * self.metric.lambdas
         self.gain_note = gain_note
-
-    @property
-    def n_weights(self) -> int:
-        """No internal state."""
-        return 0
-
-    def initial_weights(self) -> FloatArray:
-        """θ is empty."""
-        return np.zeros(0)
 
     def weight_rate(self, x: FloatArray, desired: FloatArray, weights: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(τ, empty). No checks (fast path)."""

@@ -9,16 +9,10 @@ from pathlib import Path
 from typing import Any
 
 from pinadapt.cli import finite_float, positive_float
+from pinadapt.cli import nonnegative_float as _nonneg_float
 from pinadapt.experiment import RUN_DEFAULTS
 
 OUTPUT_FILES = ("compare_error.png", "ce_vs_51.png", "compare.md", "compare.json")
-
-
-def _nonneg_float(text: str) -> float:
-    value = finite_float(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return value
 
 
 def add_parser(sub: Any) -> None:

@@ -8,19 +8,13 @@ import math
 from typing import Any
 
 from pinadapt.cli import finite_float, positive_float, whole_number
+from pinadapt.cli import nonnegative_float as _nonneg_float
 from pinadapt.digital import DEFAULT_KAPPA
 from pinadapt.experiment import RUN_DEFAULTS
 
 
 def _count(text: str) -> int:
     return whole_number(text, least=0)
-
-
-def _nonneg_float(text: str) -> float:
-    value = finite_float(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return value
 
 
 def add_parser(sub: Any) -> None:

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from pinadapt.compare import CONDITIONS, Comparison, finite_or_none
+from pinadapt.figures import _pyplot, _save  # matplotlib with the Agg backend; PNG under a temporary name
 
 
 def to_json(cmp: Comparison) -> dict[str, Any]:
@@ -122,22 +123,6 @@ def markdown(cmp: Comparison) -> str:
     if cmp.demo:
         out += ["", "## (50) against (51) from the same initial weights (nominal plant)", "", demo_table(cmp)]
     return "\n".join(out) + "\n"
-
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig: Any, path: Path) -> Path:
-    tmp = path.with_name(path.stem + ".part.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    tmp.replace(path)
-    return path
 
 
 def error_figure(cmp: Comparison, path: Path) -> Path:

@@ -58,8 +58,8 @@ CONTROLLER_KEYS = (
 #: Γ = γ I of Slotine-Li (pinadapt's choice: unit gain, the first value tried; see the README's sensitivity).
 DEFAULT_GAMMA = 1.0
 
-#: Samples of the offline fit for (26) and of the b̲ prior (fit, held-out, seed).
-FIT_SAMPLES = {"fit_samples": 5_000, "held_out_samples": 5_000, "seed": 0}
+#: Samples of the b̲ prior's fit (and its seed); the offline fit of (26) uses estimate_psi's defaults.
+PRIOR_SAMPLES = {"fit_samples": 5_000, "seed": 0}
 
 
 @dataclass(frozen=True)
@@ -84,15 +84,13 @@ class Entry:
 def prior_weights(networks: Networks, trajectory: Trajectory, m: int, mu0: float) -> FloatArray:
     """θ(0) with Θ_f = 0 and μ̂ ≈ mu0 in every direction over the networks' tube (seeded samples)."""
     region = OperatingRegion.around(trajectory, networks)
-    x, _ = region.sample(FIT_SAMPLES["fit_samples"], np.random.default_rng(FIT_SAMPLES["seed"]))
+    x, _ = region.sample(PRIOR_SAMPLES["fit_samples"], np.random.default_rng(PRIOR_SAMPLES["seed"]))
     return prior_mu_weights(networks, m, mu0, x[:, 0::2])
 
 
 def offline_fit(robot: RobotModel, networks: Networks, trajectory: Trajectory) -> ApproximationFit:
-    """f^a, μ^a of (26): the least-squares fit of the networks to the nominal plant over the tube."""
-    return estimate_psi(
-        plant=robot, networks=networks, region=OperatingRegion.around(trajectory, networks), **FIT_SAMPLES
-    )
+    """f^a, μ^a of (26): the least-squares fit of the networks to the nominal plant over the tube (as ``bounds``)."""
+    return estimate_psi(plant=robot, networks=networks, region=OperatingRegion.around(trajectory, networks))
 
 
 def build_entries(

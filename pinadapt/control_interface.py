@@ -38,7 +38,7 @@ from pinadapt.layout import OutputLayout
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["Controller", "ForwardEulerLoop", "SampledController", "model_free_terms"]
+__all__ = ["Controller", "ForwardEulerLoop", "SampledController", "Stateless", "model_free_terms"]
 
 
 class Controller(Protocol):
@@ -133,6 +133,19 @@ class ForwardEulerLoop:
             "weight_update": "forward Euler on the law's own rate",
             "gain_limit": False,
         }
+
+
+class Stateless:
+    """Mixin for a law without internal state: θ is empty."""
+
+    @property
+    def n_weights(self) -> int:
+        """No internal state."""
+        return 0
+
+    def initial_weights(self) -> FloatArray:
+        """θ is empty."""
+        return np.zeros(0)
 
 
 def model_free_terms(metric: ErrorMetric, x: FloatArray, desired: FloatArray, u: FloatArray) -> ControlTerms:
