@@ -40,9 +40,12 @@ def _without_networks(gains: dict[str, Any]) -> dict[str, Any]:
 
 
 def _vec(values: Any, digits: int) -> str:
+    """Per-joint values: NaN (no sample in the window) as n/a, inf (an infinite input) as ∞."""
     if values is None:
         return "n/a"
-    return ", ".join("n/a" if v is None or not math.isfinite(v) else f"{v:.{digits}f}" for v in values)
+    return ", ".join(
+        "n/a" if v is None or math.isnan(v) else "∞" if math.isinf(v) else f"{v:.{digits}f}" for v in values
+    )
 
 
 def _blew(row: dict[str, Any]) -> str:
