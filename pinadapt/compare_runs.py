@@ -60,7 +60,7 @@ class LoopSettings:
         disturbance: Disturbance | None = None,
         weights0: ArrayLike | None = None,
     ) -> SimulationResult:
-        """One closed-loop run from rest at q = 0."""
+        """One closed-loop run from rest at q = 0, with ``pinadapt run``'s solver settings (RUN_DEFAULTS)."""
         return simulate(
             plant=plant,
             controller=controller,
@@ -68,6 +68,12 @@ class LoopSettings:
             t_final=self.t_final,
             mode=self.mode,
             rate_hz=self.rate_hz,
+            substeps=RUN_DEFAULTS["substeps"],
+            method=RUN_DEFAULTS["method"],
+            rtol=RUN_DEFAULTS["rtol"],
+            atol=RUN_DEFAULTS["atol"],
+            max_step=RUN_DEFAULTS["max_step"],
+            output_dt=RUN_DEFAULTS["output_dt"],
             input_limit=self.input_limit,
             disturbance=disturbance,
             weights0=weights0,
