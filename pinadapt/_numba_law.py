@@ -183,8 +183,10 @@ def _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0):
 def weight_rate(x, desired, weights, law, out, rate):
     """Continuous time: the terms into out and θ̇ (54a-b) into rate (n_weights,).
 
-    Returns True if u and θ̇ are finite (the numpy reference would have met an
-    overflow under ``np.errstate(over="raise")`` otherwise).
+    Returns 0 if u and θ̇ are finite, 1 if they are not although x, y_d and θ
+    are (the numpy reference would have met an overflow or an invalid
+    operation: under ``np.errstate(..., "raise")`` it raises), 2 if the inputs
+    were not finite already (numpy then returns the non-finite values quietly).
     """
     f_sc, mu_sc, prm, k_f = law[6], law[9], law[13], law[14]
     m = law[0].shape[0]
@@ -198,7 +200,7 @@ def weight_rate(x, desired, weights, law, out, rate):
     sphi = out[o_s + 1]
     rate[:] = 0.0
     if sphi <= 0.0:
-        return _finite(out[:m])  # dead zone
+        return _status(out[:m], rate[:0], x, desired, weights)  # dead zone
     Phi = prm[P_PHI]
     for i in range(m):
         gi = k_f[i] * out[m + i] * (sphi / (sphi + Phi))  # (54a)
@@ -211,7 +213,15 @@ def weight_rate(x, desired, weights, law, out, rate):
     n_f = m * l_f
     for j in range(n_0):
         rate[n_f + j] = (g + p) * zeta_0[j]  # (54b)
-    return _finite(out[:m]) and _finite(rate)
+    return _status(out[:m], rate, x, desired, weights)
+
+
+@njit(cache=True)
+def _status(u, rate, x, desired, weights):
+    """0: outputs finite; 1: not, from finite inputs; 2: the inputs were not finite."""
+    if _finite(u) and _finite(rate):
+        return 0
+    return 1 if _finite(x) and _finite(desired) and _finite(weights) else 2
 
 
 @njit(cache=True)

@@ -102,7 +102,8 @@ def digital_step(x, desired, weights, law, est, state, out):
     b_sc, b_top): the estimator's layer and the indices of y^(r-1) in x (m,);
     ``state`` = (theta_b (P, l_b), hist (4, m), zeta_prev (l_b,), flags (4,) int):
     its weights, sample history and the set-flags of the history rows. Returns status bits ``ST_*``; with
-    ``ST_NONFINITE_INPUT`` nothing was changed.
+    ``ST_NONFINITE_INPUT`` nothing was changed, with ``ST_U_NONFINITE`` the law's terms and the gain
+    estimator's update are done, the weights and the applied-torque record are not.
     """
     for k in range(x.size):
         if not math.isfinite(x[k]):
@@ -178,6 +179,9 @@ def digital_step(x, desired, weights, law, est, state, out):
                 s1_den = norm_S if norm_S > Phi else Phi
                 for i in range(m):
                     out[i] = (out[m + i] / s1_den) * u0  # (52)
+    for i in range(m):
+        if not math.isfinite(out[i]):  # before the weights move; the caller applies on_nonfinite
+            return status | ST_U_NONFINITE
     if sphi > 0.0:
         ratio = sphi / (sphi + Phi)
         for i in range(m):
@@ -202,12 +206,6 @@ def digital_step(x, desired, weights, law, est, state, out):
             step0 = (mu_next - mu_hat) / zz
             for j in range(zeta_0.size):
                 weights[n_f + j] += step0 * zeta_0[j]  # (54b), backward Euler
-    finite = True
-    for i in range(m):
-        if not math.isfinite(out[i]):
-            finite = False
-    if not finite:
-        status |= ST_U_NONFINITE
     if prm[P_APPLY] != 0.0:  # no input delay: the estimator records u as the applied torque
         for i in range(m):
             hist[H_U2, i] = hist[H_U, i]

@@ -140,7 +140,7 @@ class RobustAdaptiveController:
         if pack is not None and mod is not None:
             out = np.empty(pack.out_size)
             rate = np.empty(self.n_weights)
-            finite = mod.weight_rate(
+            status = mod.weight_rate(
                 np.ascontiguousarray(x, dtype=np.float64),
                 np.ascontiguousarray(desired, dtype=np.float64).ravel(),
                 np.ascontiguousarray(weights, dtype=np.float64),
@@ -148,12 +148,16 @@ class RobustAdaptiveController:
                 out,
                 rate,
             )
-            if not finite and "raise" in (np.geterr()["over"], np.geterr()["invalid"]):
+            if status == 1 and "raise" in (np.geterr()["over"], np.geterr()["invalid"]):
                 # what numpy's errstate makes of the reference (simulate's continuous mode uses it)
                 raise FloatingPointError("overflow in the compiled law: the torque or a weight rate is not finite")
             return out[: self.layout.m], rate
         terms, zeta_f, zeta_0 = self._evaluate(x, desired, weights)
         return terms.u, self._rate(terms, zeta_f, zeta_0)
+
+    def evaluate(self, x: FloatArray, desired: FloatArray, weights: FloatArray) -> ControlTerms:
+        """The law's terms at one instant, for the recorded time series. No input checks (fast path)."""
+        return self._evaluate(x, desired, weights)[0]
 
     def _evaluate(
         self, x: FloatArray, desired: FloatArray, weights: FloatArray
