@@ -78,7 +78,10 @@ def machine_info() -> dict[str, Any]:
     except OSError:
         pass
     blas = [
-        {k: lib.get(k) for k in ("internal_api", "version", "num_threads", "architecture")}
+        {
+            **{k: lib.get(k) for k in ("internal_api", "version", "num_threads", "architecture")},
+            "package": os.path.basename(os.path.dirname(str(lib.get("filepath", "")))),  # numpy.libs, scipy.libs
+        }
         for lib in threadpool_info()
         if lib.get("user_api") == "blas"
     ]

@@ -94,7 +94,7 @@ def print_report(r: dict[str, Any]) -> None:
     """Print the tables of a :func:`~pinadapt.benchmark.run_benchmark` report."""
     mc, st, tg = r["machine"], r["settings"], r["targets"]
     blas = "; ".join(
-        f"{b['internal_api']} {b['version']} {b['architecture']}, {b['num_threads']} threads by default"
+        f"{b['package']}: {b['internal_api']} {b['version']} {b['architecture']}, {b['num_threads']} threads by default"
         for b in mc["blas"]
     )
     load = " ".join(f"{x:.2f}" for x in r["load_before"]) + " -> " + " ".join(f"{x:.2f}" for x in r["load_after"])
