@@ -393,26 +393,35 @@ def run_benchmark(
         compiled = kernels.warm_up()
         warm = time.perf_counter() - t0
         kinds = (["compiled"] if compiled else []) + (["numpy"] if reference or not compiled else [])
-        step_rows = []
-        for robot in robots:
-            for kind in kinds:
-                say(f"controller step: {robot}, {kind}")
-                step_rows.append(step_times(robot=robot, kernel=kind, steps=int(steps), repeats=int(repeats)))
-        sim_rows = []
-        for mode in ("continuous", "sampled"):
-            for kind in kinds:
-                say(f"simulation: {mode}, {kind}")
-                sim_rows.append(simulation_times(mode=mode, kernel=kind, repeats=int(repeats), t_final=t_final))
-        say("bounds")
+        loads: dict[str, list[float]] = {}
+
+        def section(name: str) -> None:
+            loads[name] = list(os.getloadavg())  # each table carries the load it was measured under
+            say(name)
+
+        section("controller_step")
+        step_rows = [
+            step_times(robot=robot, kernel=kind, steps=int(steps), repeats=int(repeats))
+            for robot in robots
+            for kind in kinds
+        ]
+        section("simulation")
+        sim_rows = [
+            simulation_times(mode=mode, kernel=kind, repeats=int(repeats), t_final=t_final)
+            for mode in ("continuous", "sampled")
+            for kind in kinds
+        ]
+        section("bounds")
         bounds_rows = [
             bounds_rate(robot=r, samples=int(bounds_samples), repeats=int(repeats)) for r in ("two_link", "panda")
         ]
-        say("peers")
+        section("peers")
         peer_rows = peer_times(peers=peers, repeats=int(repeats), t_final=t_final)
     return {
         "machine": machine_info(),
         "load_before": load_before,
         "load_after": list(os.getloadavg()),
+        "load_at_start_of": loads,
         "total_wall_s": time.perf_counter() - started,
         "kernel_warm_up_s": warm,
         "settings": {

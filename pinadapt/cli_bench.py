@@ -107,7 +107,10 @@ def print_report(r: dict[str, Any]) -> None:
     env = ", ".join(f"{k}={v}" for k, v in mc["openblas_env"].items()) or "none"
     print(f"  numba {mc['numba'] or 'not available'}, pinocchio {mc['pinocchio']}; OpenBLAS environment: {env}")
     print(f"  kernel loaded in {r['kernel_warm_up_s']:.2f} s (compiled once after install, then from numba's cache)")
-    print(f"\ncontroller step: DigitalController.step in a closed loop at 1 kHz, {st['repeats']} x {st['steps']} steps")
+    print(
+        f"\ncontroller step: DigitalController.step in a closed loop at 1 kHz, {st['repeats']} x {st['steps']} "
+        f"steps{_load(r, 'controller_step')}"
+    )
     print(
         f"  {'robot':<9} {'dof':>3} {'weights':>7} {'kernel':<9} {'median µs':>9} {'p99 µs':>8} {'mean µs':>8} "
         f"{'CPU µs':>7}  target"
@@ -121,7 +124,7 @@ def print_report(r: dict[str, Any]) -> None:
         )
     print(
         f"\nclosed-loop simulation: the paper's case 1 on the two-link arm, {st['t_final_s']:g} s "
-        f"(median of {st['repeats']})"
+        f"(median of {st['repeats']}){_load(r, 'simulation')}"
     )
     print(
         f"  {'case':<14} {'kernel':<9} {'wall s':>7} {'CPU s':>6} {'x real time':>11}  {'integrator':<36} "
@@ -146,15 +149,20 @@ def print_report(r: dict[str, Any]) -> None:
                 f"  {'':<14} target: <= {tg['sampled_1khz_wall_s'] * scale:g} s wall: "
                 f"{_met(s['wall_s'] <= tg['sampled_1khz_wall_s'] * scale)}"
             )
-    print(f"\nbounds sampling stage (estimate_b_bounds, no refinement, best of {st['repeats']})")
+    print(f"\nbounds sampling stage (estimate_b_bounds, no refinement, best of {st['repeats']}){_load(r, 'bounds')}")
     for b in r["bounds"]:
         print(f"  {b['robot']:<9} {b['dof']:>3} joints  {b['configurations_per_s']:>12,.0f} configurations/s")
-    _print_peers(r["peers"])
+    _print_peers(r["peers"], _load(r, "peers"))
     _print_same_work(r["same_work"])
 
 
-def _print_peers(rows: list[dict[str, Any]]) -> None:
-    print("\npeers: the sampled 1 kHz case, same URDF, trajectory and DigitalController")
+def _load(r: dict[str, Any], name: str) -> str:
+    load = r.get("load_at_start_of", {}).get(name)
+    return "" if load is None else f"; load {load[0]:.2f}"
+
+
+def _print_peers(rows: list[dict[str, Any]], load: str) -> None:
+    print(f"\npeers: the sampled 1 kHz case, same URDF, trajectory and DigitalController{load}")
     print("  ratio: wall time / pinadapt's (RK4, 4 steps per sample); CPU: the same for CPU time")
     print("  integration error: max |q - q_ref| when each replays pinadapt's torque sequence open-loop")
     print(

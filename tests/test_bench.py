@@ -28,6 +28,8 @@ def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypat
     assert not list(tmp_path.glob("sub/*.part"))
     assert {"machine", "load_before", "load_after", "controller_step", "simulation", "bounds", "peers"} <= set(report)
     assert report["machine"]["cores"] >= 1 and report["machine"]["blas"]
+    assert set(report["load_at_start_of"]) == {"controller_step", "simulation", "bounds", "peers"}
+    assert text.count("; load ") == 4  # every table carries its load
     kinds = {(r["robot"], r["kernel"]) for r in report["controller_step"]}
     assert kinds == {("two_link", "compiled"), ("two_link", "numpy")}
     for row in report["controller_step"]:
