@@ -29,7 +29,7 @@ def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypat
     assert {"machine", "load_before", "load_after", "controller_step", "simulation", "bounds", "peers"} <= set(report)
     assert report["machine"]["cores"] >= 1 and report["machine"]["blas"]
     assert set(report["load_at_start_of"]) == {"controller_step", "simulation", "bounds", "peers"}
-    assert text.count("; load ") == 4  # every table carries its load
+    assert text.count("; load ") == 1 + 4  # the header, and every table carries its load
     kinds = {(r["robot"], r["kernel"]) for r in report["controller_step"]}
     assert kinds == {("two_link", "compiled"), ("two_link", "numpy")}
     for row in report["controller_step"]:
