@@ -76,6 +76,7 @@ COMMAND_MODULES = (
     "pinadapt.cli_rates",
     "pinadapt.cli_sweep",
     "pinadapt.cli_compare",
+    "pinadapt.cli_bench",
 )
 
 

@@ -56,6 +56,7 @@ from pinadapt.loop_conditions import LoopConditions, loop_conditions
 from pinadapt.plant import Plant
 from pinadapt.result import SimulationResult
 from pinadapt.trajectory import Trajectory
+from pinadapt.zoh import HoldIntegrator, acceleration_function
 
 FloatArray = NDArray[np.float64]
 Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
@@ -372,7 +373,7 @@ def _sampled(
     T = 1.0 / rate_hz
     n = math.floor(t_final * rate_hz + 1e-9) + 1
     digital: DigitalController | ForwardEulerLoop
-    if isinstance(ctl, RobustAdaptiveController):
+    if isinstance(ctl, RobustAdaptiveController):  # its kernel (pinadapt.kernels) is the controller's
         digital = DigitalController(ctl, T, weights=w0, gain_limit=gain_limit, input_delay=loop.delay)
     else:
         digital = ForwardEulerLoop(ctl, T, weights=w0)
@@ -386,7 +387,8 @@ def _sampled(
     desired = np.empty((n, plant.m, traj.order + 1))
     terms: list[ControlTerms] = []
     failure: str | None = None
-    fd = plant.forward_dynamics
+    kernel = getattr(ctl, "kernel", "auto")
+    hold = HoldIntegrator(acceleration_function(plant), plant.m, h, substeps, disturbance, kernel=kernel)
     t_hit: float | None = None
     t_nonfinite: float | None = None
     started = time.perf_counter()
@@ -420,16 +422,8 @@ def _sampled(
             break
         if k == n - 1:
             break
-        for j in range(substeps):  # RK4 with the torque held
-            tj = t + j * h
-            tau_j = tau if disturbance is None else tau + disturbance(tj, q, v)
-            k1v = fd(q, v, tau_j)
-            k2v = fd(q + 0.5 * h * v, v + 0.5 * h * k1v, tau_j)
-            k3v = fd(q + 0.5 * h * (v + 0.5 * h * k1v), v + 0.5 * h * k2v, tau_j)
-            k4v = fd(q + h * (v + 0.5 * h * k2v), v + h * k3v, tau_j)
-            q = q + h * v + (h * h / 6.0) * (k1v + k2v + k3v)
-            v = v + (h / 6.0) * (k1v + 2 * k2v + 2 * k3v + k4v)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.zoh)
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             failure = f"state not finite after t={t + T:.6g} s"
             n = k + 1
             break

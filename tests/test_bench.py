@@ -1,0 +1,106 @@
+"""``pinadapt bench``: it prints the tables, writes the JSON, skips a missing peer with a note, rejects bad input.
+
+Speed is not asserted here (a shared machine is noisy): the benchmark prints figures.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pinadapt import bench_peers, paper_constants, paper_trajectory
+from pinadapt.cli import main
+
+TINY = ["--steps", "20", "--repeats", "1", "--bounds-samples", "2000", "--t-final", "0.05", "--robots", "two_link"]
+
+
+def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(bench_peers, "peer_available", lambda name: False)  # as on a machine without the extras
+    out = tmp_path / "sub" / "bench.json"
+    assert main(["bench", *TINY, "--peers", "drake", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    for heading in ("controller step", "closed-loop simulation", "bounds sampling stage", "peers", "load average"):
+        assert heading in text
+    assert "skipped: not installed: pip install drake" in text
+    report = json.loads(out.read_text())
+    assert not list(tmp_path.glob("sub/*.part"))
+    assert {"machine", "load_before", "load_after", "controller_step", "simulation", "bounds", "peers"} <= set(report)
+    assert report["machine"]["cores"] >= 1 and report["machine"]["blas"]
+    assert set(report["load_at_start_of"]) == {"controller_step", "simulation", "bounds", "peers"}
+    assert text.count("; load ") == 1 + 4  # the header, and every table carries its load
+    kinds = {(r["robot"], r["kernel"]) for r in report["controller_step"]}
+    assert kinds == {("two_link", "compiled"), ("two_link", "numpy")}
+    for row in report["controller_step"]:
+        assert row["steps"] == 20 and 0 < row["median_us"] <= row["p99_us"]
+    modes = [(r["mode"], r["kernel"]) for r in report["simulation"]]
+    assert ("sampled", "compiled") in modes and ("continuous", "numpy") in modes
+    for row in report["simulation"]:
+        assert row["sim_time_s"] == pytest.approx(0.05) and row["real_time_factor"] > 0
+    assert [b["robot"] for b in report["bounds"]] == ["two_link", "panda"]
+    ours, *others = report["peers"]
+    assert ours["simulator"] == "pinadapt" and ours["ratio"] == 1.0 and ours["steps"] == 4 * 50
+    assert 0 < ours["integration_error_deg"] < 1e-6  # RK4 with 4 substeps against 64
+    assert others[-1] == {"simulator": "drake", "skipped": "not installed: pip install drake"}
+
+
+def test_bench_rejects_bad_input_in_one_line(tmp_path, capsys):
+    assert main(["bench", "--out", str(tmp_path / "bench.txt")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pinadapt: error: ") and err.count("\n") == 1 and ".json" in err
+    assert main(["bench", "--steps", "0"]) == 2
+    assert main(["bench", "--peers", "gazebo"]) == 2
+    assert not list(tmp_path.iterdir())
+
+
+def _peer_inputs():
+    from pinadapt import OutputLayout, RobustAdaptiveController, default_networks
+    from pinadapt.robot import RobotModel
+
+    traj = paper_trajectory()
+    ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
+    return {"plant": RobotModel.load("two_link"), "controller": ctl, "trajectory": traj, "rate_hz": 1000.0}
+
+
+def test_drake_simulates_the_same_arm_and_loop():
+    pytest.importorskip("pydrake")
+    row = bench_peers.drake_sampled(t_final=0.05, fixed_step=2.5e-4, window=(0.0, 0.05), **_peer_inputs())
+    assert row["arm_check_max_abs"] < 1e-8  # its q̈ is Pinocchio's
+    assert row["samples"] == 51 and row["q"].shape == (51, 2)  # t = 0, 1 ms, ..., 50 ms
+    assert 200 <= row["steps"] <= 202
+    assert np.all(np.isfinite(row["max_abs_error_deg"]))
+
+
+def test_rtb_simulates_the_same_arm_and_loop():
+    pytest.importorskip("roboticstoolbox")
+    row = bench_peers.rtb_sampled(t_final=0.005, window=(0.0, 0.005), **_peer_inputs())
+    assert row["arm_check_max_abs"] < 1e-8
+    assert row["samples"] == 6 and row["fdyn_calls"] == 5
+    assert row["max_abs_error_deg"] == pytest.approx([30.0, 45.0], abs=0.5)  # from rest at 0, q_d(0) = (30°, 45°)
+
+
+def test_same_work_pairs_each_setting_with_a_peer_setting_at_least_as_accurate():
+    from pinadapt.benchmark import same_work
+
+    def row(sim, name, wall, err):
+        return {"simulator": sim, "integrator": name, "wall_s": wall, "cpu_s": wall, "integration_error_deg": err}
+
+    rows = [
+        row("pinadapt", "RK4 x4", 1.0, 1e-8),
+        row("pinadapt", "RK4 x1", 0.5, 1e-5),
+        row("drake", "RK3 (Drake's default)", 0.8, 1e-4),
+        row("drake", "RK3 1e-6", 1.2, 5e-6),
+        row("drake", "RK3 1e-8", 4.0, 1e-7),
+        {"simulator": "rtb", "skipped": "not installed"},
+    ]
+    pairs = {(p["pinadapt"], p["peer"]): p for p in same_work(rows)}
+    assert set(pairs) == {
+        ("RK4 x4", "RK3 1e-8"),  # none is as accurate: the most accurate
+        ("RK4 x4", "RK3 (Drake's default)"),
+        ("RK4 x1", "RK3 1e-6"),  # the fastest at least as accurate
+        ("RK4 x1", "RK3 (Drake's default)"),
+    }
+    assert pairs[("RK4 x1", "RK3 1e-6")]["ratio"] == pytest.approx(2.4) and pairs[("RK4 x1", "RK3 1e-6")]["met"]
+    assert not pairs[("RK4 x4", "RK3 (Drake's default)")]["met"]  # 0.8x: slower than Drake's default
+    assert pairs[("RK4 x4", "RK3 1e-8")]["error_ratio"] == pytest.approx(10.0)
