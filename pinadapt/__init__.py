@@ -17,6 +17,7 @@ from pinadapt.design import DesignReport, Inequality, check_design, deltas, desi
 from pinadapt.digital import DigitalController
 from pinadapt.errors import (
     AssumptionError,
+    ConfigError,
     DesignConstantError,
     InfeasibleDesignError,
     NonFiniteError,
@@ -48,6 +49,7 @@ __all__ = [
     "BBounds",
     "CallablePlant",
     "CallableTrajectory",
+    "ConfigError",
     "ControlTerms",
     "DesignConstantError",
     "DesignConstants",

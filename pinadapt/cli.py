@@ -49,6 +49,14 @@ def whole_number(text: str, least: int = 1) -> int:
     return value
 
 
+def nonnegative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    value = finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+    return value
+
+
 def finite_float(text: str) -> float:
     try:
         value = float(text)
@@ -61,7 +69,15 @@ def finite_float(text: str) -> float:
 
 #: Modules that each add one subcommand: ``add_parser(sub)`` registers it,
 #: ``run(args) -> int`` carries it out.
-COMMAND_MODULES = ("pinadapt.cli_run", "pinadapt.cli_bounds", "pinadapt.cli_design", "pinadapt.cli_rates")
+COMMAND_MODULES = (
+    "pinadapt.cli_run",
+    "pinadapt.cli_bounds",
+    "pinadapt.cli_design",
+    "pinadapt.cli_rates",
+    "pinadapt.cli_sweep",
+    "pinadapt.cli_compare",
+    "pinadapt.cli_bench",
+)
 
 
 def get_argument_parser() -> argparse.ArgumentParser:

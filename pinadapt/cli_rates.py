@@ -8,19 +8,13 @@ import math
 from typing import Any
 
 from pinadapt.cli import finite_float, positive_float, whole_number
+from pinadapt.cli import nonnegative_float as _nonneg_float
 from pinadapt.digital import DEFAULT_KAPPA
 from pinadapt.experiment import RUN_DEFAULTS
 
 
 def _count(text: str) -> int:
     return whole_number(text, least=0)
-
-
-def _nonneg_float(text: str) -> float:
-    value = finite_float(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return value
 
 
 def add_parser(sub: Any) -> None:
@@ -55,7 +49,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--delay", type=_count, default=0, metavar="N", help="torque delay in samples (default 0)")
     p.add_argument("--seed", type=_count, metavar="N", help="noise seed (default: drawn and printed)")
     p.add_argument("--no-gain-limit", action="store_true", help="evaluate the paper's law at the samples, unlimited")
-    p.add_argument("--t-final", type=positive_float, default=RUN_DEFAULTS["t_final"], metavar="S")
+    p.add_argument("--t-final", type=positive_float, default=None, metavar="S", help="default: the robot's")
     p.add_argument("--window", type=finite_float, nargs=2, metavar=("T0", "T1"), help="default: second half")
     steps = RUN_DEFAULTS["substeps"]
     p.add_argument("--substeps", type=whole_number, default=steps, metavar="N", help="RK4 steps per sample")

@@ -61,7 +61,7 @@ def add_parser(sub: Any) -> None:
     run.add_argument(
         "--t-final",
         type=positive_float,
-        default=RUN_DEFAULTS["t_final"],
+        default=None,
         metavar="S",
         help="duration (default: the robot's; 2 s for two_link, two periods of the trajectory otherwise)",
     )
@@ -122,6 +122,11 @@ def add_parser(sub: Any) -> None:
         metavar="FILE.html",
         help="write the run as one standalone HTML page (meshcat animation; plays offline in any browser)",
     )
+    run.add_argument(
+        "--no-rate-rule",
+        action="store_true",
+        help="sampled mode: run the constants as given, without adapting Φ, λ, k_s to --rate by (R1)-(R2)",
+    )
     grp = run.add_argument_group("design constants (override the paper's values)")
     grp.add_argument("--b-lower", type=positive_float, metavar="B")
     grp.add_argument("--psi-f", type=finite_float, metavar="F")
@@ -149,17 +154,24 @@ def run_command(args: argparse.Namespace) -> int:
 
         require_meshcat()
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
+    sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     bound = float(args.bound)
     robot = RobotModel.load(args.robot, lock=args.lock)
     custom = args.home is not None or args.amplitude is not None or args.frequency is not None
-    setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args, robot.m)) if custom else default_setup(robot)
+    setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args)) if custom else default_setup(robot)
+    base, design = None, None
+    if args.mode == "sampled" and not args.no_rate_rule:
+        base, sources, design = _apply_rate_rule(args, robot, setup, bound, overrides, sources)
+        overrides = {}
     window = tuple(args.window) if args.window else None
     run = run_tracking(
         robot=robot,
         bound_deg=bound,
+        constants=base,
         design_kind=args.design,
         overrides=overrides,
-        sources={field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides},
+        sources=sources,
+        design=design,
         setup=setup,
         q0=args.q0,
         mu_kind=args.mu_network,
@@ -175,14 +187,14 @@ def run_command(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(s, indent=2, default=str))
     else:
-        _print_report(s, args.out)
+        _print_report(s, args.out, figures=not args.no_figures)
     if args.record or args.view:
         _view_and_record(run, record=args.record, view=args.view, report=sys.stderr if args.json else sys.stdout)
     return 0 if s["met"] else 1
 
 
-def _sinusoid_rule(args: argparse.Namespace, m: int) -> dict[str, float] | None:
-    """--amplitude (deg, one value: the cap for every joint) and --frequency (Hz) as a SINUSOID_RULE override."""
+def _sinusoid_rule(args: argparse.Namespace) -> dict[str, float] | None:
+    """--amplitude (deg, every joint) and --frequency (Hz) as a SINUSOID_RULE override."""
     rule: dict[str, float] = {}
     if args.amplitude is not None:
         rule.update({"amplitude_max_rad": math.radians(args.amplitude), "limit_fraction": math.inf})
@@ -191,6 +203,41 @@ def _sinusoid_rule(args: argparse.Namespace, m: int) -> dict[str, float] | None:
             {"frequency_max_hz": args.frequency, "velocity_fraction": math.inf, "acceleration_fraction": math.inf}
         )
     return rule or None
+
+
+def _apply_rate_rule(
+    args: argparse.Namespace,
+    robot: Any,
+    setup: Any,
+    bound: float,
+    overrides: dict[str, Any],
+    sources: dict[str, str],
+) -> tuple[Any, dict[str, str], dict[str, Any]]:
+    """The robot's design adapted to the loop rate by pinadapt.sampled_design (R1)-(R2); what changed and why."""
+    from pinadapt.autodesign import choose_design
+    from pinadapt.sampled_design import sampled_design, tube_bounds
+    from pinadapt.trajectory_limits import JointLimits, check_trajectory
+
+    t_final = setup.t_final if args.t_final is None else args.t_final  # refuse a bad trajectory before designing
+    limits = JointLimits.from_robot(robot, acceleration=args.accel_limit)
+    check_trajectory(setup.trajectory, limits, t_final=t_final, inverse_dynamics=robot.inverse_dynamics)
+    chosen = choose_design(
+        robot=robot,
+        trajectory=setup.trajectory,
+        kind=args.design or setup.design,
+        bound_deg=bound,
+        mu_kind=args.mu_network,
+        overrides=overrides,
+        override_sources=sources,
+    )
+    given, sources = chosen.constants, dict(chosen.sources)
+    sd = sampled_design(given, m=robot.m, rate_hz=args.rate, bounds=tube_bounds(robot, setup.trajectory))
+    for name in ("Phi", "lambdas", "k_s"):
+        if getattr(sd.constants, name) != getattr(given, name):
+            sources[name] = f"sampled_design (R1)-(R2) at {args.rate:g} Hz, from {sources.get(name, 'given')}"
+    for text in sd.warnings:
+        print(f"pinadapt: warning: {text}", file=sys.stderr)
+    return sd.constants, sources, {**(chosen.record or {}), "sampled": sd.to_dict()}
 
 
 def _flag(opt: str) -> str:
@@ -233,15 +280,16 @@ def _view_and_record(run: Any, *, record: Path | None, view: bool, report: Any) 
         view_live(run.robot, **motion, log=lambda line: print(line, file=sys.stderr, flush=True))
 
 
-def _print_report(s: dict[str, Any], out: str) -> None:
+def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
     p = s["params"]
     c = p["controller"]["constants"]
     sim = p["simulation"]
     print(f"pinadapt run: robot {s['robot']} ({s['dof']} joints: {', '.join(s['joint_names'] or [])})")
     print("  design constants: " + ", ".join(f"{k}={v}" for k, v in c.items()))
     print(f"  guaranteed steady-state bound λ^(1-r)Φ: {_fmt(p['guaranteed_bound_deg'])} deg")
-    if "design" in p:
-        d, src = p["design"], p["constants_source"]
+    d = p.get("design") or {}
+    if "procedure" in d:
+        src = p["constants_source"]
         procedure = d["procedure"]
         n_ok = sum(i["holds"] for i in procedure["inequalities"])
         for name, symbol in (("b_lower", "b̲"), ("psi_f", "ψ_f"), ("psi_mu", "ψ_μ")):
@@ -249,6 +297,13 @@ def _print_report(s: dict[str, Any], out: str) -> None:
         print(
             f"  design auto: δ_1..3 = {', '.join(f'{v:.4g}' for v in procedure['deltas'].values())} (65a-c); "
             f"{n_ok} of {len(procedure['inequalities'])} conditions hold (every constant's source in summary.json)"
+        )
+    if "sampled" in d:
+        sd = d["sampled"]
+        print(
+            f"  rate rule at {sd['rate_hz']:g} Hz (pinadapt.sampled_design): Φ >= Φ_min = {sd['phi_min']:.4g} (R1), "
+            f"λ <= λ_max = {sd['lambda_max']:.4g} (R2), Φ/λ and k_sΦ kept; "
+            + ("feasible" if sd["feasible"] else "NOT feasible: " + "; ".join(sd["warnings"]))
         )
     print(network_line(s))
     nets = p["controller"]["networks"]
@@ -286,12 +341,17 @@ def _print_report(s: dict[str, Any], out: str) -> None:
     if region:
         print(region)
     last = s["adaptation_last_active_s"]
+    where = (
+        "after the last adaptation, so ρ·S_Φ = 0 there and the flips act on nothing"
+        if last is not None and last < s["window_s"][0]
+        else "adaptation still acts in the window"
+    )
     print(
         f"  adaptation (S_Φ > 0) last active at t = {last:.3g} s; ρ final {s['rho_final']:.3g}, "
-        f"{s['rho_switches_in_window']} switches of ρ in the window (in the dead zone, where ρ has no effect)"
+        f"{s['rho_switches_in_window']} switches of ρ in the window ({where})"
     )
     print(f"  simulated {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
-    print(f"  wrote {out}/summary.json, timeseries.npz and figures")
+    print(f"  wrote {out}/summary.json, timeseries.npz" + (" and figures" if figures else ""))
 
 
 def sampled_settings(sim: dict[str, Any]) -> str:

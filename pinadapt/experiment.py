@@ -11,7 +11,7 @@ import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -34,9 +34,14 @@ from pinadapt.summary import summarize
 from pinadapt.trajectory import Trajectory
 from pinadapt.trajectory_limits import JointLimits, check_trajectory
 
-#: Solver settings of ``pinadapt run`` (printed with every result). ``t_final`` None: the robot's default.
+if TYPE_CHECKING:
+    from pinadapt.guard import RunGuard
+    from pinadapt.perturbation import Perturbation
+
+#: Solver settings of ``pinadapt run`` (printed with every result). ``t_final`` is the paper arm's;
+#: run_tracking and rate_sweep take each robot's (:func:`~pinadapt.robot_setup.default_setup`).
 RUN_DEFAULTS: dict[str, Any] = {
-    "t_final": None,
+    "t_final": 2.0,
     "mode": "continuous",
     "rate_hz": 5000.0,
     "substeps": 4,
@@ -78,7 +83,7 @@ def run_tracking(
     trajectory: Trajectory | None = None,
     networks: Networks | None = None,
     mu_kind: str = PLACEMENT_DEFAULTS["mu_kind"],
-    t_final: float | None = RUN_DEFAULTS["t_final"],
+    t_final: float | None = None,
     window: tuple[float, float] | None = None,
     mode: str = RUN_DEFAULTS["mode"],
     rate_hz: float = RUN_DEFAULTS["rate_hz"],
@@ -97,6 +102,9 @@ def run_tracking(
     delay_samples: int = 0,
     seed: int | None = None,
     gain_limit: bool = True,
+    qdot0: ArrayLike | None = None,
+    perturbation: Perturbation | None = None,
+    guard: RunGuard | None = None,
     saturate: bool = False,
     acceleration_limit: ArrayLike | None = None,
     setup: RobotSetup | None = None,
@@ -137,6 +145,12 @@ def run_tracking(
         noise, delay_samples, seed, gain_limit: sampled mode only, see
             :func:`~pinadapt.simulation.simulate` (measurement noise (σ_q, σ_q̇),
             torque delay in samples, noise seed, the ZOH gain limit).
+        qdot0: initial joint velocities [rad/s]; default zeros.
+        perturbation: how the simulated arm differs from ``robot`` (payload,
+            friction, step torque; :mod:`pinadapt.perturbation`). The
+            controller, its constants and networks stay the nominal ones.
+        guard: a :class:`~pinadapt.guard.RunGuard` that ends the run when the
+            state leaves Ω or the wall time runs out; default none.
         saturate: clip |τ_i| at the URDF effort limits (every joint needs one).
         acceleration_limit: |q̈_d| limits, shape (m,) or scalar [rad/s²], checked
             before the run (URDF has none; without them the torque q_d needs is
@@ -195,12 +209,16 @@ def run_tracking(
     nets = networks or default_networks(trajectory, mu_kind=mu_kind)
     controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(plant.m))
     guaranteed = controller.metric.error_bound(constants.Phi)
+    sim_plant: Any = plant if perturbation is None else perturbation.plant(plant)
     result = simulate(
-        plant=plant,
+        plant=sim_plant,
         controller=controller,
         trajectory=trajectory,
         t_final=t_final,
         q0=start,
+        qdot0=qdot0,
+        disturbance=None if perturbation is None else perturbation.disturbance(plant.m),
+        guard=guard,
         mode=mode,
         rate_hz=rate_hz,
         substeps=substeps,
@@ -233,6 +251,8 @@ def run_tracking(
     }
     if design is not None:
         params["design"] = design
+    if perturbation is not None:
+        params["perturbation"] = perturbation.describe()
     described = plant.describe()
     summary = summarize(result, bound_deg=bound_deg, window=window, robot=described, params=params, Phi=constants.Phi)
     summary["robot"] = plant.name

@@ -56,7 +56,7 @@ def rate_sweep(
     delay_samples: int = 0,
     seed: int | None = None,
     gain_limit: bool = True,
-    t_final: float | None = RUN_DEFAULTS["t_final"],
+    t_final: float | None = None,
     window: tuple[float, float] | None = None,
     substeps: int = RUN_DEFAULTS["substeps"],
     lock: list[str] | None = None,
