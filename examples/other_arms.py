@@ -4,7 +4,7 @@ Each run takes the design chain bounds → ψ fit → procedure (the default for
 every arm but the paper's), starts at rest at q_d(0) with zero weights and
 gravity on, and refuses to start if y_d leaves the URDF's limits.
 
-Run:  python examples/other_arms.py        (about a minute on one core)
+Run:  python examples/other_arms.py        (about 30 s)
 """
 
 import math

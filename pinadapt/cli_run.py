@@ -99,7 +99,7 @@ def add_parser(sub: Any) -> None:
         "--saturate",
         action="store_true",
         help="clip torques at the URDF effort limits; the summary says how often. A long saturated transient makes "
-        "the continuous loop stiff (Panda from its home pose: 508 s wall); --mode sampled runs it in seconds",
+        "the continuous loop stiff (Panda from its home pose: 251 s wall); --mode sampled runs it in seconds",
     )
     run.add_argument(
         "--mu-network",
