@@ -15,7 +15,8 @@ inputs, μ̂ nodes l on n inputs, P = m(m+1)/2 pairs):
 * ``x`` (r,), ``desired`` flat (m (r̄+1),), ``weights`` θ (m l_f + l_0,).
 * ``A_S``, ``A_v`` (m, r): S (8) and v (10) as matrices; ``state_idx`` (r,),
   ``top_idx`` (m,): indices of y_d and y_d^(r) in the flat desired sample.
-* RBF layer: ``a`` = √π σ (n,), ``idx`` inputs (n,), ``sc`` = √π σ ξ (l, n).
+* RBF layer: ``a`` = √π σ (n,), ``idx`` inputs (n,), ``sc`` = √π σ ξ (l, n); a layer's
+  constant node (``RBFLayer(constant=True)``) is a last row of NaN in ``sc``.
 * ``pairs`` (P, 2) int (i <= j) and ``pc`` (P,): c_ii = 1, c_ij = 2.
 * ``prm``: the scalars, at the ``P_*`` indices below; ``k_f`` (m,) the gains of (54a).
 * ``law``: the tuple (A_S, A_v, state_idx, top_idx, f_a, f_idx, f_sc, mu_a,
@@ -41,9 +42,12 @@ H_TOP, H_A, H_U, H_U2 = range(4)
 
 @njit(cache=True)
 def features(z, a, idx, sc, out):
-    """ζ_j(z) = exp(-Σ_k (a_k z_{idx_k} - sc_jk)²) into out (l,)."""
+    """ζ_j(z) = exp(-Σ_k (a_k z_{idx_k} - sc_jk)²) into out (l,); a row of NaN in sc is the constant node ζ = 1."""
     n = idx.size
     for j in range(sc.shape[0]):
+        if sc[j, 0] != sc[j, 0]:  # NaN: RBFLayer(constant=True)'s node (pinadapt.kernels._layer_arrays)
+            out[j] = 1.0
+            continue
         s = 0.0
         for k in range(n):
             d = a[k] * z[idx[k]] - sc[j, k]

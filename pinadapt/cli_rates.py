@@ -49,7 +49,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--delay", type=_count, default=0, metavar="N", help="torque delay in samples (default 0)")
     p.add_argument("--seed", type=_count, metavar="N", help="noise seed (default: drawn and printed)")
     p.add_argument("--no-gain-limit", action="store_true", help="evaluate the paper's law at the samples, unlimited")
-    p.add_argument("--t-final", type=positive_float, default=RUN_DEFAULTS["t_final"], metavar="S")
+    p.add_argument("--t-final", type=positive_float, default=None, metavar="S", help="default: the robot's")
     p.add_argument("--window", type=finite_float, nargs=2, metavar=("T0", "T1"), help="default: second half")
     steps = RUN_DEFAULTS["substeps"]
     p.add_argument("--substeps", type=whole_number, default=steps, metavar="N", help="RK4 steps per sample")
@@ -90,7 +90,7 @@ def _print_table(sweep: Any) -> None:
     e_g = math.degrees(sweep.base_constants.Phi / float(sweep.base_constants.lambda_vector(1)[0]))
     print(
         f"pinadapt rates: robot {sweep.robot}, spec ±{sweep.bound_deg:g} deg in the window "
-        f"{'-'.join(f'{w:g}' for w in window) if window else '?'} s, from rest at q = 0"
+        f"{'-'.join(f'{w:g}' for w in window) if window else '?'} s, {st['start']}"
     )
     print(
         f"  loop: {st['mode']}, {st['substeps']} RK4 substeps; "
@@ -102,7 +102,7 @@ def _print_table(sweep: Any) -> None:
     if sweep.design == "rule":
         print(
             "  design: rule (pinadapt.sampled_design): Φ >= Φ_min = T·Ṡ_max (R1), λ <= λ_max (R2), keeping the "
-            f"paper's e_g = Φ/λ = {e_g:.3f}° and k_sΦ; lowest rate for e_g: ~{sweep.min_rate_hz:.0f} Hz"
+            f"base design's e_g = Φ/λ = {e_g:.3f}° and k_sΦ; lowest rate for e_g: ~{sweep.min_rate_hz:.0f} Hz"
         )
     else:
         print("  design: paper (the continuous-time constants at every rate)")

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
 from typing import Any
 
 from pinadapt.cli import finite_float, positive_float
-from pinadapt.errors import RobotModelError
 from pinadapt.experiment import RUN_DEFAULTS
+from pinadapt.run_report import joint_lines, network_line, region_line, trajectory_lines
 
 #: CLI option -> DesignConstants field, for ``run``'s overrides.
 CONSTANT_OPTIONS = {
@@ -45,8 +46,9 @@ def add_parser(sub: Any) -> None:
     run.add_argument(
         "--design",
         choices=["paper", "auto"],
-        default="paper",
-        help="constants: the paper's Section 4 set (default), or auto: bounds -> design procedure for --bound",
+        default=None,
+        help="constants: the paper's Section 4 set (default for two_link), or auto: bounds -> design procedure "
+        "for --bound (default for every other arm)",
     )
     run.add_argument("--mode", choices=["continuous", "sampled"], default=RUN_DEFAULTS["mode"])
     run.add_argument(
@@ -56,13 +58,48 @@ def add_parser(sub: Any) -> None:
         metavar="HZ",
         help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g})",
     )
-    run.add_argument("--t-final", type=positive_float, default=RUN_DEFAULTS["t_final"], metavar="S")
+    run.add_argument(
+        "--t-final",
+        type=positive_float,
+        default=None,
+        metavar="S",
+        help="duration (default: the robot's; 2 s for two_link, two periods of the trajectory otherwise)",
+    )
     run.add_argument(
         "--window",
         type=finite_float,
         nargs=2,
         metavar=("T0", "T1"),
-        help="steady-state window [s] (default: the second half of the run)",
+        help="steady-state window [s] (default: the robot's, the last period; with --t-final the second half)",
+    )
+    traj = run.add_argument_group("trajectory (arms other than two_link: sinusoids about a home pose)")
+    traj.add_argument(
+        "--home", type=finite_float, nargs="+", metavar="RAD", help="home pose, one angle per joint [rad]"
+    )
+    traj.add_argument(
+        "--amplitude", type=positive_float, metavar="DEG", help="amplitude of every joint [deg] (default: the rule)"
+    )
+    traj.add_argument("--frequency", type=positive_float, metavar="HZ", help="frequency [Hz] (default: the rule)")
+    traj.add_argument(
+        "--q0",
+        type=finite_float,
+        nargs="+",
+        metavar="RAD",
+        help="start at rest here, one angle per joint [rad] (default: q_d(0); the paper's q = 0 for two_link)",
+    )
+    traj.add_argument(
+        "--accel-limit",
+        type=positive_float,
+        nargs="+",
+        metavar="RAD_S2",
+        help="acceleration limits to check q̈_d against (one, or one per joint) [rad/s²]; URDF has none, so by "
+        "default the torque the motion needs is checked against the effort limits",
+    )
+    run.add_argument(
+        "--saturate",
+        action="store_true",
+        help="clip torques at the URDF effort limits; the summary says how often. A long saturated transient makes "
+        "the continuous loop stiff (Panda from its home pose: 251 s wall); --mode sampled runs it in seconds",
     )
     run.add_argument(
         "--mu-network",
@@ -109,56 +146,41 @@ def add_parser(sub: Any) -> None:
 
 def run_command(args: argparse.Namespace) -> int:
     from pinadapt.experiment import run_tracking, write_outputs
-    from pinadapt.scenarios import PAPER_CASES, paper_constants
+    from pinadapt.robot import RobotModel
+    from pinadapt.robot_setup import default_setup
 
     if args.record or args.view:  # fail before the run, not after it
         from pinadapt.meshcat_server import require_meshcat
 
         require_meshcat()
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
+    sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     bound = float(args.bound)
-    case = 2 if bound == 0.5 else 1
-    base = paper_constants(bound if bound in PAPER_CASES else 1.0)
-    sources = {name: f"paper Section 4, case {case}" for name in base.to_dict()}
-    sources.update({name: "pinadapt default (not in the paper)" for name in ("k_f", "k_mu")})
-    sources.update({field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides})
-    robot: Any = args.robot
-    design = None
-    if args.design == "auto":
-        from pinadapt.autodesign import auto_design
-        from pinadapt.experiment import default_trajectory
-        from pinadapt.robot import RobotModel
-
-        robot = RobotModel.load(args.robot, lock=args.lock)
-        trajectory = default_trajectory(robot)
-        if trajectory is None:
-            raise RobotModelError(f"--design auto: no default trajectory for {robot.name} ({robot.m} joints) yet")
-        given = {name: f"option {_flag(opt)}" for opt, name in CONSTANT_OPTIONS.items() if name in overrides}
-        auto = auto_design(
-            robot=robot,
-            trajectory=trajectory,
-            bound_deg=bound,
-            mu_kind=args.mu_network,
-            given=overrides,
-            given_sources=given,
-        )
-        base, overrides, sources, design = auto.constants, {}, auto.sources, auto.to_dict()
+    robot = RobotModel.load(args.robot, lock=args.lock)
+    custom = args.home is not None or args.amplitude is not None or args.frequency is not None
+    setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args)) if custom else default_setup(robot)
+    base, design = None, None
     if args.mode == "sampled" and not args.no_rate_rule:
-        robot, base, overrides, design = _apply_rate_rule(args, robot, base, overrides, sources, design)
+        base, sources, design = _apply_rate_rule(args, robot, setup, bound, overrides, sources)
+        overrides = {}
     window = tuple(args.window) if args.window else None
     run = run_tracking(
         robot=robot,
         bound_deg=bound,
         constants=base,
+        design_kind=args.design,
         overrides=overrides,
         sources=sources,
         design=design,
+        setup=setup,
+        q0=args.q0,
         mu_kind=args.mu_network,
         t_final=args.t_final,
         window=window,
         mode=args.mode,
         rate_hz=args.rate,
-        lock=args.lock,
+        saturate=args.saturate,
+        acceleration_limit=args.accel_limit,
     )
     write_outputs(run, args.out, figures=not args.no_figures)
     s = run.summary
@@ -171,31 +193,51 @@ def run_command(args: argparse.Namespace) -> int:
     return 0 if s["met"] else 1
 
 
+def _sinusoid_rule(args: argparse.Namespace) -> dict[str, float] | None:
+    """--amplitude (deg, every joint) and --frequency (Hz) as a SINUSOID_RULE override."""
+    rule: dict[str, float] = {}
+    if args.amplitude is not None:
+        rule.update({"amplitude_max_rad": math.radians(args.amplitude), "limit_fraction": math.inf})
+    if args.frequency is not None:
+        rule.update(
+            {"frequency_max_hz": args.frequency, "velocity_fraction": math.inf, "acceleration_fraction": math.inf}
+        )
+    return rule or None
+
+
 def _apply_rate_rule(
     args: argparse.Namespace,
     robot: Any,
-    base: Any,
+    setup: Any,
+    bound: float,
     overrides: dict[str, Any],
     sources: dict[str, str],
-    design: dict[str, Any] | None,
-) -> tuple[Any, Any, dict[str, Any], dict[str, Any]]:
-    """Adapt Φ, λ, k_s to the loop rate by pinadapt.sampled_design (R1)-(R2); record what changed and why."""
-    from pinadapt.experiment import default_trajectory
-    from pinadapt.robot import RobotModel
+) -> tuple[Any, dict[str, str], dict[str, Any]]:
+    """The robot's design adapted to the loop rate by pinadapt.sampled_design (R1)-(R2); what changed and why."""
+    from pinadapt.autodesign import choose_design
     from pinadapt.sampled_design import sampled_design, tube_bounds
+    from pinadapt.trajectory_limits import JointLimits, check_trajectory
 
-    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=args.lock)
-    trajectory = default_trajectory(plant)
-    if trajectory is None:
-        raise RobotModelError(f"--mode sampled: no default trajectory for {plant.name} ({plant.m} joints) yet")
-    given = base.replace(**overrides) if overrides else base
-    sd = sampled_design(given, m=plant.m, rate_hz=args.rate, bounds=tube_bounds(plant, trajectory))
+    t_final = setup.t_final if args.t_final is None else args.t_final  # refuse a bad trajectory before designing
+    limits = JointLimits.from_robot(robot, acceleration=args.accel_limit)
+    check_trajectory(setup.trajectory, limits, t_final=t_final, inverse_dynamics=robot.inverse_dynamics)
+    chosen = choose_design(
+        robot=robot,
+        trajectory=setup.trajectory,
+        kind=args.design or setup.design,
+        bound_deg=bound,
+        mu_kind=args.mu_network,
+        overrides=overrides,
+        override_sources=sources,
+    )
+    given, sources = chosen.constants, dict(chosen.sources)
+    sd = sampled_design(given, m=robot.m, rate_hz=args.rate, bounds=tube_bounds(robot, setup.trajectory))
     for name in ("Phi", "lambdas", "k_s"):
         if getattr(sd.constants, name) != getattr(given, name):
             sources[name] = f"sampled_design (R1)-(R2) at {args.rate:g} Hz, from {sources.get(name, 'given')}"
     for text in sd.warnings:
         print(f"pinadapt: warning: {text}", file=sys.stderr)
-    return plant, sd.constants, {}, {**(design or {}), "sampled": sd.to_dict()}
+    return sd.constants, sources, {**(chosen.record or {}), "sampled": sd.to_dict()}
 
 
 def _flag(opt: str) -> str:
@@ -263,19 +305,23 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
             f"λ <= λ_max = {sd['lambda_max']:.4g} (R2), Φ/λ and k_sΦ kept; "
             + ("feasible" if sd["feasible"] else "NOT feasible: " + "; ".join(sd["warnings"]))
         )
+    print(network_line(s))
     nets = p["controller"]["networks"]
-    print(
-        f"  networks: f̂ {nets['f']['nodes']} nodes on x; μ̂ {nets['mu']['kind']} "
-        f"({nets['mu']['weights']} weights); weights start at zero"
-    )
     f_sig = ", ".join(f"{v:.3g}" for v in nets["f"]["sigma"])
     b_sig = ", ".join(f"{v:.3g}" for v in nets["mu"]["layer"]["sigma"])
     rule = p.get("network_defaults")
     if isinstance(rule, dict):
         print(
-            f"  centres along the desired trajectory (n_f={rule['n_f']}, n_b={rule['n_b']}, width_fraction="
-            f"{rule['width_fraction']}); σ f̂ [{f_sig}], σ μ̂ [{b_sig}] (all centres in summary.json)"
+            f"  placement (pinadapt.placement): f̂ Sobol over the tube (n_f={rule['n_f']}); b̂ "
+            + (
+                f"grid over the tube's q box ({rule['n_b_grid']}+2 per axis)"
+                if rule["b_placement"] == "grid"
+                else f"Sobol over the tube's q part (n_b_tube={rule['n_b_tube']}, + constant node)"
+            )
+            + f"; width_fraction {rule['width_fraction']}; σ f̂ [{f_sig}], σ μ̂ [{b_sig}] (all centres in summary.json)"
         )
+    for line in trajectory_lines(s):
+        print(line)
     if sim["mode"] == "continuous":
         solver = sim["solver"]
         print(
@@ -289,6 +335,11 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
     if s["reason"]:
         print(f"  reason: {s['reason']}")
     print(f"  peak |τ|: {_fmt(s['peak_torque_Nm'], 1)} N·m, RMS τ: {_fmt(s['rms_torque_Nm'], 1)} N·m")
+    for line in joint_lines(s):
+        print(line)
+    region = region_line(s)
+    if region:
+        print(region)
     last = s["adaptation_last_active_s"]
     where = (
         "after the last adaptation, so ρ·S_Φ = 0 there and the flips act on nothing"

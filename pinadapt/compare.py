@@ -48,7 +48,6 @@ from pinadapt.layout import OutputLayout
 from pinadapt.placement import default_networks
 from pinadapt.result import SimulationResult
 from pinadapt.robot import RobotModel
-from pinadapt.scenarios import PAPER_CASES, paper_constants
 from pinadapt.summary import summarize
 from pinadapt.trajectory import Trajectory
 
@@ -130,7 +129,11 @@ def compare_controllers(
     if not (math.isfinite(win[0]) and math.isfinite(win[1]) and 0.0 <= win[0] < win[1] <= t_final):
         raise DesignConstantError("window", list(win), f"0 <= t0 < t1 <= t_final = {t_final}")
     if constants is None:
-        constants = paper_constants(bound_deg if float(bound_deg) in PAPER_CASES else 1.0)
+        from pinadapt.autodesign import choose_design  # the paper's on two_link, bounds → design elsewhere
+        from pinadapt.robot_setup import default_setup
+
+        kind = default_setup(plant).design
+        constants = choose_design(robot=plant, trajectory=traj, kind=kind, bound_deg=bound_deg).constants
     sampled = None
     if mode == "sampled" and rate_rule:
         from pinadapt.sampled_design import sampled_design, tube_bounds

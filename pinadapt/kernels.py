@@ -135,9 +135,12 @@ def use_compiled(kernel: str, controller: RobustAdaptiveController, estimator: A
 
 
 def _layer_arrays(layer: RBFLayer) -> tuple[FloatArray, IntArray, FloatArray]:
-    """(a = √π σ, inputs, √π σ ξ) of an RBF layer, as the kernel reads them."""
+    """(a = √π σ, inputs, √π σ ξ) of an RBF layer, as the kernel reads them; its constant node a row of NaN."""
     a = np.ascontiguousarray(np.sqrt(np.pi) * layer.sigma, dtype=np.float64)
-    sc = np.ascontiguousarray(layer._scaled_centres, dtype=np.float64)
+    sc = np.asarray(layer._scaled_centres, dtype=np.float64)
+    if layer.constant:
+        sc = np.vstack([sc, np.full((1, sc.shape[1]), np.nan)])
+    sc = np.ascontiguousarray(sc)
     return a, np.ascontiguousarray(layer.inputs, dtype=np.int64), sc
 
 

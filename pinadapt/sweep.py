@@ -184,13 +184,25 @@ def condition_cells(cond: RunConditions, joint_names: tuple[str, ...]) -> dict[s
     return cells
 
 
+def _base_constants(plant: Any, trajectory: Any, bound_deg: float) -> Any:
+    """The robot's default design (the paper's on two_link, bounds → design elsewhere), once per worker."""
+    from pinadapt.autodesign import choose_design
+    from pinadapt.robot_setup import default_setup
+
+    cache: dict[Any, Any] = _local.__dict__.setdefault("designs", {})
+    key = (plant.name, plant.m, float(bound_deg))
+    if key not in cache:
+        kind = default_setup(plant).design
+        cache[key] = choose_design(robot=plant, trajectory=trajectory, kind=kind, bound_deg=bound_deg).constants
+    return cache[key]
+
+
 def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, cond: RunConditions) -> dict[str, Any]:
     from pinadapt.experiment import run_tracking
     from pinadapt.perturbation import Payload, Perturbation, StepDisturbance
     from pinadapt.sampled_design import sampled_design
-    from pinadapt.scenarios import PAPER_CASES, paper_constants
 
-    base = paper_constants(config.bound_deg if config.bound_deg in PAPER_CASES else 1.0)
+    base = _base_constants(plant, trajectory, config.bound_deg)
     constants = base
     if config.design == "rule":
         constants = sampled_design(base, m=plant.m, rate_hz=cond.rate_hz, bounds=bounds).constants

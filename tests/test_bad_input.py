@@ -44,7 +44,7 @@ SWEEP_CASES = [
     (["--robot", "no_such_arm"], "unknown robot 'no_such_arm'"),
     (["--robot", "{d}/malformed.urdf"], "malformed URDF"),
     (["--robot", "{d}/missing.urdf"], "URDF file not found"),
-    (["--robot", "ur5"], "6 joints"),
+    (["--robot", "ur5", "--lock", "no_such_joint"], "cannot lock unknown joint(s) no_such_joint"),
     (["--robot", "{d}/tight.urdf"], "the desired trajectory leaves the joint limits of joint1: q_d = 0.5236 rad"),
     (["--config", "{d}/syntax.toml"], "not valid TOML"),
     (["--config", "{d}/unknown.toml"], "unknown key(s) payload"),
