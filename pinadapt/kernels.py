@@ -41,9 +41,11 @@ real-time loop, so that no ``step`` call ever waits for a compiler.
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import os
 from dataclasses import dataclass
+from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
@@ -74,10 +76,42 @@ def compiled_module() -> ModuleType | None:
     global _module, _import_error
     if _module is None and _import_error is None:
         try:
+            _use_source_keyed_cache()
             _module = importlib.import_module("pinadapt._numba_loop")
         except ImportError as exc:  # numba missing, or too old/new for this numpy
             _import_error = f"{type(exc).__name__}: {exc}"
     return _module
+
+
+#: The files the compiled kernels are built from (the loop inlines the law and reads this module's constants).
+KERNEL_SOURCES = ("_numba_law.py", "_numba_loop.py", "kernels.py")
+
+
+def kernel_cache_dir() -> Path:
+    """numba's on-disk cache directory for these kernels: ``<base>/numba-<sha256 of the sources>``.
+
+    numba's ``cache=True`` keys each compiled function on its own source file
+    only, so a function that inlines code from another module (the sampled-data
+    step inlines the law) would keep a stale compilation when only the other
+    module changes, e.g. after an upgrade: wrong torques, silently. Keying the
+    whole cache on the SHA-256 of every file in :data:`KERNEL_SOURCES` makes a
+    change anywhere compile afresh. ``<base>`` is ``$NUMBA_CACHE_DIR`` if set,
+    else ``$XDG_CACHE_HOME/pinadapt`` (``~/.cache/pinadapt``).
+    """
+    digest = hashlib.sha256()
+    here = Path(__file__).resolve().parent
+    for name in KERNEL_SOURCES:
+        digest.update((here / name).read_bytes())
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "pinadapt"
+    )
+    return Path(base) / f"numba-{digest.hexdigest()[:16]}"
+
+
+def _use_source_keyed_cache() -> None:
+    import numba
+
+    setattr(numba.config, "CACHE_DIR", str(kernel_cache_dir()))  # noqa: B010  (read at decoration)
 
 
 def check_kernel(kernel: str) -> str:

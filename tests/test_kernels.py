@@ -186,3 +186,20 @@ def test_an_overflowing_continuous_run_stops_with_a_reason(two_link, kernel):
         plant=two_link, controller=ctl, trajectory=traj, t_final=0.5, disturbance=lambda t, q, v: np.full(2, 1e150 * t)
     )
     assert not res.completed and "overflow" in res.failure
+
+
+def test_the_compiled_cache_is_keyed_on_every_kernel_source(tmp_path, monkeypatch):
+    """numba keys a cache on one file; pinadapt keys it on all of them, so a change to the law recompiles the loop."""
+    module = kernels.compiled_module()
+    assert module is not None
+    cache_path = module.digital_step._cache._cache_path  # where numba stores this process's compilations
+    assert str(kernels.kernel_cache_dir()) in cache_path
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    keyed = kernels.kernel_cache_dir()
+    assert keyed.parent == tmp_path and keyed.name.startswith("numba-") and len(keyed.name) == len("numba-") + 16
+    extra = tmp_path / "extra_source.py"  # an absolute name joins as itself
+    monkeypatch.setattr(kernels, "KERNEL_SOURCES", (*kernels.KERNEL_SOURCES, str(extra)))
+    extra.write_text("a = 1\n")
+    first = kernels.kernel_cache_dir()
+    extra.write_text("a = 2\n")
+    assert kernels.kernel_cache_dir() != first  # any change to any source gives a fresh cache
