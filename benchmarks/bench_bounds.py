@@ -3,12 +3,12 @@
 Run:  python benchmarks/bench_bounds.py [--samples N] [--repeats K]
 
 For Panda (7 joints, fingers locked) and the two-link arm it times
-:func:`pinadapt.bounds.estimate_b_bounds` without refinement (the rate it
+:func:`pinadapt.plant.bounds.estimate_b_bounds` without refinement (the rate it
 reports: sampling + B = M⁻¹(q) from Pinocchio + batched eigenvalues of
 ½(B+Bᵀ)), its two parts separately, and for comparison the same eigenvalue
 work done per sample in the Python loop. Everything runs in one thread (BLAS
 limited to 1 thread, as estimate_b_bounds does), so the rates are per core.
-Target (issue 3): >= 50,000 configurations/s for a 7-joint arm.
+Target: >= 50,000 configurations/s for a 7-joint arm.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from pinadapt.bounds import estimate_b_bounds, symmetric_part_eigenvalues
-from pinadapt.robot import RobotModel
-from pinadapt.workspace import robot_input_matrices, robot_workspace
+from pinadapt.plant.bounds import estimate_b_bounds, symmetric_part_eigenvalues
+from pinadapt.plant.robot import RobotModel
+from pinadapt.plant.workspace import robot_input_matrices, robot_workspace
 
 
 def best_rate(fn, n: int, repeats: int) -> float:

@@ -12,10 +12,10 @@ import math
 import numpy as np
 
 from pinadapt.errors import TrajectoryError
-from pinadapt.experiment import run_tracking
-from pinadapt.robot import RobotModel
-from pinadapt.robot_setup import home_pose
-from pinadapt.trajectory_moves import CallableTrajectory, quintic_move
+from pinadapt.plant.robot import RobotModel
+from pinadapt.studies.experiment import run_tracking
+from pinadapt.trajectories.moves import CallableTrajectory, quintic_move
+from pinadapt.trajectories.robot_defaults import home_pose
 
 robot = RobotModel.load("ur5")
 home, _ = home_pose(robot)  # [0, -90°, 90°, -90°, -90°, 0]

@@ -9,7 +9,7 @@ Run:  python examples/own_loop.py
 import numpy as np
 
 import pinadapt
-from pinadapt.robot import RobotModel
+from pinadapt.plant.robot import RobotModel
 
 robot = RobotModel.load("two_link")  # the "real" arm: the controller never sees it
 trajectory = pinadapt.paper_trajectory()  # q_d = [30° cos 2πt, 45° cos 2πt]

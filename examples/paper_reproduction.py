@@ -3,7 +3,7 @@
 Run:  python examples/paper_reproduction.py   (writes ./paper-case-1 and ./paper-case-2)
 """
 
-from pinadapt.experiment import run_tracking, write_outputs
+from pinadapt.studies.experiment import run_tracking, write_outputs
 
 for case, bound in ((1, 1.0), (2, 0.5)):
     run = run_tracking(robot="two_link", bound_deg=bound)

@@ -9,9 +9,9 @@ Run:  python examples/record_run.py   (writes ./paper-case-1.html and ./ur5-moti
 
 import numpy as np
 
-from pinadapt.experiment import run_tracking
-from pinadapt.robot import RobotModel
-from pinadapt.viewer import record_html
+from pinadapt.plant.robot import RobotModel
+from pinadapt.studies.experiment import run_tracking
+from pinadapt.viz.viewer import record_html
 
 run = run_tracking(robot="two_link", bound_deg=1.0)
 r = run.result

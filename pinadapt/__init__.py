@@ -9,12 +9,15 @@ Data flows one way: robot → bounds → design constants → controller →
 simulation (or your own loop) → results → figures and summaries.
 """
 
-from pinadapt.approximation import ApproximationFit, OperatingRegion, estimate_psi, load_weights, save_weights
-from pinadapt.bounds import BBounds, estimate_b_bounds, robot_b_bounds, symmetric_part_eigenvalues
-from pinadapt.constants import DesignConstants
-from pinadapt.controller import ControlTerms, RobustAdaptiveController
-from pinadapt.design import DesignReport, Inequality, check_design, deltas, design_constants
-from pinadapt.digital import DigitalController
+from pinadapt.control.constants import DesignConstants
+from pinadapt.control.controller import ControlTerms, RobustAdaptiveController
+from pinadapt.control.digital import DigitalController
+from pinadapt.control.layout import OutputLayout, manipulator_desired, manipulator_state
+from pinadapt.control.networks import DirectMu, Networks, RBFLayer, StructuredMu
+from pinadapt.design.approximation import ApproximationFit, OperatingRegion, estimate_psi, load_weights, save_weights
+from pinadapt.design.paper import paper_constants
+from pinadapt.design.placement import default_networks
+from pinadapt.design.procedure import DesignReport, Inequality, check_design, deltas, design_constants
 from pinadapt.errors import (
     AssumptionError,
     ConfigError,
@@ -28,17 +31,14 @@ from pinadapt.errors import (
     TrajectoryError,
     ViewerError,
 )
-from pinadapt.layout import OutputLayout, manipulator_desired, manipulator_state
-from pinadapt.networks import DirectMu, Networks, RBFLayer, StructuredMu
-from pinadapt.placement import default_networks
-from pinadapt.plant import CallablePlant
-from pinadapt.result import SimulationResult
-from pinadapt.robot_setup import RobotSetup, default_setup, home_sinusoid
-from pinadapt.scenarios import paper_constants
-from pinadapt.trajectory import Sinusoid, paper_trajectory
-from pinadapt.trajectory_limits import JointLimits, TrajectoryCheck, check_trajectory
-from pinadapt.trajectory_moves import CallableTrajectory, QuinticMoves, quintic_move
-from pinadapt.workspace import Workspace, box_workspace, per_sample
+from pinadapt.plant.base import CallablePlant
+from pinadapt.plant.bounds import BBounds, estimate_b_bounds, robot_b_bounds, symmetric_part_eigenvalues
+from pinadapt.plant.workspace import Workspace, box_workspace, per_sample
+from pinadapt.sim.result import SimulationResult
+from pinadapt.trajectories.base import Sinusoid, paper_trajectory
+from pinadapt.trajectories.limits import JointLimits, TrajectoryCheck, check_trajectory
+from pinadapt.trajectories.moves import CallableTrajectory, QuinticMoves, quintic_move
+from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup, home_sinusoid
 
 __version__ = "0.1.0"
 
@@ -105,11 +105,11 @@ __all__ = [
 
 def __getattr__(name: str):  # these import pinocchio: load them only when asked for
     if name == "RobotModel":
-        from pinadapt.robot import RobotModel
+        from pinadapt.plant.robot import RobotModel
 
         return RobotModel
     if name in ("AutoDesign", "auto_design"):
-        from pinadapt import autodesign
+        from pinadapt.design import auto as autodesign
 
         return getattr(autodesign, name)
     raise AttributeError(f"module 'pinadapt' has no attribute {name!r}")

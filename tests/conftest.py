@@ -29,7 +29,7 @@ def closed_form_Cqdot(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="session")
 def closed_form_plant():
     """The two-link arm (89) as a CallablePlant: q̈ = -H⁻¹Cq̇ + H⁻¹τ."""
-    from pinadapt.plant import CallablePlant
+    from pinadapt.plant.base import CallablePlant
 
     def f(q, qd):
         return -np.linalg.solve(closed_form_H(q), closed_form_Cqdot(q, qd))
@@ -42,7 +42,7 @@ def closed_form_plant():
 
 @pytest.fixture(scope="session")
 def two_link():
-    from pinadapt.robot import RobotModel
+    from pinadapt.plant.robot import RobotModel
 
     return RobotModel.load("two_link")
 

@@ -16,10 +16,10 @@ from pinadapt import (
     paper_trajectory,
     save_weights,
 )
-from pinadapt.approximation import plant_f_and_B
+from pinadapt.control.layout import manipulator_state
+from pinadapt.design.approximation import plant_f_and_B
 from pinadapt.errors import DesignConstantError, ShapeError
-from pinadapt.layout import manipulator_state
-from pinadapt.plant import CallablePlant
+from pinadapt.plant.base import CallablePlant
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from pinadapt.cli import main
-from pinadapt.robot import shipped_urdf
+from pinadapt.plant.robot import shipped_urdf
 
 
 def _one_line_exit_2(argv, capsys) -> str:

@@ -6,16 +6,16 @@ import numpy as np
 import pytest
 
 from pinadapt import NonFiniteError, OutputLayout, RobustAdaptiveController, default_networks, paper_constants
-from pinadapt.baseline_ce import CertaintyEquivalenceController
-from pinadapt.baseline_computed_torque import ComputedTorqueController
-from pinadapt.baseline_known import KnownApproximationController
-from pinadapt.baseline_pd import PDController, pd_gain_from_design
-from pinadapt.baseline_slotine_li import SlotineLiController, inertial_parameters
-from pinadapt.compare_setup import prior_weights
-from pinadapt.control_interface import ForwardEulerLoop
-from pinadapt.layout import manipulator_desired, manipulator_state
-from pinadapt.simulation import simulate
-from pinadapt.trajectory import paper_trajectory
+from pinadapt.baselines.ce import CertaintyEquivalenceController
+from pinadapt.baselines.computed_torque import ComputedTorqueController
+from pinadapt.baselines.known import KnownApproximationController
+from pinadapt.baselines.pd import PDController, pd_gain_from_design
+from pinadapt.baselines.slotine_li import SlotineLiController, inertial_parameters
+from pinadapt.control.interface import ForwardEulerLoop
+from pinadapt.control.layout import manipulator_desired, manipulator_state
+from pinadapt.sim.simulate import simulate
+from pinadapt.studies.compare_setup import prior_weights
+from pinadapt.trajectories.base import paper_trajectory
 
 RNG = np.random.default_rng(7)
 TRAJ = paper_trajectory()

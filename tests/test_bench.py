@@ -10,8 +10,9 @@ import json
 import numpy as np
 import pytest
 
-from pinadapt import bench_peers, paper_constants, paper_trajectory
+from pinadapt import paper_constants, paper_trajectory
 from pinadapt.cli import main
+from pinadapt.studies import bench_peers
 
 TINY = ["--steps", "20", "--repeats", "1", "--bounds-samples", "2000", "--t-final", "0.05", "--robots", "two_link"]
 
@@ -56,7 +57,7 @@ def test_bench_rejects_bad_input_in_one_line(tmp_path, capsys):
 
 def _peer_inputs():
     from pinadapt import OutputLayout, RobustAdaptiveController, default_networks
-    from pinadapt.robot import RobotModel
+    from pinadapt.plant.robot import RobotModel
 
     traj = paper_trajectory()
     ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
@@ -81,7 +82,7 @@ def test_rtb_simulates_the_same_arm_and_loop():
 
 
 def test_same_work_pairs_each_setting_with_a_peer_setting_at_least_as_accurate():
-    from pinadapt.benchmark import same_work
+    from pinadapt.studies.benchmark import same_work
 
     def row(sim, name, wall, err):
         return {"simulator": sim, "integrator": name, "wall_s": wall, "cpu_s": wall, "integration_error_deg": err}

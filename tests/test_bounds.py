@@ -7,10 +7,10 @@ import pytest
 from conftest import closed_form_H
 from scipy.optimize import minimize_scalar
 
-from pinadapt.bounds import estimate_b_bounds, robot_b_bounds, symmetric_part_eigenvalues
 from pinadapt.errors import AssumptionError, RobotModelError
-from pinadapt.robot import RobotModel, shipped_urdf
-from pinadapt.workspace import box_workspace, per_sample, robot_input_matrices, robot_workspace
+from pinadapt.plant.bounds import estimate_b_bounds, robot_b_bounds, symmetric_part_eigenvalues
+from pinadapt.plant.robot import RobotModel, shipped_urdf
+from pinadapt.plant.workspace import box_workspace, per_sample, robot_input_matrices, robot_workspace
 
 
 def _closed_form_b_lower() -> tuple[float, float]:

@@ -49,12 +49,12 @@ def test_bounds_report_for_panda_fits_psi_over_its_default_tube(capsys):
 
 def test_bounds_indefinite_plant_exits_1_with_a_clear_report(monkeypatch, capsys):
     # a real arm's M⁻¹ is always positive definite: replace the plant's B by an indefinite one
-    import pinadapt.bounds
+    import pinadapt.plant.bounds
 
     def indefinite(robot):
         return lambda Q: np.stack([np.diag([1.0, np.sin(q[1])]) for q in Q])
 
-    monkeypatch.setattr(pinadapt.bounds, "robot_input_matrices", indefinite)
+    monkeypatch.setattr(pinadapt.plant.bounds, "robot_input_matrices", indefinite)
     assert main(["bounds", "--samples", "500"]) == 1
     out = capsys.readouterr().out
     assert "NOT uniformly definite: Assumption 1 fails" in out and "Traceback" not in out

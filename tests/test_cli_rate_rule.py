@@ -1,4 +1,4 @@
-"""The rate rule (R1)-(R2) from the command line: `design --rate HZ` and `run --mode sampled` (issue 9)."""
+"""The rate rule (R1)-(R2) from the command line: `design --rate HZ` and `run --mode sampled`."""
 
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from pinadapt.cli import main
-from pinadapt.scenarios import DEFAULT_K_MU
+from pinadapt.design.paper import DEFAULT_K_MU
 
 
 def test_rates_json_is_a_list_of_rows(capsys):

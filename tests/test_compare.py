@@ -9,9 +9,9 @@ import pytest
 
 from pinadapt import paper_constants, paper_trajectory
 from pinadapt.cli import main
-from pinadapt.compare import ce_demonstration
-from pinadapt.compare_runs import LoopSettings, default_perturbation, input_blowup
-from pinadapt.result import SimulationResult
+from pinadapt.sim.result import SimulationResult
+from pinadapt.studies.compare import ce_demonstration
+from pinadapt.studies.compare_runs import LoopSettings, default_perturbation, input_blowup
 
 
 def _result(u, mu_hat, info=None):

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from pinadapt import control_law as law
-from pinadapt.error_metric import ErrorMetric, s1, s_phi
-from pinadapt.layout import OutputLayout, manipulator_desired, manipulator_state
-from pinadapt.networks import RBFLayer, StructuredMu
+from pinadapt.control import law
+from pinadapt.control.error_metric import ErrorMetric, s1, s_phi
+from pinadapt.control.layout import OutputLayout, manipulator_desired, manipulator_state
+from pinadapt.control.networks import RBFLayer, StructuredMu
 
 
 def test_error_metric_for_a_manipulator_is_edot_plus_lambda_e():

@@ -21,9 +21,9 @@ from pinadapt import (
     paper_constants,
     paper_trajectory,
 )
-from pinadapt.digital import implicit_mu_step, mu_rate_factor
-from pinadapt.layout import manipulator_state
-from pinadapt.simulation import simulate
+from pinadapt.control.digital import implicit_mu_step, mu_rate_factor
+from pinadapt.control.layout import manipulator_state
+from pinadapt.sim.simulate import simulate
 
 
 def _controller(m: int = 2, **over):
@@ -35,7 +35,8 @@ def _controller(m: int = 2, **over):
 def test_controller_module_does_not_import_pinocchio():
     code = (
         "import sys, numpy as np\n"
-        "import pinadapt.controller, pinadapt.digital, pinadapt.simulation, pinadapt.placement\n"
+        "import pinadapt.control.controller, pinadapt.control.digital\n"
+        "import pinadapt.sim.simulate, pinadapt.design.placement\n"
         "assert 'pinocchio' not in sys.modules, sorted(m for m in sys.modules if 'pin' in m)\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
@@ -185,7 +186,7 @@ def test_implicit_mu_step_solves_backward_euler(mu0, ubar, h):
 
 
 def test_implicit_mu_step_lands_on_the_soft_projection_equilibrium_without_overshoot():
-    # from μ̂ = 0 with the stiff start of NOTES.md, one 1 ms step must not overshoot b̲ - ψ_μ
+    # from μ̂ = 0 with the stiff start (θ̂₀ rates ~1e6/s right after t = 0), one 1 ms step must not overshoot b̲ - ψ_μ
     mu1 = implicit_mu_step(0.0, -350.0, 1e-3 * 1.0 * 18.0 * 1.0, **ARGS)
     assert 0.152 - 0.01 - 0.002 < mu1 < 0.152 - 0.01
     # for a tiny step it is forward Euler

@@ -17,7 +17,7 @@ def test_deltas_follow_65a_c_not_the_papers_printed_values():
     # (65a): 0.01/0.14 + 0.002/(0.14² + 0.002) = 1/14 + 5/54; (65b): 0.004/0.142 = 2/71; (65c): 0.01/0.142 = 5/71
     assert d.delta_1 == pytest.approx(float(Fraction(1, 14) + Fraction(5, 54)), rel=1e-12)
     assert d.delta_2 == pytest.approx(2 / 71, rel=1e-12) and d.delta_3 == pytest.approx(5 / 71, rel=1e-12)
-    printed = (0.12, 0.141, 0.141)  # Section 4; NOTES.md: they do not follow from (65a-c)
+    printed = (0.12, 0.141, 0.141)  # Section 4 prints these; they do not follow from (65a-c)
     assert all(abs(a - b) > 0.04 for a, b in zip((d.delta_1, d.delta_2, d.delta_3), printed, strict=True))
 
 

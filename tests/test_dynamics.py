@@ -8,7 +8,7 @@ import pytest
 from conftest import closed_form_Cqdot, closed_form_H
 
 from pinadapt.errors import RobotModelError, ShapeError
-from pinadapt.robot import RobotModel
+from pinadapt.plant.robot import RobotModel
 
 
 def test_mass_matrix_and_coriolis_match_closed_form(two_link):

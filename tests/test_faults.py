@@ -19,12 +19,12 @@ from pinadapt import (
     paper_constants,
     paper_trajectory,
 )
-from pinadapt import control_law as law
-from pinadapt.experiment import run_tracking
-from pinadapt.guard import RunGuard
-from pinadapt.perturbation import Payload, Perturbation
-from pinadapt.plant import CallablePlant
-from pinadapt.simulation import simulate
+from pinadapt.control import law
+from pinadapt.plant.base import CallablePlant
+from pinadapt.plant.perturbation import Payload, Perturbation
+from pinadapt.sim.guard import RunGuard
+from pinadapt.sim.simulate import simulate
+from pinadapt.studies.experiment import run_tracking
 
 TRAJ = paper_trajectory()
 CTL = RobustAdaptiveController(paper_constants(1.0), default_networks(TRAJ), OutputLayout.manipulator(2))

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from conftest import closed_form_H
 
-from pinadapt.figures import true_mu, write_figures
-from pinadapt.result import SimulationResult
-from pinadapt.scenarios import paper_constants
+from pinadapt.design.paper import paper_constants
+from pinadapt.sim.result import SimulationResult
+from pinadapt.viz.figures import true_mu, write_figures
 
 
 def test_true_mu_is_lemma_1_with_the_plants_inverse_inertia(two_link):

@@ -14,12 +14,12 @@ from pinadapt import (
     ShapeError,
     Sinusoid,
     default_networks,
-    kernels,
     paper_constants,
     paper_trajectory,
 )
-from pinadapt.layout import manipulator_state
-from pinadapt.zoh import HoldIntegrator, rk4_hold
+from pinadapt.control import kernels
+from pinadapt.control.layout import manipulator_state
+from pinadapt.sim.zoh import HoldIntegrator, rk4_hold
 
 pytest.importorskip("numba")
 
@@ -88,7 +88,7 @@ def test_the_compiled_weight_rate_matches_the_numpy_one(m, mu_kind):
 def test_the_compiled_closed_loop_follows_the_numpy_one(two_link):
     # Only up to 60 ms: near t = 0.08 s a rounding-level difference flips a branch of the non-smooth law
     # (the boundary layer, the ρ ramp, the gain limit's max), and the two runs then differ by ~1e-3 rad.
-    from pinadapt.simulation import simulate
+    from pinadapt.sim.simulate import simulate
 
     traj = paper_trajectory()
     runs = {}
@@ -176,7 +176,7 @@ def test_without_numba_auto_falls_back_and_compiled_says_why(monkeypatch):
 @pytest.mark.parametrize("kernel", ["numpy", "compiled"])
 def test_an_overflowing_continuous_run_stops_with_a_reason(two_link, kernel):
     # simulate() integrates under np.errstate(over="raise"); the compiled law must stop the run as numpy does
-    from pinadapt.simulation import simulate
+    from pinadapt.sim.simulate import simulate
 
     traj = paper_trajectory()
     ctl = RobustAdaptiveController(

@@ -87,8 +87,8 @@ def test_a_three_link_urdf_goes_through_bounds_design_and_run(tmp_path, capsys):
 
 
 def test_saturation_is_counted_per_joint(tmp_path):
-    from pinadapt.experiment import run_tracking
-    from pinadapt.robot import RobotModel
+    from pinadapt.plant.robot import RobotModel
+    from pinadapt.studies.experiment import run_tracking
 
     urdf = tmp_path / "planar3.urdf"
     urdf.write_text(planar_urdf())
@@ -106,7 +106,7 @@ def test_saturation_is_counted_per_joint(tmp_path):
 
 @pytest.mark.parametrize("name,dof", [("ur5", 6), ("panda", 7)])
 def test_ur5_and_panda_track_from_zero_weights_with_gravity(name, dof):
-    from pinadapt.experiment import run_tracking
+    from pinadapt.studies.experiment import run_tracking
 
     run = run_tracking(robot=name, t_final=0.5, window=(0.25, 0.5))
     s = run.summary

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pinadapt.experiment import run_tracking
-from pinadapt.result import SimulationResult
+from pinadapt.sim.result import SimulationResult
+from pinadapt.studies.experiment import run_tracking
 
 
 @pytest.mark.parametrize("bound", [1.0, 0.5])

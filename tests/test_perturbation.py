@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pinadapt import DesignConstantError, PinadaptError
-from pinadapt.experiment import run_tracking
-from pinadapt.perturbation import Payload, Perturbation, StepDisturbance, last_link_mass, tool_point, with_payload
+from pinadapt.plant.perturbation import Payload, Perturbation, StepDisturbance, last_link_mass, tool_point, with_payload
+from pinadapt.studies.experiment import run_tracking
 
 
 def test_a_point_mass_at_the_tool_adds_its_closed_form_inertia(two_link):

@@ -16,10 +16,10 @@ from pinadapt import (
     paper_constants,
     paper_trajectory,
 )
-from pinadapt.digital import implicit_mu_step, zoh_mu_floor
-from pinadapt.experiment import run_tracking
-from pinadapt.layout import manipulator_state
-from pinadapt.sampled_design import sampled_design, tube_bounds
+from pinadapt.control.digital import implicit_mu_step, zoh_mu_floor
+from pinadapt.control.layout import manipulator_state
+from pinadapt.design.sampled import sampled_design, tube_bounds
+from pinadapt.studies.experiment import run_tracking
 
 
 @pytest.fixture(scope="module")

@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pinadapt import DesignConstantError, OutputLayout, paper_constants, paper_trajectory
-from pinadapt.gain_estimator import IncrementalGainEstimator
-from pinadapt.networks import RBFLayer
-from pinadapt.sampled_design import (
+from pinadapt.control.gain_estimator import IncrementalGainEstimator
+from pinadapt.control.networks import RBFLayer
+from pinadapt.design.sampled import (
     TubeBounds,
     check_sampled,
     kantorovich_ratio,
@@ -43,7 +43,7 @@ def test_kantorovich_ratio_is_the_largest_gain_amplification(lo, ratio, angle):
 
 def test_tube_bounds_of_the_two_link_arm(two_link):
     b = tube_bounds(two_link, paper_trajectory())
-    assert b.b_lower == pytest.approx(0.152, abs=5e-4)  # the paper's b̲ (NOTES.md)
+    assert b.b_lower == pytest.approx(0.152, abs=5e-4)  # the paper's b̲ (Section 4)
     assert b.b_upper == pytest.approx(TWO_LINK.b_upper, rel=1e-3)
     assert b.f_max == pytest.approx(TWO_LINK.f_max, rel=1e-3)
     assert b.qdd_max == pytest.approx(4 * math.pi**2 * math.hypot(math.radians(30), math.radians(45)), rel=1e-6)

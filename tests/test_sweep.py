@@ -15,9 +15,9 @@ import pytest
 
 from pinadapt.cli import main
 from pinadapt.errors import ConfigError
-from pinadapt.sweep import SweepTask, run_task
-from pinadapt.sweep_config import SweepConfig, load_config, run_seed, sample_conditions
-from pinadapt.sweep_store import format_row, read_sweep, write_sweep
+from pinadapt.studies.sweep import SweepTask, run_task
+from pinadapt.studies.sweep_config import SweepConfig, load_config, run_seed, sample_conditions
+from pinadapt.studies.sweep_store import format_row, read_sweep, write_sweep
 
 SHORT = ["--t-final", "0.3"]
 
@@ -195,7 +195,7 @@ def test_a_sweep_on_a_dask_local_cluster_gives_the_same_rows(tmp_path, capsys):
 
 
 def test_a_failed_run_is_a_row_with_its_error_and_the_sweep_goes_on(tmp_path, capsys, monkeypatch):
-    import pinadapt.sweep as sweep
+    import pinadapt.studies.sweep as sweep
 
     real = sweep._simulate
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from pinadapt.errors import ShapeError, TrajectoryError
-from pinadapt.robot_setup import SINUSOID_RULE, default_setup, home_sinusoid
-from pinadapt.trajectory import Sinusoid, sample_many
-from pinadapt.trajectory_limits import JointLimits, check_trajectory
-from pinadapt.trajectory_moves import CallableTrajectory, QuinticMoves, quintic_move
+from pinadapt.trajectories.base import Sinusoid, sample_many
+from pinadapt.trajectories.limits import JointLimits, check_trajectory
+from pinadapt.trajectories.moves import CallableTrajectory, QuinticMoves, quintic_move
+from pinadapt.trajectories.robot_defaults import SINUSOID_RULE, default_setup, home_sinusoid
 
 
 def _numeric_derivative(traj, ts, k, h=1e-5):
@@ -118,7 +118,7 @@ def test_limits_take_one_value_or_one_per_joint():
 
 
 def test_default_setups_of_the_shipped_and_other_arms():
-    from pinadapt.robot import RobotModel
+    from pinadapt.plant.robot import RobotModel
 
     paper = default_setup(RobotModel.load("two_link"))
     assert (paper.design, paper.t_final, paper.window) == ("paper", 2.0, (1.0, 2.0)) and not paper.q0.any()

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from pinadapt.cli import main
-from pinadapt.viewer import Recording, frame_rate, resample
+from pinadapt.viz.viewer import Recording, frame_rate, resample
 
 COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 
@@ -145,7 +145,7 @@ def test_missing_meshcat_fails_before_the_run_with_an_install_hint(tmp_path, cap
 
 
 def test_cli_imports_no_meshcat():
-    code = "import sys, pinadapt.cli, pinadapt.cli_run; print(sorted(m for m in sys.modules if 'meshcat' in m))"
+    code = "import sys, pinadapt.cli.main, pinadapt.cli.run; print(sorted(m for m in sys.modules if 'meshcat' in m))"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]"
 
@@ -178,8 +178,8 @@ def test_resample_rejects_bad_motions(t, q, needle):
 
 
 def test_end_effector_frames():
-    from pinadapt.meshcat_scene import end_effector_frame
-    from pinadapt.robot import RobotModel
+    from pinadapt.plant.robot import RobotModel
+    from pinadapt.viz.meshcat_scene import end_effector_frame
 
     for name, frame in (("two_link", "tool"), ("ur5", "tool0")):
         robot = RobotModel.load(name)
@@ -222,7 +222,7 @@ def test_live_view_serves_on_localhost_plays_and_shuts_down(tmp_path, screenshot
 
 def test_meshcat_server_exits_when_pinadapt_is_killed():
     code = (
-        "import os, signal, sys; from pinadapt.meshcat_server import LocalMeshcatServer\n"
+        "import os, signal, sys; from pinadapt.viz.meshcat_server import LocalMeshcatServer\n"
         "server = LocalMeshcatServer().__enter__(); print(server.pid, flush=True); os.kill(os.getpid(), signal.SIGKILL)"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

@@ -1,0 +1,79 @@
+"""The ``pinadapt`` command: a thin layer over the library's keyword-only functions.
+
+``main(argv) -> int`` never raises for bad input: it prints one line
+``pinadapt: error: ...`` on stderr and returns 2. Exit codes: 0 success (and,
+for ``run``, spec met), 1 the run finished but the spec was not met, 2 bad
+input or a failure to set the run up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from collections.abc import Callable, Sequence
+
+from pinadapt.cli._common import PROG, _Parser
+from pinadapt.errors import PinadaptError
+
+#: Modules that each add one subcommand: ``add_parser(sub)`` registers it,
+#: ``run(args) -> int`` carries it out.
+COMMAND_MODULES = (
+    "pinadapt.cli.run",
+    "pinadapt.cli.bounds",
+    "pinadapt.cli.design",
+    "pinadapt.cli.rates",
+    "pinadapt.cli.sweep",
+    "pinadapt.cli.compare",
+    "pinadapt.cli.bench",
+)
+
+
+def get_argument_parser() -> argparse.ArgumentParser:
+    """The parser of the ``pinadapt`` command (for docs and tests)."""
+    parser = _Parser(prog=PROG, description="Robust adaptive control of robot arms with unknown dynamics.")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
+    sub.required = True
+    for name in COMMAND_MODULES:
+        module = importlib.import_module(name)
+        module.add_parser(sub)
+    return parser
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    handler: Callable[[argparse.Namespace], int] = args.handler
+    return handler(args)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (0, 1 or 2, see the module docstring)."""
+    parser = get_argument_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+        return int(exc.code or 0)
+    try:
+        return _dispatch(args)
+    except PinadaptError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"{PROG}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # an internal error: one line, unless debugging
+        if os.environ.get("PINADAPT_DEBUG"):
+            raise
+        print(
+            f"{PROG}: internal error: {type(exc).__name__}: {exc} (set PINADAPT_DEBUG=1 for a traceback)",
+            file=sys.stderr,
+        )
+        return 1
+
+
+def main_entry() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

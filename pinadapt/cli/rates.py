@@ -1,0 +1,144 @@
+"""``pinadapt rates``: steady-state max |e| against the loop rate, in sampled-data mode."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Any
+
+from pinadapt.cli._common import finite_float, positive_float, whole_number
+from pinadapt.cli._common import nonnegative_float as _nonneg_float
+from pinadapt.control.digital import DEFAULT_KAPPA
+from pinadapt.studies.experiment import RUN_DEFAULTS
+
+
+def _count(text: str) -> int:
+    return whole_number(text, least=0)
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``rates`` on the subparsers ``sub``."""
+    from pinadapt.studies.rate_sweep import DEFAULT_RATES, DESIGNS
+
+    p = sub.add_parser("rates", help="steady-state tracking error against the loop rate (zero-order hold)")
+    p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
+    p.add_argument("--bound", type=positive_float, default=1.0, metavar="DEG", help="spec |e_i| <= DEG (default 1)")
+    p.add_argument(
+        "--rates",
+        type=positive_float,
+        nargs="+",
+        default=list(DEFAULT_RATES),
+        metavar="HZ",
+        help="loop rates (default " + " ".join(f"{r:g}" for r in DEFAULT_RATES) + ")",
+    )
+    p.add_argument(
+        "--design",
+        choices=DESIGNS,
+        default="rule",
+        help="rule: constants adapted to each rate by the ZOH boundary-layer rule (default); "
+        "paper: the continuous-time constants",
+    )
+    p.add_argument(
+        "--noise",
+        type=_nonneg_float,
+        nargs=2,
+        metavar=("SQ", "SQD"),
+        help="white measurement noise: std on q [rad] and on qdot [rad/s], e.g. 1e-4 1e-3",
+    )
+    p.add_argument("--delay", type=_count, default=0, metavar="N", help="torque delay in samples (default 0)")
+    p.add_argument("--seed", type=_count, metavar="N", help="noise seed (default: drawn and printed)")
+    p.add_argument("--no-gain-limit", action="store_true", help="evaluate the paper's law at the samples, unlimited")
+    p.add_argument("--t-final", type=positive_float, default=None, metavar="S", help="default: the robot's")
+    p.add_argument("--window", type=finite_float, nargs=2, metavar=("T0", "T1"), help="default: second half")
+    steps = RUN_DEFAULTS["substeps"]
+    p.add_argument("--substeps", type=whole_number, default=steps, metavar="N", help="RK4 steps per sample")
+    p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    p.add_argument("--json", action="store_true", help="print the rows as a JSON list")
+    p.set_defaults(handler=rates_command)
+
+
+def rates_command(args: argparse.Namespace) -> int:
+    from pinadapt.studies.rate_sweep import rate_sweep
+
+    sweep = rate_sweep(
+        robot=args.robot,
+        bound_deg=float(args.bound),
+        rates=tuple(args.rates),
+        design=args.design,
+        noise=tuple(args.noise) if args.noise else None,
+        delay_samples=args.delay,
+        seed=args.seed,
+        gain_limit=not args.no_gain_limit,
+        t_final=args.t_final,
+        window=tuple(args.window) if args.window else None,
+        substeps=args.substeps,
+        lock=args.lock,
+    )
+    if args.json:
+        print(json.dumps(sweep.rows, indent=2, default=str))
+    else:
+        _print_table(sweep)
+    return 0
+
+
+def _print_table(sweep: Any) -> None:
+    b = sweep.bounds
+    st = sweep.settings
+    rows = sweep.rows
+    window = next((r["window_s"] for r in rows if r.get("window_s")), None)
+    e_g = math.degrees(sweep.base_constants.Phi / float(sweep.base_constants.lambda_vector(1)[0]))
+    print(
+        f"pinadapt rates: robot {sweep.robot}, spec ±{sweep.bound_deg:g} deg in the window "
+        f"{'-'.join(f'{w:g}' for w in window) if window else '?'} s, {st['start']}"
+    )
+    print(
+        f"  loop: {st['mode']}, {st['substeps']} RK4 substeps; "
+        + (f"ZOH gain limit on (kappa={DEFAULT_KAPPA})" if st["gain_limit"] else "no ZOH gain limit")
+        + f"; noise {_noise(st['measurement_noise'])}; delay {st['delay_samples']} samples; "
+        + f"seed {'none (deterministic)' if st['seed'] is None else st['seed']}"
+    )
+    print(f"  tube bounds: b̲={b.b_lower:.4g}, b̄={b.b_upper:.4g} 1/(kg·m²), F̄={b.f_max:.4g}, Q̄={b.qdd_max:.4g} rad/s²")
+    if sweep.design == "rule":
+        print(
+            "  design: rule (pinadapt.design.sampled): Φ >= Φ_min = T·Ṡ_max (R1), λ <= λ_max (R2), keeping the "
+            f"base design's e_g = Φ/λ = {e_g:.3f}° and k_sΦ; lowest rate for e_g: ~{sweep.min_rate_hz:.0f} Hz"
+        )
+    else:
+        print("  design: paper (the continuous-time constants at every rate)")
+    common = {k: v for k, v in sweep.base_constants.to_dict().items() if k not in ("Phi", "lambdas", "k_s")}
+    print("  other constants: " + ", ".join(f"{k}={v}" for k, v in common.items()))
+    print(
+        f"  {'rate Hz':>8} {'λ':>7} {'Φ':>7} {'k_s':>6} {'T·K_BL':>7}  {'max |e| deg':<18} "
+        f"{'peak |τ| N·m':<16} {'in window':<14} met"
+    )
+    for r in rows:
+        c = r["constants"]
+        lam = c["lambdas"] if isinstance(c["lambdas"], float) else max(c["lambdas"])
+        err = _vec(r["max_abs_error_deg"], 3)
+        pk = _vec(r["peak_torque_Nm"], 0)
+        pkw = _vec(r["peak_torque_window_Nm"], 0)
+        tags = sorted({w[:4] for w in r["design_warnings"] if w.startswith("(R")})
+        note = "; ".join(
+            ([_short(r["reason"])] if r["reason"] else []) + ([f"violates {', '.join(tags)}"] if tags else [])
+        )
+        print(
+            f"  {r['rate_hz']:>8g} {lam:>7.1f} {c['Phi']:>7.3f} {c['k_s']:>6.2f} {r['loop_gain_T']:>7.2f}  "
+            f"{err:<18} {pk:<16} {pkw:<14} {'yes' if r['met'] else 'no '}  {note}".rstrip()
+        )
+
+
+def _short(reason: str) -> str:
+    return "exceeds the bound" if "exceed the bound" in reason else reason
+
+
+def _vec(values: Any, digits: int) -> str:
+    if values is None:
+        return "n/a"
+    return "[" + ", ".join("n/a" if v is None or not math.isfinite(v) else f"{v:.{digits}f}" for v in values) + "]"
+
+
+def _noise(noise: Any) -> str:
+    if not noise:
+        return "none"
+    return f"σ_q={noise['q_std_rad']:g} rad, σ_q̇={noise['qdot_std_rad_s']:g} rad/s"

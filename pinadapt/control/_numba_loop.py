@@ -1,0 +1,243 @@
+"""The sampled-data step and the RK4 hold step, compiled with numba (private; see :mod:`pinadapt.control._numba_law`).
+
+:func:`digital_step` is one :meth:`DigitalController._step
+<pinadapt.control.digital.DigitalController>`: the law (:func:`pinadapt.control._numba_law._law_terms`),
+the gain estimator's update and normalised LMS step
+(:class:`~pinadapt.control.gain_estimator.IncrementalGainEstimator`), the ZOH gain limit and
+the weight updates (54a) (forward Euler) and (54b) (backward Euler,
+:func:`~pinadapt.control._numba_law.implicit_mu_step`). :func:`rk4_stage` and :func:`rk4_finish`
+are the stage arithmetic of :func:`pinadapt.sim.zoh.rk4_hold`, operation by operation.
+:mod:`pinadapt.control.kernels` loads this module; ``weight_rate`` is re-exported so that one
+module serves every caller.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from pinadapt.control._numba_law import (
+    H_A,
+    H_TOP,
+    H_U,
+    H_U2,
+    P_APPLY,
+    P_BLO,
+    P_BSAME,
+    P_DELTA,
+    P_DMU,
+    P_DUREF,
+    P_ESTEP,
+    P_HASEST,
+    P_KAPPA,
+    P_KMU,
+    P_LIMIT,
+    P_PHI,
+    P_PSIMU,
+    P_SIGMU,
+    P_SIGN,
+    P_T,
+    _law_terms,
+    features,
+    implicit_mu_step,
+    weight_rate,
+)
+from pinadapt.control.kernels import ST_NLMS, ST_NONFINITE_INPUT, ST_U_NONFINITE
+
+__all__ = ["digital_step", "rk4_finish", "rk4_stage", "weight_rate"]
+
+
+@njit(cache=True)
+def _nlms(theta, pairs, da, du, zeta, step, du_ref):
+    """:meth:`IncrementalGainEstimator._nlms`; returns True if θ was updated."""
+    m = da.size
+    P, l = theta.shape
+    C = np.zeros((m, P))
+    for p in range(P):
+        a, b = pairs[p, 0], pairs[p, 1]
+        C[a, p] += du[b]
+        if a != b:
+            C[b, p] += du[a]
+    bz = np.empty(P)
+    zz = 0.0
+    for j in range(l):
+        zz += zeta[j] * zeta[j]
+    for p in range(P):
+        acc = 0.0
+        for j in range(l):
+            acc += theta[p, j] * zeta[j]
+        bz[p] = acc
+    eps = np.empty(m)
+    cc = 0.0
+    for i in range(m):
+        acc = 0.0
+        for p in range(P):
+            acc += C[i, p] * bz[p]
+            cc += C[i, p] * C[i, p]
+        eps[i] = da[i] - acc
+    scale = step / (du_ref * du_ref + cc * zz)
+    g = np.empty(P)
+    for p in range(P):
+        acc = 0.0
+        for i in range(m):
+            acc += C[i, p] * eps[i]
+        g[p] = acc * scale
+    for p in range(P):
+        for j in range(l):
+            if not math.isfinite(g[p] * zeta[j]):
+                return False
+    for p in range(P):
+        for j in range(l):
+            theta[p, j] += g[p] * zeta[j]
+    return True
+
+
+@njit(cache=True)
+def digital_step(x, desired, weights, law, est, state, out):
+    """One :meth:`DigitalController._step`: u and the terms into out, θ and the estimator updated in place.
+
+    ``law``: the law's arrays (:mod:`pinadapt.control._numba_law`). ``est`` = (b_a, b_idx,
+    b_sc, b_top): the estimator's layer and the indices of y^(r-1) in x (m,);
+    ``state`` = (theta_b (P, l_b), hist (4, m), zeta_prev (l_b,), flags (4,) int):
+    its weights, sample history and the set-flags of the history rows. Returns status bits ``ST_*``; with
+    ``ST_NONFINITE_INPUT`` nothing was changed, with ``ST_U_NONFINITE`` the law's terms and the gain
+    estimator's update are done, the weights and the applied-torque record are not.
+    """
+    for k in range(x.size):
+        if not math.isfinite(x[k]):
+            return ST_NONFINITE_INPUT
+    for k in range(desired.size):
+        if not math.isfinite(desired[k]):
+            return ST_NONFINITE_INPUT
+    f_sc, mu_sc, pairs, pc, default_dir, prm, k_f = law[6], law[9], law[10], law[11], law[12], law[13], law[14]
+    b_a, b_idx, b_sc, b_top = est
+    theta_b, hist, zeta_prev, flags = state
+    m = law[0].shape[0]
+    l_f = f_sc.shape[0]
+    n_f = m * l_f
+    zeta_f = np.empty(l_f)
+    zeta_mu = np.empty(mu_sc.shape[0])
+    zeta_0 = np.empty(weights.size - n_f)
+    _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0)
+    o_s = 4 * m
+    norm_S, sphi, mu_hat, ubar = out[o_s], out[o_s + 1], out[o_s + 2], out[o_s + 3]
+    Phi, T, dmu, sign = prm[P_PHI], prm[P_T], prm[P_DMU], prm[P_SIGN]
+    status = 0
+    if prm[P_HASEST] != 0.0:
+        # IncrementalGainEstimator.update(x)
+        l_b = b_sc.shape[0]
+        if prm[P_BSAME] != 0.0:  # the estimator shares μ̂'s layer: ζ(x) is already known
+            zeta_b = zeta_mu
+        else:
+            zeta_b = np.empty(l_b)
+            features(x, b_a, b_idx, b_sc, zeta_b)
+        top = np.empty(m)
+        for i in range(m):
+            top[i] = x[b_top[i]]
+        if flags[H_TOP] != 0 and flags[H_U] != 0:
+            a = np.empty(m)
+            for i in range(m):
+                a[i] = (top[i] - hist[H_TOP, i]) / T  # a_{k-1}
+            if flags[H_A] != 0 and flags[H_U2] != 0:
+                da = np.empty(m)
+                du = np.empty(m)
+                for i in range(m):
+                    da[i] = a[i] - hist[H_A, i]
+                    du[i] = hist[H_U, i] - hist[H_U2, i]
+                if _nlms(theta_b, pairs, da, du, zeta_prev, prm[P_ESTEP], prm[P_DUREF]):
+                    status |= ST_NLMS
+            for i in range(m):
+                hist[H_A, i] = a[i]
+            flags[H_A] = 1
+        else:
+            flags[H_A] = 0
+        for i in range(m):
+            hist[H_TOP, i] = top[i]
+        for j in range(l_b):
+            zeta_prev[j] = zeta_b[j]
+        flags[H_TOP] = 1
+        if prm[P_LIMIT] != 0.0:  # the ZOH gain limit (digital.py, item 2)
+            mu_b = 0.0
+            for p in range(pairs.shape[0]):
+                acc = 0.0
+                for j in range(l_b):
+                    acc += theta_b[p, j] * zeta_b[j]
+                i0, j0 = pairs[p, 0], pairs[p, 1]
+                if norm_S > 0.0:
+                    mu_b += pc[p] * (out[m + i0] / norm_S) * (out[m + j0] / norm_S) * acc
+                else:
+                    mu_b += pc[p] * default_dir[i0] * default_dir[j0] * acc
+            mu_t = T * max(abs(mu_b), prm[P_BLO]) * abs(ubar) / (prm[P_KAPPA] * Phi)
+            if sign * mu_hat < mu_t:
+                mu_star = sign * mu_t
+                u0 = mu_star * ubar / (mu_star * mu_star + dmu)  # (53) with μ̂*
+                out[o_s + 4] = u0
+                out[o_s + 5] = ubar / (mu_star * mu_star + dmu)  # (55) with μ̂*
+                out[o_s + 7] = mu_star
+                s1_den = norm_S if norm_S > Phi else Phi
+                for i in range(m):
+                    out[i] = (out[m + i] / s1_den) * u0  # (52)
+    for i in range(m):
+        if not math.isfinite(out[i]):  # before the weights move; the caller applies on_nonfinite
+            return status | ST_U_NONFINITE
+    if sphi > 0.0:
+        ratio = sphi / (sphi + Phi)
+        for i in range(m):
+            gi = k_f[i] * out[m + i] * ratio
+            for j in range(l_f):
+                weights[i * l_f + j] += T * (gi * zeta_f[j])  # (54a), Euler
+        zz = 0.0
+        for j in range(zeta_0.size):
+            zz += zeta_0[j] * zeta_0[j]
+        if zz > 0.0:
+            mu_next = implicit_mu_step(
+                mu_hat,
+                ubar,
+                T * prm[P_KMU] * sphi * zz,
+                prm[P_SIGMU],
+                sign,
+                dmu,
+                prm[P_BLO],
+                prm[P_PSIMU],
+                prm[P_DELTA],
+            )
+            step0 = (mu_next - mu_hat) / zz
+            for j in range(zeta_0.size):
+                weights[n_f + j] += step0 * zeta_0[j]  # (54b), backward Euler
+    if prm[P_APPLY] != 0.0:  # no input delay: the estimator records u as the applied torque
+        for i in range(m):
+            hist[H_U2, i] = hist[H_U, i]
+            hist[H_U, i] = out[i]
+        flags[H_U2] = flags[H_U]
+        flags[H_U] = 1
+    return status
+
+
+# ---------------------------------------------------------------- RK4 with the torque held (pinadapt.sim.zoh)
+# Z (5, 2m): row 0 the state [q, q̇] at the start of the RK4 step, rows 1-3 the stage states, row 4 spare;
+# K (4, m): the stage accelerations. The arithmetic is that of pinadapt.sim.zoh.rk4_hold, operation by operation.
+
+
+@njit(cache=True)
+def rk4_stage(Z, K, i, acc, c):
+    """K[i-1] = acc; Z[i] = [q + c q̇_{i-1}, q̇ + c acc] from row 0 and the velocities of row i-1."""
+    m = acc.size
+    for j in range(m):
+        K[i - 1, j] = acc[j]
+    for j in range(m):
+        Z[i, j] = Z[0, j] + c * Z[i - 1, m + j]
+        Z[i, m + j] = Z[0, m + j] + c * acc[j]
+
+
+@njit(cache=True)
+def rk4_finish(Z, K, acc, h, c_q, c_v):
+    """Row 0 = q + h q̇ + c_q (k1 + k2 + k3), q̇ + c_v (k1 + 2 k2 + 2 k3 + k4), with k4 = acc."""
+    m = acc.size
+    for j in range(m):
+        q = Z[0, j]
+        v = Z[0, m + j]
+        k1, k2, k3 = K[0, j], K[1, j], K[2, j]
+        Z[0, j] = q + h * v + c_q * (k1 + k2 + k3)
+        Z[0, m + j] = v + c_v * (k1 + 2.0 * k2 + 2.0 * k3 + acc[j])

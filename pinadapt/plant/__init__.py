@@ -1,0 +1,5 @@
+"""The plant side: robot models (Pinocchio), plants for simulation, perturbations, workspaces and the bound b̲.
+
+This is where the model lives. It is used to simulate and, offline, to
+estimate the constants the design needs; the controller never imports it.
+"""

@@ -1,0 +1,448 @@
+"""Closed-loop simulation of a second-order plant under the robust adaptive law.
+
+Two modes:
+
+* ``"continuous"``: the paper's setting. The ODE state is z = [q, q̇, θ]
+  (the weights are part of it) and ``scipy.integrate.solve_ivp`` integrates
+  it with error control. The soft-projection phase of (54b) is stiff
+  (rates of order k_μ·1e6/s right after t = 0). With the default
+  k_μ = 0.01 an explicit error-controlled method (RK45, the default of
+  ``pinadapt run``) is fastest: 31 k evaluations for the paper's 2 s case.
+  With large k_μ use ``method="LSODA"`` or ``"BDF"`` (stiff; their
+  finite-difference Jacobian costs one evaluation per state, ~900 here).
+* ``"sampled"``: a digital loop. A :class:`~pinadapt.control.digital.DigitalController`
+  is called every T = 1/rate seconds; its torque is held (zero-order hold)
+  while the plant is integrated over [t_k, t_k + T) by ``substeps`` classical
+  Runge-Kutta (RK4) steps. Options of a real loop: measurement noise
+  (``noise=(σ_q, σ_q̇)``, white Gaussian, seeded; the controller sees the noisy
+  state, the result records the true one) and ``delay_samples`` d: the torque
+  computed at t_k reaches the plant at t_{k+d} (d = 1: one sample of
+  computational latency). The controller is told d (``input_delay``).
+
+No non-finite torque reaches the plant: a NaN/inf output of the law ends the
+run (``completed = False``, the reason in ``failure``) before it is applied.
+An optional :class:`~pinadapt.sim.guard.RunGuard` ends a run whose state leaves
+Ω (|e_i|, |q̇_i| too large) or that exceeds its wall-time budget.
+
+The plant is any object with ``forward_dynamics(q, q̇, τ)`` and ``m``
+(:mod:`pinadapt.plant.base`). The controller is any
+:class:`~pinadapt.control.interface.Controller` (the paper's law or a
+baseline); in sampled mode the paper's law runs as a
+:class:`~pinadapt.control.digital.DigitalController` and any other law as a
+:class:`~pinadapt.control.interface.ForwardEulerLoop`. The controller sees
+only x = [q_1, q̇_1, ...] and the desired sample. ``input_limit`` ends a run
+whose input blows up (|u_i| reaches the limit), keeping the run up to then.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.integrate import solve_ivp
+
+from pinadapt._validate import as_array, positive
+from pinadapt.control.controller import ControlTerms, RobustAdaptiveController
+from pinadapt.control.digital import DigitalController
+from pinadapt.control.interface import Controller, ForwardEulerLoop
+from pinadapt.control.layout import manipulator_state
+from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptError
+from pinadapt.plant.base import Plant
+from pinadapt.sim.guard import GuardTrippedError, RunGuard
+from pinadapt.sim.loop_conditions import LoopConditions, loop_conditions
+from pinadapt.sim.result import SimulationResult
+from pinadapt.sim.zoh import HoldIntegrator, acceleration_function
+from pinadapt.trajectories.base import Trajectory
+
+FloatArray = NDArray[np.float64]
+Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
+
+MODES = ("continuous", "sampled")
+
+
+def simulate(
+    *,
+    plant: Plant,
+    controller: Controller,
+    trajectory: Trajectory,
+    t_final: float,
+    q0: ArrayLike | None = None,
+    qdot0: ArrayLike | None = None,
+    mode: str = "continuous",
+    rate_hz: float = 1000.0,
+    substeps: int = 4,
+    method: str = "RK45",
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_step: float = 1e-3,
+    output_dt: float = 1e-3,
+    torque_limit: ArrayLike | None = None,
+    disturbance: Disturbance | None = None,
+    weights0: ArrayLike | None = None,
+    noise: tuple[float, float] | None = None,
+    delay_samples: int = 0,
+    seed: int | None = None,
+    gain_limit: bool = True,
+    input_limit: float | None = None,
+    guard: RunGuard | None = None,
+) -> SimulationResult:
+    """Run the closed loop from rest (or q0, q̇0) for t_final seconds.
+
+    Args:
+        plant: q̈ = plant.forward_dynamics(q, q̇, τ).
+        controller: the law (any :class:`~pinadapt.control.interface.Controller`);
+            its layout must be a manipulator's (r_i = 2).
+        trajectory: y_d(t) with order >= 2.
+        t_final: duration [s].
+        q0: initial joint positions, shape (m,) [rad]; default zeros.
+        qdot0: initial joint velocities, shape (m,) [rad/s]; default zeros.
+        mode: ``"continuous"`` or ``"sampled"``.
+        rate_hz: control rate in sampled mode [Hz].
+        substeps: RK4 steps per control period in sampled mode.
+        method, rtol, atol, max_step: solve_ivp settings (continuous mode).
+        output_dt: spacing of the recorded samples in continuous mode [s];
+            in sampled mode every control sample is recorded.
+        torque_limit: per-joint |τ| limit [N·m], shape (m,); None = no limit.
+        disturbance: τ_ext(t, q, q̇) [N·m] added to the torque at the plant.
+        weights0: initial θ; default zero.
+        noise: sampled mode: standard deviations (σ_q [rad], σ_q̇ [rad/s]) of
+            white Gaussian measurement noise on q and q̇; None = exact.
+        delay_samples: sampled mode: samples between computing a torque and
+            applying it, >= 0.
+        seed: seed of the noise generator; None with noise draws one (it is
+            recorded in ``info["seed"]``).
+        gain_limit: sampled mode: the ZOH gain limit of
+            :class:`~pinadapt.control.digital.DigitalController` (default on).
+        input_limit: end the run when some |u_i| reaches this [N·m] (the input
+            blew up); the run up to then is kept. None = no limit.
+        guard: end the run when the state leaves Ω or the wall time runs out
+            (:class:`~pinadapt.sim.guard.RunGuard`); None = no guard.
+
+    Returns:
+        A :class:`SimulationResult`; ``completed`` is False (with ``failure``)
+        if the state left the finite range or the guard's Ω, the law's output
+        was not finite (it is not applied), or the solver failed.
+    """
+    m = plant.m
+    layout = controller.layout
+    if layout.relative_degrees != (2,) * m:
+        raise DesignConstantError("controller layout", layout.relative_degrees, f"a manipulator's (2,)*{m}")
+    if trajectory.m != m or trajectory.order < 2:
+        raise DesignConstantError("trajectory", f"m={trajectory.m}, order={trajectory.order}", f"m={m}, order>=2")
+    if mode not in MODES:
+        raise DesignConstantError("mode", mode, f"one of {MODES}")
+    t_final = positive(t_final, "t_final")
+    q_init = np.zeros(m) if q0 is None else as_array(q0, (m,), "q0")
+    v_init = np.zeros(m) if qdot0 is None else as_array(qdot0, (m,), "qdot0")
+    w_init = (
+        controller.initial_weights() if weights0 is None else as_array(weights0, (controller.n_weights,), "weights0")
+    )
+    limit = None if torque_limit is None else as_array(torque_limit, (m,), "torque_limit")
+    loop = loop_conditions(mode=mode, noise=noise, delay_samples=delay_samples, seed=seed)
+    u_stop = None if input_limit is None else positive(input_limit, "input_limit")
+    started = time.perf_counter()
+    if mode == "continuous":
+        out = _continuous(
+            plant,
+            controller,
+            trajectory,
+            t_final,
+            q_init,
+            v_init,
+            w_init,
+            method,
+            rtol,
+            atol,
+            positive(max_step, "max_step"),
+            positive(output_dt, "output_dt"),
+            limit,
+            disturbance,
+            u_stop,
+            guard,
+        )
+    else:
+        if int(substeps) < 1:
+            raise DesignConstantError("substeps", substeps, ">= 1")
+        out = _sampled(
+            plant,
+            controller,
+            trajectory,
+            t_final,
+            q_init,
+            v_init,
+            w_init,
+            positive(rate_hz, "rate_hz"),
+            int(substeps),
+            limit,
+            disturbance,
+            loop,
+            bool(gain_limit),
+            u_stop,
+            guard,
+        )
+    out.info["wall_time_s"] = time.perf_counter() - started
+    out.info["sim_time_s"] = float(out.t[-1]) if out.t.size else 0.0
+    out.info["t_final_s"] = t_final
+    out.info["q0_rad"] = q_init.tolist()
+    out.info["qdot0_rad_s"] = v_init.tolist()
+    out.info["torque_limit_Nm"] = None if limit is None else limit.tolist()
+    out.info["disturbance"] = None if disturbance is None else getattr(disturbance, "__name__", repr(disturbance))
+    out.info["input_limit_Nm"] = u_stop
+    out.info["guard"] = None if guard is None else guard.describe()
+    return out
+
+
+def _apply(u: FloatArray, limit: FloatArray | None) -> FloatArray:
+    return u if limit is None else np.clip(u, -limit, limit)
+
+
+def _continuous(
+    plant: Plant,
+    ctl: Controller,
+    traj: Trajectory,
+    t_final: float,
+    q0: FloatArray,
+    v0: FloatArray,
+    w0: FloatArray,
+    method: str,
+    rtol: float,
+    atol: float,
+    max_step: float,
+    output_dt: float,
+    limit: FloatArray | None,
+    disturbance: Disturbance | None,
+    u_stop: float | None,
+    guard: RunGuard | None,
+) -> SimulationResult:
+    m = plant.m
+    started = time.perf_counter()
+    nonfinite_at: list[float] = []  # when the law's output was not finite (the run stops there)
+
+    def rhs(t: float, z: FloatArray) -> FloatArray:
+        q, v, w = z[:m], z[m : 2 * m], z[2 * m :]
+        d = traj.sample(t)
+        if guard is not None and (reason := guard.check(t, q, v, d[:, 0], started)):
+            raise GuardTrippedError(reason)
+        u, dw = ctl.weight_rate(manipulator_state(q, v), d, w)
+        tau = _apply(u, limit)
+        if not np.all(np.isfinite(tau)):
+            nonfinite_at.append(t)
+            raise NonFiniteError(f"controller output not finite at t={t:.6g} s: u={u.tolist()}; not applied")
+        if disturbance is not None:
+            tau = tau + disturbance(t, q, v)
+        out = np.empty_like(z)
+        out[:m] = v
+        out[m : 2 * m] = plant.forward_dynamics(q, v, tau)
+        out[2 * m :] = dw
+        return out
+
+    n_out = math.floor(t_final / output_dt + 1e-9) + 1
+    t_eval = np.linspace(0.0, (n_out - 1) * output_dt, n_out)
+    z0 = np.concatenate([q0, v0, w0])
+    failure: str | None = None
+    events = None if u_stop is None else [_input_event(ctl, traj, m, u_stop)]
+    t_hit: float | None = None
+    try:
+        if events is not None and not events[0](0.0, z0) > 0.0:  # blown up at the start
+            t_hit = 0.0
+            raise FloatingPointError(f"input blew up at t=0 s: max |u_i| >= input_limit {u_stop:g} N*m")
+        with np.errstate(over="raise", invalid="raise"):
+            sol = solve_ivp(
+                rhs,
+                (0.0, t_eval[-1]),
+                z0,
+                method=method,
+                t_eval=t_eval,
+                rtol=rtol,
+                atol=atol,
+                max_step=max_step,
+                events=events,
+            )
+        ts, zs = sol.t, sol.y.T
+        if sol.status == 1:  # the input event: keep the state where it fired as the last sample
+            t_hit = float(sol.t_events[0][0])
+            failure = f"input blew up at t={t_hit:.6g} s: max |u_i| reached input_limit {u_stop:g} N*m"
+            ts, zs = np.append(ts, t_hit), np.vstack([zs, sol.y_events[0][:1]])
+        elif not sol.success:
+            failure = f"solver {method} failed at t={sol.t[-1] if sol.t.size else 0.0:.6g} s: {sol.message}"
+        nfev = int(sol.nfev)
+    except GuardTrippedError as exc:
+        failure = str(exc)
+        ts, zs, nfev = np.zeros(0), np.zeros((0, z0.size)), 0
+    except (FloatingPointError, PinadaptError, ValueError) as exc:
+        failure = f"integration stopped: {exc}"
+        ts, zs, nfev = np.zeros(0), np.zeros((0, z0.size)), 0
+    if ts.size == 0:
+        ts, zs = np.zeros(1), z0[None, :]
+    result = _record(ctl, traj, ts, zs[:, :m], zs[:, m : 2 * m], zs[:, 2 * m :], limit)
+    result.info.update(
+        {
+            "mode": "continuous",
+            "solver": {"method": method, "rtol": rtol, "atol": atol, "max_step_s": max_step},
+            "output_dt_s": output_dt,
+            "nfev": nfev,
+            "input_limit_hit_s": t_hit,
+            "input_nonfinite_s": nonfinite_at[0] if nonfinite_at else None,
+        }
+    )
+    result.completed = failure is None
+    result.failure = failure
+    return result
+
+
+def _input_event(ctl: Controller, traj: Trajectory, m: int, u_stop: float) -> Callable[[float, FloatArray], float]:
+    """A terminal solve_ivp event: input_limit - max_i |u_i| (crosses zero when the input blows up)."""
+
+    def input_margin(t: float, z: FloatArray) -> float:
+        u, _ = ctl.weight_rate(manipulator_state(z[:m], z[m : 2 * m]), traj.sample(t), z[2 * m :])
+        peak = float(np.max(np.abs(u)))
+        return u_stop - peak if np.isfinite(peak) else -math.inf
+
+    input_margin.terminal = True  # type: ignore[attr-defined]
+    return input_margin
+
+
+def _record(
+    ctl: Controller,
+    traj: Trajectory,
+    ts: FloatArray,
+    qs: FloatArray,
+    vs: FloatArray,
+    ws: FloatArray,
+    limit: FloatArray | None,
+) -> SimulationResult:
+    """Re-evaluate the law at the recorded states (continuous mode)."""
+    terms: list[ControlTerms] = []
+    desired = []
+    for t, q, v, w in zip(ts, qs, vs, ws, strict=False):
+        d = traj.sample(float(t))
+        desired.append(d)
+        terms.append(ctl.evaluate(manipulator_state(q, v), d, w))
+    return _assemble(ts, qs, vs, np.stack(desired), terms, ws[-1].copy(), limit)
+
+
+def _assemble(
+    ts: FloatArray,
+    qs: FloatArray,
+    vs: FloatArray,
+    desired: FloatArray,
+    terms: list[ControlTerms],
+    w_final: FloatArray,
+    limit: FloatArray | None,
+) -> SimulationResult:
+    u = np.stack([_apply(tm.u, limit) for tm in terms])
+    return SimulationResult(
+        t=np.asarray(ts, dtype=np.float64),
+        q=qs,
+        qdot=vs,
+        q_d=desired[:, :, 0],
+        qdot_d=desired[:, :, 1],
+        e=qs - desired[:, :, 0],
+        S=np.stack([tm.S for tm in terms]),
+        norm_S=np.array([tm.norm_S for tm in terms]),
+        u=u,
+        rho=np.array([tm.rho for tm in terms]),
+        mu_hat=np.array([tm.mu_hat for tm in terms]),
+        f_hat=np.stack([tm.f_hat for tm in terms]),
+        weights_final=w_final,
+        info={},
+    )
+
+
+def _sampled(
+    plant: Plant,
+    ctl: Controller,
+    traj: Trajectory,
+    t_final: float,
+    q0: FloatArray,
+    v0: FloatArray,
+    w0: FloatArray,
+    rate_hz: float,
+    substeps: int,
+    limit: FloatArray | None,
+    disturbance: Disturbance | None,
+    loop: LoopConditions,
+    gain_limit: bool,
+    u_stop: float | None,
+    guard: RunGuard | None,
+) -> SimulationResult:
+    T = 1.0 / rate_hz
+    n = math.floor(t_final * rate_hz + 1e-9) + 1
+    digital: DigitalController | ForwardEulerLoop
+    if isinstance(ctl, RobustAdaptiveController):  # its kernel (pinadapt.control.kernels) is the controller's
+        digital = DigitalController(ctl, T, weights=w0, gain_limit=gain_limit, input_delay=loop.delay)
+    else:
+        digital = ForwardEulerLoop(ctl, T, weights=w0)
+    rng = loop.generator()
+    pending = deque(np.zeros(plant.m) for _ in range(loop.delay))
+    applied = np.empty((n, plant.m))
+    h = T / substeps
+    q, v = q0.copy(), v0.copy()
+    ts = np.arange(n, dtype=np.float64) * T
+    qs, vs = np.empty((n, plant.m)), np.empty((n, plant.m))
+    desired = np.empty((n, plant.m, traj.order + 1))
+    terms: list[ControlTerms] = []
+    failure: str | None = None
+    kernel = getattr(ctl, "kernel", "auto")
+    hold = HoldIntegrator(acceleration_function(plant), plant.m, h, substeps, disturbance, kernel=kernel)
+    t_hit: float | None = None
+    t_nonfinite: float | None = None
+    started = time.perf_counter()
+
+    for k in range(n):
+        t = ts[k]
+        d = traj.sample(t)
+        if k and guard is not None and (reason := guard.check(t, q, v, d[:, 0], started)):
+            failure = reason
+            n = k
+            break
+        qs[k], vs[k] = q, v
+        desired[k] = d
+        q_m, v_m = loop.measure(q, v, rng)
+        try:
+            pending.append(digital._step(manipulator_state(q_m, v_m), d))
+        except NonFiniteError as exc:  # never apply it: the run ends here, with no torque
+            failure = f"at t={t:.6g} s: {exc}; not applied"
+            t_nonfinite = float(t)
+            applied[k] = 0.0
+            terms.append(digital.last)  # type: ignore[arg-type]  # set by _step
+            n = k + 1
+            break
+        tau = _apply(pending.popleft(), limit)
+        applied[k] = tau
+        terms.append(digital.last)  # type: ignore[arg-type]  # set by _step
+        if u_stop is not None and not np.max(np.abs(tau)) < u_stop:
+            failure = f"input blew up at t={t:.6g} s: max |u_i| reached input_limit {u_stop:g} N*m"
+            t_hit = float(t)
+            n = k + 1
+            break
+        if k == n - 1:
+            break
+        q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.sim.zoh)
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+            failure = f"state not finite after t={t + T:.6g} s"
+            n = k + 1
+            break
+    result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit)
+    result.u = applied[:n]  # the torque the plant received (delayed, clipped)
+    limited = [tm.mu_law != tm.mu_hat for tm in terms[:n]] if isinstance(digital, DigitalController) else []
+    result.info.update(
+        {
+            "mode": "sampled",
+            "rate_hz": rate_hz,
+            "sample_time_s": T,
+            "plant_integrator": {"method": "RK4, zero-order-hold torque", "substeps": substeps, "step_s": h},
+            "digital": digital.describe(),
+            "gain_limit_active_fraction": float(np.mean(limited)) if limited else 0.0,
+            "input_limit_hit_s": t_hit,
+            "input_nonfinite_s": t_nonfinite,
+            **loop.describe(),
+        }
+    )
+    result.completed = failure is None
+    result.failure = failure
+    return result

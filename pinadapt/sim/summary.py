@@ -1,0 +1,104 @@
+"""What a run achieved against its spec, as plain data (summary.json).
+
+Errors are reported in degrees for revolute joints; the steady-state window
+[t0, t1] is where the spec |e_i| <= bound_i is checked.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pinadapt._validate import as_array
+from pinadapt.errors import DesignConstantError
+from pinadapt.sim.result import SimulationResult
+
+
+def rho_settle_time(t: np.ndarray, rho: np.ndarray, tol: float = 1e-3) -> float:
+    """The time [s] after which ρ stays within ``tol`` of its final value (0 if always)."""
+    off = np.nonzero(np.abs(rho - rho[-1]) > tol)[0]
+    if off.size == 0:
+        return float(t[0])
+    return float(t[min(int(off[-1]) + 1, t.size - 1)])
+
+
+def summarize(
+    result: SimulationResult,
+    *,
+    bound_deg: ArrayLike,
+    window: tuple[float, float],
+    robot: dict[str, Any] | None = None,
+    params: dict[str, Any] | None = None,
+    Phi: float | None = None,
+) -> dict[str, Any]:
+    """Summary of one run: the spec, the measured errors, torques, ρ, and every setting.
+
+    Args:
+        result: the run.
+        bound_deg: |e_i| bound per joint, shape (m,) or scalar [deg].
+        window: steady-state window (t0, t1) [s], t0 < t1.
+        robot: the plant's description (name, joints, limits).
+        params: every design constant, gain and setting used.
+        Phi: the boundary layer Φ; with it the summary reports when the
+            adaptation (S_Φ > 0) last acted.
+    """
+    m = result.m
+    b = np.broadcast_to(np.asarray(bound_deg, dtype=np.float64), (m,)).copy()
+    as_array(b, (m,), "bound_deg")
+    t0, t1 = float(window[0]), float(window[1])
+    if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1):
+        raise DesignConstantError("window", [t0, t1], "0 <= t0 < t1")
+    mask = result.window(t0, t1)
+    reached = bool(result.completed and result.t.size and result.t[-1] >= t1 - 1e-9 and mask.any())
+    if mask.any():
+        max_err = np.degrees(np.abs(result.e[mask]).max(axis=0))
+        rms_err = np.degrees(np.sqrt(np.mean(result.e[mask] ** 2, axis=0)))
+    else:
+        max_err = np.full(m, np.nan)
+        rms_err = np.full(m, np.nan)
+    met_joint = (max_err <= b) & reached
+    reason = None
+    if not result.completed:
+        reason = result.failure
+    elif not reached:
+        reason = f"the run ended at t={float(result.t[-1]):.4g} s, before the window end {t1} s"
+    elif not bool(met_joint.all()):
+        names = (robot or {}).get("joint_names") or [f"q{i + 1}" for i in range(m)]
+        bad = [f"{names[i]} (#{i + 1})" for i in range(m) if not met_joint[i]]
+        reason = "joint(s) " + ", ".join(bad) + " exceed the bound in the window"
+    info = dict(result.info)
+    rho_w = result.rho[mask] if mask.any() else result.rho[-1:]
+    adapt_last = None
+    if Phi is not None:
+        active = np.nonzero(result.norm_S > Phi)[0]
+        adapt_last = float(result.t[active[-1]]) if active.size else 0.0
+    return {
+        "robot": (robot or {}).get("name"),
+        "dof": m,
+        "joint_names": (robot or {}).get("joint_names"),
+        "units": {"error": "deg", "torque": "N*m", "time": "s", "state": "q [rad], qdot [rad/s]"},
+        "bound_deg": b.tolist(),
+        "window_s": [t0, t1],
+        "max_abs_error_deg": max_err.tolist(),
+        "rms_error_deg": rms_err.tolist(),
+        "met_per_joint": met_joint.tolist(),
+        "met": bool(met_joint.all()),
+        "reason": reason,
+        "peak_torque_Nm": np.abs(result.u).max(axis=0).tolist(),
+        "rms_torque_Nm": np.sqrt(np.mean(result.u**2, axis=0)).tolist(),
+        "rho_final": float(result.rho[-1]),
+        "rho_settled_after_s": rho_settle_time(result.t, result.rho),
+        "rho_switches_in_window": int(np.sum(np.abs(np.diff(rho_w)) > 0.5)),
+        "rho_mean_in_window": float(np.mean(rho_w)),
+        "adaptation_last_active_s": adapt_last,
+        "mu_hat_window": [float(result.mu_hat[mask].min()), float(result.mu_hat[mask].max())] if mask.any() else None,
+        "max_norm_S_window": float(result.norm_S[mask].max()) if mask.any() else None,
+        "completed": result.completed,
+        "sim_time_s": info.pop("sim_time_s", None),
+        "wall_time_s": info.pop("wall_time_s", None),
+        "robot_model": robot,
+        "params": {**(params or {}), "simulation": info},
+    }

@@ -1,0 +1,444 @@
+"""How fast pinadapt runs: the library function behind ``pinadapt bench`` (it writes nothing).
+
+:func:`run_benchmark` measures, with BLAS limited to one thread (one core):
+
+1. **Controller step** (``DigitalController.step``, the public call with its
+   checks) in a closed loop at 1 kHz: median, p99 and mean in µs over every
+   step of ``repeats`` runs of ``steps`` samples, for the compiled kernel and
+   the numpy reference (:mod:`pinadapt.control.kernels`). Robots: the two-link arm
+   with the paper's case 1 (its trajectory (87), from rest at q = 0); UR5
+   (6 joints) and Panda (7, fingers locked) with gravity, following
+   :func:`home_sinusoid` from rest at q_d(0). UR5 and Panda use the paper's
+   constants and :func:`~pinadapt.design.placement.default_networks`: the cost of a
+   step depends on the sizes, not on the values (their designs are the
+   any-arm issue's).
+2. **Closed-loop simulation** of the paper's 2 s case
+   (:func:`~pinadapt.studies.experiment.run_tracking`, as ``pinadapt run`` does it),
+   continuous (solve_ivp RK45) and sampled-data at 1 kHz (ZOH, RK4 with 4
+   substeps): the median wall time of ``repeats`` runs and the real-time
+   factor 2 s / wall.
+3. **``pinadapt bounds``' sampling stage**: configurations per second of
+   :func:`~pinadapt.plant.bounds.estimate_b_bounds` (no refinement), two-link and Panda.
+4. **Peers** (:mod:`pinadapt.studies.bench_peers`): the sampled-data 1 kHz case in
+   Drake and in Robotics Toolbox for Python, with the ratio of their wall time
+   to pinadapt's.
+
+Every table carries the machine (CPU model, cores, numpy's BLAS and its
+threads) and ``os.getloadavg()`` before and after: on a shared machine the
+load is part of the figure.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from threadpoolctl import threadpool_info, threadpool_limits
+
+from pinadapt._validate import positive
+from pinadapt.control import kernels, warmup
+from pinadapt.control.controller import RobustAdaptiveController
+from pinadapt.control.digital import DigitalController
+from pinadapt.control.layout import OutputLayout, manipulator_state
+from pinadapt.design.paper import paper_constants
+from pinadapt.design.placement import default_networks
+from pinadapt.errors import DesignConstantError
+from pinadapt.plant.robot import RobotModel
+from pinadapt.sim.simulate import simulate
+from pinadapt.sim.zoh import HoldIntegrator, acceleration_function
+from pinadapt.studies import bench_peers
+from pinadapt.studies.experiment import RUN_DEFAULTS
+from pinadapt.trajectories.base import Sinusoid, Trajectory, paper_trajectory
+
+FloatArray = NDArray[np.float64]
+
+#: The speed targets (printed with the tables).
+TARGETS: dict[str, float] = {
+    "step_us_two_link": 30.0,
+    "step_us_panda": 80.0,
+    "sampled_1khz_wall_s": 0.1,
+    "drake_ratio": 1.5,
+    "rtb_ratio": 10.0,
+}
+ROBOTS = ("two_link", "ur5", "panda")
+PEERS = ("drake", "rtb")
+RATE_HZ = 1000.0
+
+
+def machine_info() -> dict[str, Any]:
+    """CPU model, cores, Python, numpy and its BLAS (with threads), numba, Pinocchio, and the load."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), cpu)
+    except OSError:
+        pass
+    blas = [
+        {
+            **{k: lib.get(k) for k in ("internal_api", "version", "num_threads", "architecture")},
+            "package": os.path.basename(os.path.dirname(str(lib.get("filepath", "")))),  # numpy.libs, scipy.libs
+        }
+        for lib in threadpool_info()
+        if lib.get("user_api") == "blas"
+    ]
+    import pinocchio
+
+    mod = kernels.compiled_module()
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "blas": blas,
+        "numba": None if mod is None else __import__("numba").__version__,
+        "pinocchio": pinocchio.__version__,
+        "openblas_env": {k: os.environ[k] for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE") if k in os.environ},
+        "threads_used": 1,
+    }
+
+
+def home_sinusoid(robot: RobotModel, *, amplitude: float = 0.3, frequency: float = 0.5) -> Sinusoid:
+    """q_d = home + a cos(2π f t): home the middle of each joint's limits, a <= 0.2 × its range [rad]."""
+    home = 0.5 * (robot.lower_limit + robot.upper_limit)
+    amp = np.minimum(amplitude, 0.2 * (robot.upper_limit - robot.lower_limit))
+    return Sinusoid(amplitude=amp, frequency=frequency, offset=home)
+
+
+def _setup(name: str) -> tuple[RobotModel, Trajectory, FloatArray]:
+    robot = RobotModel.load(name)
+    if name == "two_link":
+        return robot, paper_trajectory(), np.zeros(robot.m)
+    traj = home_sinusoid(robot)
+    return robot, traj, traj.sample(0.0)[:, 0].copy()
+
+
+def _percentiles(samples_us: FloatArray) -> dict[str, float]:
+    return {
+        "median_us": float(np.median(samples_us)),
+        "p99_us": float(np.percentile(samples_us, 99)),
+        "mean_us": float(np.mean(samples_us)),
+    }
+
+
+def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str, Any]:
+    """Time ``DigitalController.step`` in a closed loop at 1 kHz (see the module docstring, item 1)."""
+    plant, traj, q0 = _setup(robot)
+    ctl = RobustAdaptiveController(
+        paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(plant.m), kernel=kernel
+    )
+    T = 1.0 / RATE_HZ
+    hold = HoldIntegrator(acceleration_function(plant), plant.m, T / 4, 4)
+    times, cpu_times = np.empty((repeats, steps)), np.empty((repeats, steps))
+    adapting = 0
+    for r in range(repeats):
+        digital = DigitalController(ctl, T, kernel=kernel)
+        q, v = q0.copy(), np.zeros(plant.m)
+        for k in range(steps):
+            t = k * T
+            x, d = manipulator_state(q, v), traj.sample(t)
+            started, cpu = time.perf_counter_ns(), time.thread_time_ns()
+            u = digital.step(t, x, d)
+            times[r, k] = time.perf_counter_ns() - started
+            cpu_times[r, k] = time.thread_time_ns() - cpu
+            adapting += digital.last is not None and digital.last.s_phi > 0.0
+            q, v = hold(q, v, u, t)
+    return {
+        "robot": robot,
+        "dof": plant.m,
+        "weights": ctl.n_weights,
+        "kernel": "compiled" if digital.compiled else "numpy",
+        "steps": steps * repeats,
+        "adapting_fraction": adapting / (steps * repeats),
+        **_percentiles(times.ravel() / 1e3),
+        "cpu_median_us": float(np.median(cpu_times) / 1e3),
+    }
+
+
+def simulation_times(*, mode: str, kernel: str, repeats: int, t_final: float = 2.0) -> dict[str, Any]:
+    """Wall time of the paper's 2 s case with ``pinadapt run``'s settings, the median of ``repeats`` runs."""
+    plant = RobotModel.load("two_link")
+    traj = paper_trajectory()
+    ctl = RobustAdaptiveController(
+        paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2), kernel=kernel
+    )
+    settings = {k: RUN_DEFAULTS[k] for k in ("substeps", "method", "rtol", "atol", "max_step", "output_dt")}
+    walls, cpus, result = [], [], None
+    for _ in range(repeats):
+        cpu = time.process_time()
+        result = simulate(
+            plant=plant, controller=ctl, trajectory=traj, mode=mode, rate_hz=RATE_HZ, t_final=t_final, **settings
+        )
+        cpus.append(time.process_time() - cpu)
+        walls.append(result.info["wall_time_s"])
+    if result is None:
+        raise DesignConstantError("repeats", repeats, ">= 1")
+    wall = float(np.median(walls))
+    info = result.info
+    return {
+        "case": "continuous" if mode == "continuous" else f"sampled {RATE_HZ / 1000:g} kHz",
+        "mode": mode,
+        "kernel": "compiled" if ctl.compiled else "numpy",
+        "sim_time_s": info["sim_time_s"],
+        "wall_s": wall,
+        "wall_all_s": walls,
+        "cpu_s": float(np.median(cpus)),
+        "real_time_factor": info["sim_time_s"] / wall,
+        "integrator": info.get("solver") or info.get("plant_integrator"),
+        "nfev": info.get("nfev"),
+        "max_abs_error_deg": _window_error(result.e, result.window(t_final / 2, t_final)),
+    }
+
+
+def _window_error(e: FloatArray, window: Any) -> list[float]:
+    """max |e_i| over the steady-state window [deg] (the summary's figure)."""
+    return np.degrees(np.abs(e[window]).max(axis=0)).tolist()
+
+
+def bounds_rate(*, robot: str, samples: int, repeats: int) -> dict[str, Any]:
+    """Configurations per second of ``pinadapt bounds``' sampling stage (best of ``repeats``)."""
+    from pinadapt.plant.bounds import estimate_b_bounds
+    from pinadapt.plant.workspace import robot_input_matrices, robot_workspace
+
+    plant = RobotModel.load(robot)
+    ws, B_of = robot_workspace(plant), robot_input_matrices(plant)
+    rates = [
+        estimate_b_bounds(input_matrices=B_of, workspace=ws, samples=samples, refine_starts=0).rate_per_s
+        for _ in range(repeats)
+    ]
+    return {"robot": robot, "dof": plant.m, "samples": samples, "configurations_per_s": float(max(rates))}
+
+
+#: Drake's settings in the peer table: its default, tighter accuracies, and pinadapt's step (matched steps).
+DRAKE_CONFIGS: tuple[dict[str, float], ...] = ({}, {"accuracy": 1e-6}, {"accuracy": 1e-8}, {"fixed_step": 0.25e-3})
+#: RK4 substeps per sample of the reference solution the replays are compared with.
+REFERENCE_SUBSTEPS = 64
+
+
+def _replay(plant: RobotModel, torques: FloatArray, T: float, substeps: int) -> FloatArray:
+    """q at the samples (N, m) [rad] from rest at 0 with ``torques`` (N, m) [N·m] held, by RK4."""
+    hold = HoldIntegrator(acceleration_function(plant), plant.m, T / substeps, substeps)
+    q, v = np.zeros(plant.m), np.zeros(plant.m)
+    out = np.empty_like(torques)
+    for k in range(len(torques)):
+        out[k] = q
+        q, v = hold(q, v, torques[k], k * T)
+    return out
+
+
+def _error_deg(q: FloatArray, q_ref: FloatArray) -> float:
+    n = min(len(q), len(q_ref))
+    return float(np.degrees(np.abs(q[:n] - q_ref[:n]).max()))
+
+
+def peer_times(*, peers: Sequence[str], repeats: int, t_final: float = 2.0) -> list[dict[str, Any]]:
+    """The sampled-data 1 kHz case in pinadapt and each installed peer (:mod:`pinadapt.studies.bench_peers`).
+
+    Each row: wall time of the closed loop (median of ``repeats``; RTB once), max |e| in the
+    window, and ``integration_error_deg``: the largest |q - q_ref| at the samples when the
+    simulator replays pinadapt's torque sequence open-loop, q_ref from RK4 with
+    :data:`REFERENCE_SUBSTEPS` substeps. ``ratio`` = row wall / pinadapt's (default substeps).
+    """
+    plant = RobotModel.load("two_link")
+    traj = paper_trajectory()
+    ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
+    T, window = 1.0 / RATE_HZ, (t_final / 2, t_final)
+    rows: list[dict[str, Any]] = []
+    q_ref: FloatArray | None = None
+    torques: FloatArray | None = None
+    for sub in (int(RUN_DEFAULTS["substeps"]), 1):
+        walls, cpus, result = [], [], None
+        for _ in range(repeats):
+            cpu = time.process_time()
+            result = simulate(
+                plant=plant,
+                controller=ctl,
+                trajectory=traj,
+                t_final=t_final,
+                mode="sampled",
+                rate_hz=RATE_HZ,
+                substeps=sub,
+            )
+            cpus.append(time.process_time() - cpu)
+            walls.append(result.info["wall_time_s"])
+        assert result is not None
+        if torques is None:
+            torques = result.u
+            q_ref = _replay(plant, torques, T, REFERENCE_SUBSTEPS)
+        assert q_ref is not None
+        rows.append(
+            {
+                "simulator": "pinadapt",
+                "integrator": f"pinadapt RK4, {sub} step{'s' if sub > 1 else ''} per sample",
+                "wall_s": float(np.median(walls)),
+                "wall_all_s": walls,
+                "cpu_s": float(np.median(cpus)),
+                "steps": sub * (len(result.t) - 1),
+                "max_abs_error_deg": bench_peers.window_error_deg(result.t, result.e, window),
+                "integration_error_deg": _error_deg(_replay(plant, torques, T, sub), q_ref),
+            }
+        )
+    assert torques is not None and q_ref is not None
+    common: dict[str, Any] = {
+        "plant": plant,
+        "controller": ctl,
+        "trajectory": traj,
+        "t_final": t_final,
+        "rate_hz": RATE_HZ,
+        "window": window,
+    }
+    runs: list[tuple[str, Callable[..., dict[str, Any]], dict[str, Any], int]] = []
+    if "drake" in peers:
+        runs += [("drake", bench_peers.drake_sampled, dict(cfg), repeats) for cfg in DRAKE_CONFIGS]
+    if "rtb" in peers:
+        runs.append(("rtb", bench_peers.rtb_sampled, {}, 1))
+    for peer, fn, cfg, n in runs:
+        if not bench_peers.peer_available(peer):
+            if not any(r.get("simulator") == peer for r in rows):
+                rows.append(
+                    {"simulator": peer, "skipped": f"not installed: pip install {bench_peers.PEER_PACKAGES[peer]}"}
+                )
+            continue
+        results = [fn(**common, **cfg) for _ in range(n)]
+        replay = fn(**common, **cfg, torques=torques)
+        row = {"simulator": peer, **results[-1]}
+        del row["q"]
+        row["wall_s"] = float(np.median([r["wall_s"] for r in results]))
+        row["wall_all_s"] = [r["wall_s"] for r in results]
+        row["cpu_s"] = float(np.median([r["cpu_s"] for r in results]))
+        row["integration_error_deg"] = _error_deg(replay["q"], q_ref)
+        rows.append(row)
+    base, base_cpu = rows[0]["wall_s"], rows[0]["cpu_s"]
+    for row in rows:
+        if "wall_s" in row:
+            row["ratio"] = row["wall_s"] / base  # > 1: slower than pinadapt with its default substeps
+            row["cpu_ratio"] = row["cpu_s"] / base_cpu
+    return rows
+
+
+def same_work(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Pair each pinadapt row with each peer's fastest setting at least as accurate (integration error),
+    or, if none is, its most accurate one; and with the peer's default setting. Ratios are wall (CPU)
+    time of the peer row over the pinadapt row's; a ratio above 1 means pinadapt is faster."""
+    out = []
+    ours = [r for r in rows if r.get("simulator") == "pinadapt"]
+    for peer, target in (("drake", TARGETS["drake_ratio"]), ("rtb", TARGETS["rtb_ratio"])):
+        theirs = [r for r in rows if r.get("simulator") == peer and "wall_s" in r]
+        for mine in ours if theirs else []:
+            fair = [r for r in theirs if r["integration_error_deg"] <= mine["integration_error_deg"]]
+            picks = [
+                ("at least as accurate, fastest", min(fair, key=lambda r: r["wall_s"]))
+                if fair
+                else ("none as accurate; the most accurate", min(theirs, key=lambda r: r["integration_error_deg"]))
+            ]
+            default = next((r for r in theirs if "default" in r["integrator"]), None)
+            if default is not None and default is not picks[0][1]:
+                picks.append(("the peer's default", default))
+            for how, r in picks:
+                ratio = r["wall_s"] / mine["wall_s"]
+                out.append(
+                    {
+                        "pinadapt": mine["integrator"],
+                        "peer": r["integrator"],
+                        "match": how,
+                        "ratio": ratio,
+                        "cpu_ratio": r["cpu_s"] / mine["cpu_s"],
+                        "error_ratio": r["integration_error_deg"] / max(mine["integration_error_deg"], 1e-300),
+                        "target": target,
+                        "met": ratio >= target,
+                    }
+                )
+    return out
+
+
+def run_benchmark(
+    *,
+    robots: Sequence[str] = ROBOTS,
+    steps: int = 2000,
+    repeats: int = 3,
+    peers: Sequence[str] = PEERS,
+    bounds_samples: int = 100_000,
+    reference: bool = True,
+    t_final: float = 2.0,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run every measurement of the module docstring; returns plain data (JSON-ready).
+
+    Args:
+        robots: robots for the controller step (names for :meth:`RobotModel.load`).
+        steps: closed-loop samples per step-time run; repeats: runs per measurement.
+        peers: peers to run (``"drake"``, ``"rtb"``); a missing one is skipped with a note.
+        bounds_samples: configurations per ``bounds`` run.
+        reference: also time the numpy reference kernel.
+        t_final: simulated time of the simulation cases and the peers [s] (the paper's 2 s).
+        progress: called with a short line before each measurement.
+    """
+    for name, value in (("steps", steps), ("repeats", repeats), ("bounds_samples", bounds_samples)):
+        if int(value) < 1:
+            raise DesignConstantError(name, value, ">= 1")
+    t_final = positive(t_final, "t_final")
+    unknown = sorted(set(peers) - set(PEERS))
+    if unknown:
+        raise DesignConstantError("peers", unknown, f"a subset of {PEERS}")
+    for robot in robots:  # a bad name fails now, not after minutes of measuring
+        RobotModel.load(robot)
+    say = progress or (lambda _line: None)
+    load_before = list(os.getloadavg())
+    started = time.perf_counter()
+    with threadpool_limits(limits=1):
+        t0 = time.perf_counter()
+        compiled = warmup.warm_up()
+        warm = time.perf_counter() - t0
+        kinds = (["compiled"] if compiled else []) + (["numpy"] if reference or not compiled else [])
+        loads: dict[str, list[float]] = {}
+
+        def section(name: str) -> None:
+            loads[name] = list(os.getloadavg())  # each table carries the load it was measured under
+            say(name)
+
+        section("controller_step")
+        step_rows = [
+            step_times(robot=robot, kernel=kind, steps=int(steps), repeats=int(repeats))
+            for robot in robots
+            for kind in kinds
+        ]
+        section("simulation")
+        sim_rows = [
+            simulation_times(mode=mode, kernel=kind, repeats=int(repeats), t_final=t_final)
+            for mode in ("continuous", "sampled")
+            for kind in kinds
+        ]
+        section("bounds")
+        bounds_rows = [
+            bounds_rate(robot=r, samples=int(bounds_samples), repeats=int(repeats)) for r in ("two_link", "panda")
+        ]
+        section("peers")
+        peer_rows = peer_times(peers=peers, repeats=int(repeats), t_final=t_final)
+    return {
+        "machine": machine_info(),
+        "load_before": load_before,
+        "load_after": list(os.getloadavg()),
+        "load_at_start_of": loads,
+        "total_wall_s": time.perf_counter() - started,
+        "kernel_warm_up_s": warm,
+        "settings": {
+            "t_final_s": t_final,
+            "steps": steps,
+            "repeats": repeats,
+            "rate_hz": RATE_HZ,
+            "bounds_samples": bounds_samples,
+            "substeps": RUN_DEFAULTS["substeps"],
+            "blas_threads": 1,
+        },
+        "targets": TARGETS,
+        "controller_step": step_rows,
+        "simulation": sim_rows,
+        "bounds": bounds_rows,
+        "peers": peer_rows,
+        "same_work": same_work(peer_rows),
+        "reference": f"RK4, {REFERENCE_SUBSTEPS} substeps per sample (integration_error_deg)",
+    }

@@ -1,0 +1,257 @@
+"""Every controller on the same arm, trajectory, loop and perturbations: the comparison table.
+
+:func:`compare_controllers` is the library function behind ``pinadapt compare``;
+it writes nothing. Each controller of :mod:`pinadapt.studies.compare_setup` runs on
+the robot's default trajectory from rest at q = 0, with the same loop
+(:class:`~pinadapt.studies.compare_runs.LoopSettings`: continuous time with
+``pinadapt run``'s solver settings, or a zero-order hold at one rate), on two
+plants:
+
+* **nominal**: the URDF arm;
+* **perturbed**: a payload on the last link, viscous joint friction and a step
+  torque disturbance (:mod:`pinadapt.plant.perturbation`, with the numbers of
+  :func:`~pinadapt.studies.compare_runs.default_perturbation`).
+  The controllers keep their nominal design; computed torque keeps the
+  nominal model.
+
+A run whose input reaches the input limit (default 100 × the largest effort
+limit) is stopped and counted as **blown up**
+(:func:`~pinadapt.studies.compare_runs.input_blowup`); the run up to then is kept.
+:func:`ce_demonstration` runs (50) and (51) side by side from the same
+initial weights: the paper's headline claim, measured.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pinadapt._validate import positive
+from pinadapt.baselines.ce import CertaintyEquivalenceController
+from pinadapt.control.constants import DesignConstants
+from pinadapt.control.controller import RobustAdaptiveController
+from pinadapt.control.interface import Controller
+from pinadapt.control.layout import OutputLayout
+from pinadapt.design.placement import default_networks
+from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.plant.robot import RobotModel
+from pinadapt.sim.result import SimulationResult
+from pinadapt.sim.summary import summarize
+from pinadapt.studies.compare_runs import (
+    PERTURBATION_DEFAULTS,
+    LoopSettings,
+    default_input_limit,
+    default_perturbation,
+    input_blowup,
+)
+from pinadapt.studies.compare_setup import CONTROLLER_KEYS, DEFAULT_GAMMA, Entry, build_entries, prior_weights
+from pinadapt.studies.experiment import RUN_DEFAULTS, default_trajectory
+from pinadapt.trajectories.base import Trajectory
+
+CONDITIONS = ("nominal", "perturbed")
+
+#: μ̂(0)/b̲ of the (50)-vs-(51) demonstration: 0 is the paper's zero start.
+DEMO_STARTS = (0.0, 0.1, 1.0)
+
+MODES = ("continuous", "sampled")
+
+
+@dataclass
+class Comparison:
+    """The table: shared settings, the controllers, one row per (controller, condition), the runs."""
+
+    robot: str
+    settings: dict[str, Any]
+    entries: list[Entry]
+    rows: list[dict[str, Any]]
+    results: dict[tuple[str, str], SimulationResult] = field(default_factory=dict)
+    demo: list[dict[str, Any]] = field(default_factory=list)
+    demo_results: dict[tuple[str, float], SimulationResult] = field(default_factory=dict)
+
+
+def compare_controllers(
+    *,
+    robot: str | RobotModel = "two_link",
+    bound_deg: float = 1.0,
+    constants: DesignConstants | None = None,
+    trajectory: Trajectory | None = None,
+    controllers: tuple[str, ...] = CONTROLLER_KEYS,
+    mode: str = "continuous",
+    rate_hz: float = 1000.0,
+    rate_rule: bool = True,
+    t_final: float = RUN_DEFAULTS["t_final"],
+    window: tuple[float, float] | None = None,
+    gamma: float = DEFAULT_GAMMA,
+    payload_fraction: float | None = None,
+    friction: float | None = None,
+    step_torque: float | None = None,
+    step_time: float | None = None,
+    input_limit: float | None = None,
+    demo: bool = True,
+    lock: list[str] | None = None,
+) -> Comparison:
+    """Run every controller nominal and perturbed, and tabulate the results.
+
+    Args:
+        robot: a :class:`RobotModel` or a name/path; it needs a default trajectory.
+        bound_deg: spec |e_i| <= bound in the window [deg]; picks the paper's case (1 or 0.5).
+        constants: design constants of (51); default the paper's case (as ``pinadapt run``).
+        trajectory: y_d(t); default :func:`~pinadapt.studies.experiment.default_trajectory`.
+        controllers: keys of :data:`~pinadapt.studies.compare_setup.CONTROLLER_KEYS`.
+        mode: ``"continuous"`` or ``"sampled"`` (ZOH at ``rate_hz`` [Hz]; with
+            ``rate_rule`` the constants are adapted to the rate as by ``pinadapt run``).
+        t_final, window: duration and steady-state window [s] (default the second half).
+        gamma: Slotine-Li's Γ = γI.
+        payload_fraction, friction, step_torque, step_time: override the perturbation
+            (fraction of the last link's mass; D [N·m·s/rad] and τ_d [N·m] for every joint; t0 [s]).
+        input_limit: |u_i| [N·m] that ends a run as blown up; default 100 × max effort limit.
+        demo: also run :func:`ce_demonstration`.
+        lock: joints to lock when loading by name.
+
+    Raises:
+        RobotModelError: the robot has no default trajectory.
+        DesignConstantError: a setting is out of range.
+    """
+    if mode not in MODES:
+        raise DesignConstantError("mode", mode, f"one of {MODES}")
+    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
+    traj = trajectory or default_trajectory(plant)
+    if traj is None:
+        raise RobotModelError(
+            f"robot {plant.name!r} has {plant.m} joints and no default trajectory yet; "
+            "`pinadapt compare` runs the robots `pinadapt run` supports"
+        )
+    t_final = positive(t_final, "t_final")
+    win = (t_final / 2.0, t_final) if window is None else (float(window[0]), float(window[1]))
+    if not (math.isfinite(win[0]) and math.isfinite(win[1]) and 0.0 <= win[0] < win[1] <= t_final):
+        raise DesignConstantError("window", list(win), f"0 <= t0 < t1 <= t_final = {t_final}")
+    if constants is None:
+        from pinadapt.design.auto import choose_design  # the paper's on two_link, bounds → design elsewhere
+        from pinadapt.trajectories.robot_defaults import default_setup
+
+        kind = default_setup(plant).design
+        constants = choose_design(robot=plant, trajectory=traj, kind=kind, bound_deg=bound_deg).constants
+    sampled = None
+    if mode == "sampled" and rate_rule:
+        from pinadapt.design.sampled import sampled_design, tube_bounds
+
+        sd = sampled_design(constants, m=plant.m, rate_hz=rate_hz, bounds=tube_bounds(plant, traj))
+        constants, sampled = sd.constants, sd.to_dict()
+    limit = default_input_limit(plant) if input_limit is None else positive(input_limit, "input_limit")
+    loop = LoopSettings(mode, positive(rate_hz, "rate_hz"), t_final, limit)
+    pert, pert_info = default_perturbation(
+        plant, win, payload_fraction=payload_fraction, friction=friction, step_torque=step_torque, step_time=step_time
+    )
+    networks = default_networks(traj)
+    entries = build_entries(
+        robot=plant, trajectory=traj, constants=constants, networks=networks, keys=controllers, gamma=gamma
+    )
+    heavy, step = pert.plant(plant), pert.disturbance(plant.m)
+    cmp = Comparison(plant.name, {}, entries, [])
+    for entry in entries:
+        for condition in CONDITIONS:
+            if condition == "nominal":
+                res = loop.run(plant, entry.controller, traj)
+            else:
+                res = loop.run(heavy, entry.controller, traj, disturbance=step)
+            cmp.results[(entry.key, condition)] = res
+            cmp.rows.append(_row(entry.key, entry.label, condition, res, bound_deg, win, limit, constants.mu_sign))
+    if demo:
+        cmp.demo, cmp.demo_results = ce_demonstration(
+            robot=plant, trajectory=traj, constants=constants, bound_deg=bound_deg, window=win, loop=loop
+        )
+    cmp.settings = {
+        "robot": plant.describe(),
+        "bound_deg": float(bound_deg),
+        "window_s": list(win),
+        "trajectory": traj.describe(),
+        "initial_state": "rest at q = 0, qdot = 0",
+        "constants_51": constants.to_dict(),
+        "networks": networks.describe(),
+        "sampled_design": sampled,
+        "perturbation": pert_info,
+        "loop": loop.describe(),
+        "defaults": dict(PERTURBATION_DEFAULTS),
+        "demo_starts_mu0_over_b_lower": list(DEMO_STARTS) if demo else None,
+    }
+    return cmp
+
+
+def ce_demonstration(
+    *,
+    robot: RobotModel,
+    trajectory: Trajectory,
+    constants: DesignConstants,
+    bound_deg: float,
+    window: tuple[float, float],
+    loop: LoopSettings,
+    starts: tuple[float, ...] = DEMO_STARTS,
+) -> tuple[list[dict[str, Any]], dict[tuple[str, float], SimulationResult]]:
+    """(50) and (51) on the nominal arm from the same θ(0): Θ_f = 0, μ̂(0) ≈ s·b̲ for each s in ``starts``.
+
+    s = 0 is the paper's start, θ(0) = 0 exactly; s > 0 fits θ_0 to
+    b̂_ij = s·b̲·δ_ij (:func:`~pinadapt.studies.compare_setup.prior_weights`). Returns
+    one row per (law, s) and the runs, keyed ("ce" or "robust_adaptive", s).
+    """
+    networks = default_networks(trajectory)
+    layout = OutputLayout.manipulator(robot.m)
+    rows, results = [], {}
+    for s in starts:
+        rac = RobustAdaptiveController(constants, networks, layout)
+        w0 = prior_weights(networks, trajectory, robot.m, s * constants.b_lower) if s > 0 else rac.initial_weights()
+        laws: dict[str, Controller] = {
+            "ce": CertaintyEquivalenceController(constants, networks, layout, weights0=w0),
+            "robust_adaptive": rac,
+        }
+        for key, ctl in laws.items():
+            res = loop.run(robot, ctl, trajectory, weights0=w0)
+            results[(key, s)] = res
+            label = "(50) CE" if key == "ce" else "(51) robust adaptive"
+            row = _row(key, label, "nominal", res, bound_deg, window, loop.input_limit, constants.mu_sign)
+            rows.append({"mu0_over_b_lower": s, "mu_hat_0": float(res.mu_hat[0]), **row})
+    return rows, results
+
+
+def _row(
+    key: str,
+    label: str,
+    condition: str,
+    res: SimulationResult,
+    bound_deg: float,
+    win: tuple[float, float],
+    limit: float,
+    mu_sign: int,
+) -> dict[str, Any]:
+    s = summarize(res, bound_deg=bound_deg, window=win)
+    return {
+        "controller": key,
+        "label": label,
+        "condition": condition,
+        "max_abs_error_deg": s["max_abs_error_deg"],
+        "rms_error_deg": s["rms_error_deg"],
+        "peak_torque_Nm": s["peak_torque_Nm"],
+        "rms_torque_Nm": s["rms_torque_Nm"],
+        "met": s["met"],
+        "reason": s["reason"],
+        **input_blowup(res, limit, mu_sign),
+        "completed": res.completed,
+        "t_end_s": float(res.t[-1]),
+        "wall_time_s": s["wall_time_s"],
+        "nfev": res.info.get("nfev"),
+    }
+
+
+def finite_or_none(values: Any) -> Any:
+    """NaN/inf → None, recursively (JSON has no NaN)."""
+    if isinstance(values, float):
+        return values if math.isfinite(values) else None
+    if isinstance(values, (list, tuple)):
+        return [finite_or_none(v) for v in values]
+    if isinstance(values, dict):
+        return {k: finite_or_none(v) for k, v in values.items()}
+    if isinstance(values, np.generic):
+        return finite_or_none(values.item())
+    return values

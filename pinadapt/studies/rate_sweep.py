@@ -1,0 +1,207 @@
+"""Steady-state tracking error against the loop rate: the sampled-data loop at several rates.
+
+:func:`rate_sweep` is the library function behind ``pinadapt rates``; it
+writes nothing. Each rate is one :func:`~pinadapt.studies.experiment.run_tracking` in
+sampled mode (torque held over T, plant integrated by RK4 between samples),
+from the robot's default set-up, with the design constants either the
+continuous-time ones (``design="paper"``) or adapted to the rate by
+:func:`~pinadapt.design.sampled.sampled_design` (``design="rule"``). A rate
+whose run fails or diverges is a row with ``met = False`` and a reason.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pinadapt._validate import positive
+from pinadapt.control.constants import DesignConstants
+from pinadapt.design.auto import choose_design
+from pinadapt.design.sampled import TubeBounds, check_sampled, sampled_design, sdot_max, tube_bounds
+from pinadapt.errors import DesignConstantError, PinadaptError
+from pinadapt.plant.robot import RobotModel
+from pinadapt.sim.loop_conditions import loop_conditions
+from pinadapt.studies.experiment import RUN_DEFAULTS, run_tracking
+from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
+
+#: The rates of the table [Hz] (real arms run at 1 kHz, some at 500 Hz).
+DEFAULT_RATES = (250.0, 500.0, 1000.0, 2000.0, 5000.0)
+DESIGNS = ("rule", "paper")
+
+
+@dataclass
+class RateSweep:
+    """The table: shared settings and one row (plain data) per rate."""
+
+    robot: str
+    bound_deg: float
+    design: str
+    base_constants: DesignConstants
+    bounds: TubeBounds
+    min_rate_hz: float
+    settings: dict[str, Any]
+    rows: list[dict[str, Any]]
+
+
+def rate_sweep(
+    *,
+    robot: str | RobotModel = "two_link",
+    bound_deg: float = 1.0,
+    rates: tuple[float, ...] = DEFAULT_RATES,
+    design: str = "rule",
+    noise: tuple[float, float] | None = None,
+    delay_samples: int = 0,
+    seed: int | None = None,
+    gain_limit: bool = True,
+    t_final: float | None = None,
+    window: tuple[float, float] | None = None,
+    substeps: int = RUN_DEFAULTS["substeps"],
+    lock: list[str] | None = None,
+) -> RateSweep:
+    """Run the sampled-data loop at each rate and report the steady-state error.
+
+    Args:
+        robot: a :class:`RobotModel` or a name/path for :meth:`RobotModel.load`; its
+            default set-up (:func:`~pinadapt.trajectories.robot_defaults.default_setup`) gives the
+            trajectory, start, duration and window.
+        bound_deg: spec |e_i| <= bound in the window [deg]; the base design is the
+            robot's default (:func:`~pinadapt.design.auto.choose_design`): the paper's
+            case for 1 or 0.5 (else case 1's constants) on the two-link arm, the
+            design chain bounds → ψ → procedure on any other arm.
+        rates: loop rates [Hz].
+        design: ``"rule"`` (constants adapted to each rate) or ``"paper"``.
+        noise, delay_samples, seed, gain_limit: see :func:`~pinadapt.sim.simulate.simulate`;
+            with noise and no seed one seed is drawn and used for every rate.
+        t_final, window, substeps: duration [s] (default the robot's), steady-state window [s]
+            (default the robot's, or the second half of a given t_final), RK4 steps per sample.
+        lock: joints to lock when loading by name.
+
+    Raises:
+        RobotModelError: the robot cannot be loaded.
+        InfeasibleDesignError: the robot's default design cannot be met.
+        DesignConstantError: a setting is out of range.
+    """
+    if design not in DESIGNS:
+        raise DesignConstantError("design", design, f"one of {DESIGNS}")
+    if not rates:
+        raise DesignConstantError("rates", rates, "at least one rate")
+    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
+    setup = default_setup(plant)
+    trajectory = setup.trajectory
+    base = choose_design(robot=plant, trajectory=trajectory, kind=setup.design, bound_deg=bound_deg).constants
+    if t_final is None:
+        t_final, window = setup.t_final, setup.window if window is None else window
+    t_final = positive(t_final, "t_final")
+    if window is not None:
+        t0, t1 = (float(w) for w in window)
+        if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1 <= t_final):
+            raise DesignConstantError("window", [t0, t1], f"0 <= t0 < t1 <= t_final = {t_final}")
+    bounds = tube_bounds(plant, trajectory)
+    loop = loop_conditions(mode="sampled", noise=noise, delay_samples=delay_samples, seed=seed)
+    rows = []
+    min_rate = float("nan")
+    for rate in rates:
+        sd = sampled_design(base, m=plant.m, rate_hz=rate, bounds=bounds)
+        min_rate = sd.min_rate_hz
+        constants = sd.constants if design == "rule" else base
+        if design == "rule":
+            warnings = list(sd.warnings)
+        else:
+            warnings = check_sampled(base, m=plant.m, rate_hz=rate, bounds=bounds)
+        rows.append(
+            _row(
+                plant,
+                setup,
+                constants,
+                bounds,
+                float(rate),
+                bound_deg,
+                warnings,
+                loop,
+                gain_limit,
+                t_final,
+                window,
+                substeps,
+                design,
+            )
+        )
+    settings = {
+        "mode": "sampled (zero-order-hold torque, plant RK4 between samples)",
+        "substeps": substeps,
+        "t_final_s": t_final,
+        "start": setup.notes.get("q0", "at rest"),
+        "gain_limit": gain_limit,
+        **loop.describe(),
+    }
+    return RateSweep(plant.name, float(bound_deg), design, base, bounds, min_rate, settings, rows)
+
+
+def _row(
+    plant: RobotModel,
+    setup: RobotSetup,
+    constants: DesignConstants,
+    bounds: TubeBounds,
+    rate: float,
+    bound_deg: float,
+    warnings: list[str],
+    loop: Any,
+    gain_limit: bool,
+    t_final: float,
+    window: tuple[float, float] | None,
+    substeps: int,
+    design: str,
+) -> dict[str, Any]:
+    c = constants
+    row: dict[str, Any] = {
+        "rate_hz": rate,
+        "design": design,
+        "constants": c.to_dict(),
+        "loop_gain_T": sdot_max(bounds, ks_phi=c.k_s * c.Phi, sigma_v=c.sigma_v, sigma_f=c.sigma_f) / (rate * c.Phi),
+        "design_warnings": warnings,
+        "tube_bounds": bounds.to_dict(),
+    }
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverging rate is reported, not warned about
+            run = run_tracking(
+                robot=plant,
+                bound_deg=bound_deg,
+                constants=c,
+                setup=setup,
+                t_final=t_final,
+                window=window,
+                mode="sampled",
+                rate_hz=rate,
+                substeps=substeps,
+                noise=loop.noise,
+                delay_samples=loop.delay,
+                seed=loop.seed,
+                gain_limit=gain_limit,
+            )
+    except PinadaptError as exc:
+        failed = {"max_abs_error_deg": None, "peak_torque_Nm": None, "peak_torque_window_Nm": None}
+        return {**row, **failed, "met": False, "reason": str(exc)}
+    s = run.summary
+    sim = s["params"]["simulation"]
+    res = run.result
+    in_window = res.window(*s["window_s"])
+    peak_window = np.abs(res.u[in_window]).max(axis=0).tolist() if in_window.any() else None
+    row.update(
+        {
+            "max_abs_error_deg": s["max_abs_error_deg"],
+            "rms_error_deg": s["rms_error_deg"],
+            "peak_torque_Nm": s["peak_torque_Nm"],
+            "peak_torque_window_Nm": peak_window,
+            "met": s["met"],
+            "reason": s["reason"],
+            "bound_deg": s["bound_deg"],
+            "window_s": s["window_s"],
+            "guaranteed_bound_deg": s["params"]["guaranteed_bound_deg"],
+            "gain_limit_active_fraction": sim.get("gain_limit_active_fraction"),
+            "seed": sim.get("seed"),
+            "wall_time_s": s["wall_time_s"],
+        }
+    )
+    return row

@@ -1,0 +1,1 @@
+"""Outputs a person looks at: matplotlib figures and meshcat scenes, live views and standalone recordings."""
