@@ -50,7 +50,7 @@ def shipped_urdf(name: str) -> Path:
     try:
         return Path(str(resources.files("pinadapt.robots").joinpath(f"{name}.urdf")))
     except ModuleNotFoundError:  # running from a source checkout that is not installed
-        return Path(__file__).resolve().parent.parent / "robots" / f"{name}.urdf"
+        return Path(__file__).resolve().parents[2] / "robots" / f"{name}.urdf"
 
 
 @dataclass(frozen=True)
