@@ -124,12 +124,14 @@ class Context:
         self.records = {}
         self.commands = []
 
-    def cli(self, args: Sequence[str], *, ok: Sequence[int] = (0, 1), key: str | None = None) -> subprocess.CompletedProcess:
+    def cli(
+        self, args: Sequence[str], *, ok: Sequence[int] = (0, 1), key: str | None = None, env_extra: dict[str, str] | None = None
+    ) -> subprocess.CompletedProcess:
         """Run ``pinadapt ARGS`` in the scratch directory (this checkout's code) and return the process."""
-        env = dict(os.environ)
+        env = dict(os.environ, **(env_extra or {}))
         env["PYTHONPATH"] = os.pathsep.join([str(REPO), *filter(None, [env.get("PYTHONPATH")])])
         env.setdefault("MPLBACKEND", "Agg")
-        shown = "pinadapt " + shlex.join(args)
+        shown = "".join(f"{k}={v} " for k, v in (env_extra or {}).items()) + "pinadapt " + shlex.join(args)
         t0 = time.perf_counter()
         proc = subprocess.run(
             [sys.executable, "-m", "pinadapt", *args],
@@ -213,10 +215,12 @@ def slim(data: Any, scratch: Path, limit: int = 64) -> Any:
 # ---------------------------------------------------------------- sections
 
 
-def run_report(ctx: Context, args: list[str], out: str, key: str, *, figures: bool = False) -> tuple[str, dict]:
+def run_report(
+    ctx: Context, args: list[str], out: str, key: str, *, figures: bool = False, env_extra: dict[str, str] | None = None
+) -> tuple[str, dict]:
     """``pinadapt run ARGS --out OUT``: the printed report and summary.json."""
     full = ["run", *args, "--out", out] + ([] if figures else ["--no-figures"])
-    proc = ctx.cli(full, key=key)
+    proc = ctx.cli(full, key=key, env_extra=env_extra)
     summary = ctx.read_json(f"{out}/summary.json", key)
     return proc.stdout, summary
 
@@ -507,8 +511,8 @@ def section_arms(ctx: Context) -> None:
     for robot, q0 in home.items():
         q0s = [f"{v:.6f}" for v in q0]
         cases = [("", []), ("saturated", ["--saturate"])]
-        if robot == "panda":  # a long saturated transient is stiff in continuous time: the sampled loop
-            cases = [("", []), ("saturated, sampled 5 kHz", ["--saturate", "--mode", "sampled"])]
+        if robot == "panda":  # its transient from home is stiff in continuous time (minutes): the sampled loop
+            cases = [("sampled 5 kHz", ["--mode", "sampled"]), ("saturated, sampled 5 kHz", ["--saturate", "--mode", "sampled"])]
         for label, extra in cases:
             key = f"{robot}-home" + ("-" + "-".join(x.strip("-") for x in extra) if extra else "")
             _, s = run_report(ctx, ["--robot", robot, "--q0", *q0s, *extra, *qr], key, key)
@@ -783,6 +787,40 @@ def section_bench(ctx: Context) -> None:
     ctx.write_md("bench", body, [ctx.commands[0]])
 
 
+def section_decisions(ctx: Context) -> None:
+    """The evidence behind design decisions: direct vs structured μ̂, k_f and k_μ, numpy vs compiled kernels."""
+    qr = quick_run(ctx)
+    rows = []
+    for label, args in [
+        ("default: structured μ̂, k_f = 1, k_μ = 0.01", []),
+        ("direct μ̂ (47b) on X = [x, y_d]", ["--mu-network", "direct"]),
+        ("k_μ = 0.001", ["--k-mu", "0.001"]),
+        ("k_μ = 0.1", ["--k-mu", "0.1"]),
+        ("k_f = 0.1", ["--k-f", "0.1"]),
+        ("k_f = 10", ["--k-f", "10"]),
+    ]:
+        key = "dec-" + ("-".join(a.strip("-") for a in args) or "default")
+        _, s = run_report(ctx, [*args, *qr], key, key)
+        rows.append([label, joints(s["max_abs_error_deg"]) + "°", "met" if s["met"] else "NOT met", g(s["params"]["simulation"].get("nfev")), f"{s['wall_time_s']:.2f} s"])
+    ctx.write_md("decisions-gains", table(["the paper's case 1 with", "max \\|e\\| in the window", "spec", "RHS evaluations (RK45)", "sim wall"], rows))
+    rows = []
+    cmds = []
+    for label, args in [
+        ("continuous (RK45)", []),
+        ("sampled 1 kHz, the paper's constants", ["--mode", "sampled", "--rate", "1000", "--no-rate-rule"]),
+        ("sampled 1 kHz, rate rule", ["--mode", "sampled", "--rate", "1000"]),
+        ("sampled 5 kHz", ["--mode", "sampled"]),
+    ]:
+        res = {}
+        for kernel in ("numpy", "compiled"):
+            key = f"kernel-{kernel}-" + ("-".join(a.strip("-") for a in args) or "continuous")
+            _, res[kernel] = run_report(ctx, [*args, *qr], key, key, env_extra={"PINADAPT_KERNEL": "numpy"} if kernel == "numpy" else None)
+            cmds.append(ctx.commands[-1])
+        diff = max(abs(a - b) for a, b in zip(res["numpy"]["max_abs_error_deg"], res["compiled"]["max_abs_error_deg"]))
+        rows.append([label, joints(res["numpy"]["max_abs_error_deg"]), joints(res["compiled"]["max_abs_error_deg"]), g(diff, 2) + "°"])
+    ctx.write_md("decisions-kernels", table(["the paper's case 1", "max \\|e\\| numpy reference [deg]", "max \\|e\\| compiled [deg]", "largest difference"], rows), cmds)
+
+
 SECTIONS: dict[str, Callable[[Context], None]] = {
     "run": section_run,
     "design": section_design,
@@ -793,6 +831,7 @@ SECTIONS: dict[str, Callable[[Context], None]] = {
     "sweep": section_sweep,
     "compare": section_compare,
     "bench": section_bench,
+    "decisions": section_decisions,
 }
 
 
