@@ -2,6 +2,18 @@ site_name: pinadapt
 site_description: Robust adaptive control (Xu & Ioannou) of robot arms with unknown dynamics, on Pinocchio
 docs_dir: docs
 strict: true
+exclude_docs: |
+  generate.py
+  griffe_sphinx_roles.py
+  generated/*.md
+  generated/*.txt
+  generated/*.json
+  generated/*.csv
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 theme:
   name: material
   features:
@@ -49,6 +61,27 @@ plugins:
             extensions:
               - docs/griffe_sphinx_roles.py
 nav:
-  - Getting started: index.md
+  - Home: index.md
+  - Getting started: getting-started.md
+  - The control law: control-law.md
+  - Bounds and design: bounds-and-design.md
+  - Sampled-data control: sampled-data.md
+  - Other arms: other-arms.md
+  - Robustness campaigns: robustness.md
+  - Baselines and comparison: baselines.md
+  - Performance: performance.md
+  - Design decisions: design-decisions.md
+  - Dependencies: dependencies.md
+  - Layout: layout.md
   - API reference:
+      - api/index.md
+      - pinadapt and errors: api/top-level.md
       - control: api/control.md
+      - plant: api/plant.md
+      - trajectories: api/trajectories.md
+      - design: api/design.md
+      - sim: api/sim.md
+      - baselines: api/baselines.md
+      - viz: api/viz.md
+      - studies: api/studies.md
+      - cli: api/cli.md

@@ -63,7 +63,7 @@ def g(x: Any, digits: int = 3) -> str:
         return "∞" if x > 0 else "−∞"
     if x == 0:
         return "0"
-    if abs(x) >= 10 ** digits:
+    if abs(x) >= 10**digits:
         return f"{x:.0f}"
     return f"{x:.{digits}g}"
 
@@ -93,6 +93,14 @@ def table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     lines = ["| " + " | ".join(cell(h) for h in header) + " |", "|" + " --- |" * len(header)]
     lines += ["| " + " | ".join(cell(c) for c in r) + " |" for r in rows]
     return "\n".join(lines) + "\n"
+
+
+def constants_text(c: dict, digits: int) -> str:
+    """The designed constants of a run, in one cell."""
+    return (
+        f"δ_μ {g(c['delta_mu'], digits)}, Δ {g(c['Delta'], digits)}, Φ {g(c['Phi'])}, λ {g(c['lambdas'])}, "
+        f"k_s {g(c['k_s'])}, σ_v = σ_f {g(c['sigma_v'], digits)}, σ_μ {g(c['sigma_mu'], digits)}"
+    )
 
 
 def worst(values: Sequence[Any] | None) -> float | None:
@@ -125,7 +133,12 @@ class Context:
         self.commands = []
 
     def cli(
-        self, args: Sequence[str], *, ok: Sequence[int] = (0, 1), key: str | None = None, env_extra: dict[str, str] | None = None
+        self,
+        args: Sequence[str],
+        *,
+        ok: Sequence[int] = (0, 1),
+        key: str | None = None,
+        env_extra: dict[str, str] | None = None,
     ) -> subprocess.CompletedProcess:
         """Run ``pinadapt ARGS`` in the scratch directory (this checkout's code) and return the process."""
         env = dict(os.environ, **(env_extra or {}))
@@ -148,7 +161,7 @@ class Context:
             raise RuntimeError(f"{shown} exited {proc.returncode}:\n{proc.stderr[-3000:]}")
         self.commands.append(shown)
         if key is not None:
-            self.records.setdefault("commands", {})[key] = {"command": shown, "exit_code": proc.returncode}
+            self.records.setdefault("runs", {})[key] = {"command": shown, "exit_code": proc.returncode}
         return proc
 
     def cli_json(self, args: Sequence[str], key: str, *, ok: Sequence[int] = (0, 1)) -> Any:
@@ -187,7 +200,9 @@ class Context:
             "commands": self.commands,
             **self.records,
         }
-        (self.out / f"{self.section}.json").write_text(json.dumps(record, indent=1, ensure_ascii=False, allow_nan=False, default=str) + "\n")
+        (self.out / f"{self.section}.json").write_text(
+            json.dumps(record, indent=1, ensure_ascii=False, allow_nan=False, default=str) + "\n"
+        )
 
 
 def scrub(text: str, scratch: Path) -> str:
@@ -226,7 +241,10 @@ def run_report(
 
 
 def quick_run(ctx: Context, two_link: bool = True) -> list[str]:
-    return ctx.q([], ["--t-final", "0.4", "--window", "0.2", "0.4"] if two_link else ["--t-final", "0.5", "--window", "0.25", "0.5"])
+    return ctx.q(
+        [],
+        ["--t-final", "0.4", "--window", "0.2", "0.4"] if two_link else ["--t-final", "0.5", "--window", "0.25", "0.5"],
+    )
 
 
 def section_run(ctx: Context) -> None:
@@ -236,18 +254,22 @@ def section_run(ctx: Context) -> None:
     ctx.write_txt("run-case1", "pinadapt run" + (" " + shlex.join(qr) if qr else ""), report)
     for png in ("tracking_error", "rho", "norm_S", "mu", "torque"):
         ctx.copy_png(f"case1/{png}.png", f"case1-{png.replace('_', '-')}.png")
-    runs = [("1", "continuous (RK45)", [], case1)]
+    runs: list[tuple[str, str, list[str], dict]] = [("1", "continuous (RK45)", [], case1)]
     for label, mode, args in [
         ("2", "continuous (RK45)", ["--bound", "0.5"]),
         ("1", "sampled, 5 kHz (default rate)", ["--mode", "sampled"]),
         ("1", "sampled, 1 kHz, rate rule", ["--mode", "sampled", "--rate", "1000"]),
-        ("1", "sampled, 1 kHz, paper's constants (`--no-rate-rule`)", ["--mode", "sampled", "--rate", "1000", "--no-rate-rule"]),
+        (
+            "1",
+            "sampled, 1 kHz, paper's constants (`--no-rate-rule`)",
+            ["--mode", "sampled", "--rate", "1000", "--no-rate-rule"],
+        ),
     ]:
         key = "run-" + "-".join(a.strip("-") for a in args)
         _, s = run_report(ctx, [*args, *qr], key, key)
         runs.append((label, mode, args, s))
     rows = []
-    for label, mode, args, s in runs:
+    for label, mode, _args, s in runs:
         c = s["params"]["controller"]["constants"]
         rows.append(
             [
@@ -261,11 +283,20 @@ def section_run(ctx: Context) -> None:
                 f"{s['wall_time_s']:.2f} s",
             ]
         )
-    header = ["case", "mode", "λ, Φ, k_s", "guaranteed λ^(1−r)Φ", "max \\|e\\| in the window", "spec", "peak \\|τ\\| [N·m]", "sim wall"]
+    header = [
+        "case",
+        "mode",
+        "λ, Φ, k_s",
+        "guaranteed λ^(1−r)Φ",
+        "max \\|e\\| in the window",
+        "spec",
+        "peak \\|τ\\| [N·m]",
+        "sim wall",
+    ]
     ctx.write_md("run-cases", table(header, rows))
     # what the paper does not show: adaptation, ρ, torque, operating region, per case
     detail = []
-    for label, mode, args, s in runs[:2]:
+    for label, _mode, _args, s in runs[:2]:
         t = s["torque"]
         r = s["operating_region"]
         detail.append(
@@ -298,13 +329,19 @@ def section_run(ctx: Context) -> None:
     ctx.records.setdefault("results", {})["record"] = {"bytes": size}
     ctx.write_md(
         "run-record",
-        table(["recording", "page size"], [["`pinadapt run --record case1.html` (the paper's case 1)", f"{size / 1e6:.2f} MB"]]),
+        table(
+            ["recording", "page size"],
+            [["`pinadapt run --record case1.html` (the paper's case 1)", f"{size / 1e6:.2f} MB"]],
+        ),
         ["pinadapt " + shlex.join(rec)],
     )
 
 
 def design_rows(d: dict) -> list[list[str]]:
-    return [[i["label"], i["condition"], g(i["lhs"], 6), g(i["rhs"], 6), "yes" if i["holds"] else "**NO**"] for i in d["inequalities"]]
+    return [
+        [i["label"], i["condition"], g(i["lhs"], 6), g(i["rhs"], 6), "yes" if i["holds"] else "**NO**"]
+        for i in d["inequalities"]
+    ]
 
 
 def section_design(ctx: Context) -> None:
@@ -314,14 +351,27 @@ def section_design(ctx: Context) -> None:
     ctx.write_txt("design-paper-psi", "pinadapt " + shlex.join(base), proc.stdout)
     d = ctx.cli_json(base, "design")
     c = d["constants"]
-    rows = [[k, g(v, 6), d["chosen"].get(k, "given" if k in ("b_lower", "psi_f", "psi_mu") else "default")] for k, v in c.items()]
+    rows = [
+        [k, g(v, 6), d["chosen"].get(k, "given" if k in ("b_lower", "psi_f", "psi_mu") else "default")]
+        for k, v in c.items()
+    ]
     ctx.write_md(
         "design-paper-psi",
         table(["constant", "value", "how it was chosen"], rows)
         + "\n"
-        + table(["δ_1", "δ_2", "δ_3", "guaranteed bound"], [[g(d["deltas"]["delta_1"], 6), g(d["deltas"]["delta_2"], 6), g(d["deltas"]["delta_3"], 6), f3(d["guaranteed_bound_deg"][0]) + "°"]]),
+        + table(
+            ["δ_1", "δ_2", "δ_3", "guaranteed bound"],
+            [
+                [
+                    g(d["deltas"]["delta_1"], 6),
+                    g(d["deltas"]["delta_2"], 6),
+                    g(d["deltas"]["delta_3"], 6),
+                    f3(d["guaranteed_bound_deg"][0]) + "°",
+                ]
+            ],
+        ),
     )
-    for case in (1, 2):
+    for case in ctx.q((1, 2), (1,)):
         rel = f"examples/paper_case{case}_constants.json"
         (ctx.scratch / "examples").mkdir(exist_ok=True)
         shutil.copyfile(REPO / rel, ctx.scratch / rel)
@@ -332,12 +382,20 @@ def section_design(ctx: Context) -> None:
         body = table(["eq.", "condition", "left side", "right side", "holds"], design_rows(d))
         body += "\n" + table(
             ["δ_1 (65a)", "δ_2 (65b)", "δ_3 (65c)", "guaranteed bound", "all hold"],
-            [[g(d["deltas"]["delta_1"], 6), g(d["deltas"]["delta_2"], 6), g(d["deltas"]["delta_3"], 6), f3(d["guaranteed_bound_deg"][0]) + "°", "yes" if d["all_hold"] else "no"]],
+            [
+                [
+                    g(d["deltas"]["delta_1"], 6),
+                    g(d["deltas"]["delta_2"], 6),
+                    g(d["deltas"]["delta_3"], 6),
+                    f3(d["guaranteed_bound_deg"][0]) + "°",
+                    "yes" if d["all_hold"] else "no",
+                ]
+            ],
         )
         ctx.write_md(f"design-check-case{case}", body, ["pinadapt " + shlex.join(shown) + " --json"])
     rows = []
     cmds = []
-    for rate in ("1000", "250"):
+    for rate in ctx.q(("1000", "250"), ("250",)):
         args = [*base, "--rate", rate, "--robot", "two_link"]
         d = ctx.cli_json(args, f"rate-{rate}")
         cmds.append(ctx.commands[-1])
@@ -357,7 +415,14 @@ def section_design(ctx: Context) -> None:
                 warn,
             ]
         )
-    ctx.write_md("design-rate", table(["rate", "Φ", "λ", "k_s", "Φ_min(T) (R1)", "λ_max(T) (R2)", "lowest feasible rate", "feasible", "warning"], rows), cmds)
+    ctx.write_md(
+        "design-rate",
+        table(
+            ["rate", "Φ", "λ", "k_s", "Φ_min(T) (R1)", "λ_max(T) (R2)", "lowest feasible rate", "feasible", "warning"],
+            rows,
+        ),
+        cmds,
+    )
 
 
 def section_bounds(ctx: Context) -> None:
@@ -382,12 +447,34 @@ def section_bounds(ctx: Context) -> None:
                 f"{d['rate_per_s']:,.0f} /s",
             ]
         )
-    header = ["robot", "b̲ sampled", "b̲ refined", "b̄", "½(B+Bᵀ)", "ψ_f [rad/s²]", "ψ_μ", "step (1) b̲ > 3ψ_μ", "sampling rate"]
+    header = [
+        "robot",
+        "b̲ sampled",
+        "b̲ refined",
+        "b̄",
+        "½(B+Bᵀ)",
+        "ψ_f [rad/s²]",
+        "ψ_μ",
+        "step (1) b̲ > 3ψ_μ",
+        "sampling rate",
+    ]
     ctx.write_md("bounds-arms", table(header, rows))
-    few = ctx.cli_json(["bounds", "--samples", "30", "--fit-samples", "400", "--held-out-samples", "400"], "bounds-30-samples")
+    few = ctx.cli_json(
+        ["bounds", "--samples", "30", "--fit-samples", "400", "--held-out-samples", "400"], "bounds-30-samples"
+    )
     ctx.write_md(
         "bounds-few-samples",
-        table(["samples", "b̲ sampled", "b̲ refined (L-BFGS-B)", "at q [rad]"], [["30", g(few["b_lower_sampled"], 6), g(few["b_lower_refined"], 6), joints(few["argmin_q"], lambda v: f"{v:.4f}")]]),
+        table(
+            ["samples", "b̲ sampled", "b̲ refined (L-BFGS-B)", "at q [rad]"],
+            [
+                [
+                    "30",
+                    g(few["b_lower_sampled"], 6),
+                    g(few["b_lower_refined"], 6),
+                    joints(few["argmin_q"], lambda v: f"{v:.4f}"),
+                ]
+            ],
+        ),
         [ctx.commands[-1]],
     )
     rows = []
@@ -405,7 +492,11 @@ def section_bounds(ctx: Context) -> None:
                 "yes" if d["b_lower_refined"] > 3 * d["psi_mu"] else "no",
             ]
         )
-    ctx.write_md("bounds-tube", table(["tube scale", "half-widths q1, q̇1, q2, q̇2", "ψ_f [rad/s²]", "ψ_μ", "b̲ > 3ψ_μ"], rows), cmds)
+    ctx.write_md(
+        "bounds-tube",
+        table(["tube scale", "half-widths q1, q̇1, q2, q̇2", "ψ_f [rad/s²]", "ψ_μ", "b̲ > 3ψ_μ"], rows),
+        cmds,
+    )
 
 
 def section_auto(ctx: Context) -> None:
@@ -424,19 +515,33 @@ def section_auto(ctx: Context) -> None:
             [
                 label,
                 f"{g(c['b_lower'], 6)}, {g(c['psi_f'])}, {g(c['psi_mu'])}",
-                f"Φ {g(c['Phi'])}, λ {g(c['lambdas'])}, k_s {g(c['k_s'])}, σ_v = σ_f {g(c['sigma_v'])}, σ_μ {g(c['sigma_mu'])}, δ_μ {g(c['delta_mu'])}, Δ {g(c['Delta'])}",
+                constants_text(c, 3),
                 f3(s["params"]["guaranteed_bound_deg"][0]) + "°",
                 joints(s["max_abs_error_deg"]) + "°",
                 "met" if s["met"] else "NOT met",
                 ints(s["peak_torque_Nm"]),
             ]
         )
-    ctx.write_md("auto-two-link", table(["design", "b̲, ψ_f, ψ_μ", "designed constants", "guarantee", "max \\|e\\|", "spec", "peak \\|τ\\| [N·m]"], rows))
+    ctx.write_md(
+        "auto-two-link",
+        table(
+            ["design", "b̲, ψ_f, ψ_μ", "designed constants", "guarantee", "max \\|e\\|", "spec", "peak \\|τ\\| [N·m]"],
+            rows,
+        ),
+    )
     src = json.loads((ctx.scratch / "auto/summary.json").read_text())["params"]["constants_source"]
-    ctx.write_md("auto-sources", table(["constant", "value", "source"], [[k, g(v["value"], 6), v["source"]] for k, v in src.items()]), [ctx.commands[0]])
+    ctx.write_md(
+        "auto-sources",
+        table(["constant", "value", "source"], [[k, g(v["value"], 6), v["source"]] for k, v in src.items()]),
+        [ctx.commands[0]],
+    )
     bad = ["run", "--design", "auto", "--psi-mu", "0.06", *qr]
     proc = ctx.cli(bad, ok=(2,), key="auto-infeasible")
-    ctx.write_txt("auto-infeasible", "pinadapt " + shlex.join(bad), proc.stderr.strip().splitlines()[-1] + f"\n(exit code {proc.returncode})")
+    ctx.write_txt(
+        "auto-infeasible",
+        "pinadapt " + shlex.join(bad),
+        proc.stderr.strip().splitlines()[-1] + f"\n(exit code {proc.returncode})",
+    )
 
 
 def arm_row(label: str, s: dict) -> list[str]:
@@ -448,7 +553,7 @@ def arm_row(label: str, s: dict) -> list[str]:
         g(c["b_lower"], 4),
         g(c["psi_f"], 4),
         g(c["psi_mu"], 3),
-        f"δ_μ {g(c['delta_mu'], 2)}, Δ {g(c['Delta'], 2)}, Φ {g(c['Phi'])}, λ {g(c['lambdas'])}, k_s {g(c['k_s'])}, σ_v = σ_f {g(c['sigma_v'], 2)}, σ_μ {g(c['sigma_mu'], 2)}",
+        constants_text(c, 2),
         held_txt,
         joints(s["max_abs_error_deg"]),
         "met" if s["met"] else "NOT met",
@@ -464,7 +569,9 @@ def section_arms(ctx: Context) -> None:
     rows = [arm_row(r, s) for r, s in sums.items()]
     ctx.write_md(
         "arms-spec",
-        table(["arm", "b̲", "ψ_f", "ψ_μ", "designed constants", "conditions", "max \\|e\\| per joint [deg]", "spec"], rows),
+        table(
+            ["arm", "b̲", "ψ_f", "ψ_μ", "designed constants", "conditions", "max \\|e\\| per joint [deg]", "spec"], rows
+        ),
     )
     # the default set-up of each arm
     rows = []
@@ -480,7 +587,11 @@ def section_arms(ctx: Context) -> None:
                 s["params"]["setup"]["notes"].get("home", "-"),
             ]
         )
-    ctx.write_md("arms-setup", table(["arm", "q_d(0) = start [rad]", "amplitude [deg]", "f [Hz]", "window [s]", "home pose"], rows), ctx.commands[:2])
+    ctx.write_md(
+        "arms-setup",
+        table(["arm", "q_d(0) = start [rad]", "amplitude [deg]", "f [Hz]", "window [s]", "home pose"], rows),
+        ctx.commands[:2],
+    )
     # torques against the effort limits, and the tube
     rows = []
     for robot, s in sums.items():
@@ -489,16 +600,30 @@ def section_arms(ctx: Context) -> None:
         rows.append(
             [
                 robot,
-                "; ".join(f"{i + 1}: {p:.1f} / {q:.1f} / {lim:g}" for i, (p, q, lim) in enumerate(zip(t["peak_Nm"], t["rms_Nm"], t["effort_limit_Nm"]))),
+                "; ".join(
+                    f"{i + 1}: {p:.1f} / {q:.1f} / {lim:g}"
+                    for i, (p, q, lim) in enumerate(zip(t["peak_Nm"], t["rms_Nm"], t["effort_limit_Nm"], strict=False))
+                ),
                 g(max(t["peak_over_limit"])),
-                f"{100 * r['fraction_outside']:.1f}%, last at {g(r['last_outside_s'])} s, up to {g(max(r['max_deviation_over_radius']))}×",
+                f"{100 * r['fraction_outside']:.1f}%, last at {g(r['last_outside_s'])} s, "
+                f"up to {g(max(r['max_deviation_over_radius']))}×",
                 g(s["adaptation_last_active_s"]) + " s",
                 f"{s['wall_time_s']:.1f} s",
             ]
         )
     ctx.write_md(
         "arms-torque",
-        table(["arm", "joint: peak / RMS / effort limit [N·m]", "largest peak/limit", "x(t) outside the tube", "adaptation last active", "sim wall"], rows),
+        table(
+            [
+                "arm",
+                "joint: peak / RMS / effort limit [N·m]",
+                "largest peak/limit",
+                "x(t) outside the tube",
+                "adaptation last active",
+                "sim wall",
+            ],
+            rows,
+        ),
         ctx.commands[:2],
     )
     # from the home pose: the high-gain transient, without and with saturation
@@ -512,7 +637,10 @@ def section_arms(ctx: Context) -> None:
         q0s = [f"{v:.6f}" for v in q0]
         cases = [("", []), ("saturated", ["--saturate"])]
         if robot == "panda":  # its transient from home is stiff in continuous time (minutes): the sampled loop
-            cases = [("sampled 5 kHz", ["--mode", "sampled"]), ("saturated, sampled 5 kHz", ["--saturate", "--mode", "sampled"])]
+            cases = [
+                ("sampled 5 kHz", ["--mode", "sampled"]),
+                ("saturated, sampled 5 kHz", ["--saturate", "--mode", "sampled"]),
+            ]
         for label, extra in cases:
             key = f"{robot}-home" + ("-" + "-".join(x.strip("-") for x in extra) if extra else "")
             _, s = run_report(ctx, ["--robot", robot, "--q0", *q0s, *extra, *qr], key, key)
@@ -532,7 +660,18 @@ def section_arms(ctx: Context) -> None:
             )
     ctx.write_md(
         "arms-home-start",
-        table(["start at home", "peak \\|τ\\| [N·m]", "peak / limit", "samples at the limit", "worst max \\|e\\| in the window", "sim wall", "RHS evaluations"], rows),
+        table(
+            [
+                "start at home",
+                "peak \\|τ\\| [N·m]",
+                "peak / limit",
+                "samples at the limit",
+                "worst max \\|e\\| in the window",
+                "sim wall",
+                "RHS evaluations",
+            ],
+            rows,
+        ),
         cmds,
     )
     # refused trajectories: one line, exit code 2
@@ -548,9 +687,18 @@ def section_arms(ctx: Context) -> None:
     env = dict(os.environ, PYTHONPATH=str(REPO), MPLBACKEND="Agg")
     if not ctx.quick:
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, str(REPO / "examples/other_arms.py")], cwd=ctx.scratch, env=env, capture_output=True, text=True, check=True)
+        proc = subprocess.run(
+            [sys.executable, str(REPO / "examples/other_arms.py")],
+            cwd=ctx.scratch,
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         ctx.commands.append("python examples/other_arms.py")
-        ctx.write_txt("arms-example", f"python examples/other_arms.py   # {time.perf_counter() - t0:.0f} s", proc.stdout)
+        ctx.write_txt(
+            "arms-example", f"python examples/other_arms.py   # {time.perf_counter() - t0:.0f} s", proc.stdout
+        )
 
 
 def rates_table(rows: list[dict], with_constants: bool = True) -> str:
@@ -563,15 +711,20 @@ def rates_table(rows: list[dict], with_constants: bool = True) -> str:
         line += [
             joints(r["max_abs_error_deg"]),
             ints(r["peak_torque_Nm"]) + " (" + ints(r.get("peak_torque_window_Nm")) + ")",
-            ("met" if r["met"] else "no") + ("; " + "; ".join(w.split(":")[0] for w in r["design_warnings"]) if r.get("design_warnings") else ""),
+            ("met" if r["met"] else "no")
+            + ("; " + "; ".join(w.split(":")[0] for w in r["design_warnings"]) if r.get("design_warnings") else ""),
         ]
         out.append(line)
-    header = ["rate"] + (["λ", "Φ", "k_s"] if with_constants else []) + ["max \\|e\\| per joint [deg]", "peak \\|τ\\| [N·m] (in the window)", "spec; rule's warning"]
+    header = (
+        ["rate"]
+        + (["λ", "Φ", "k_s"] if with_constants else [])
+        + ["max \\|e\\| per joint [deg]", "peak \\|τ\\| [N·m] (in the window)", "spec; rule's warning"]
+    )
     return table(header, out)
 
 
 def section_rates(ctx: Context) -> None:
-    """`pinadapt rates`: error against the loop rate; the paper's constants; no gain limit; noise and delay; UR5, Panda."""
+    """`pinadapt rates`: error against the loop rate; paper's constants; no gain limit; noise, delay; UR5, Panda."""
     q = ctx.q([], ["--rates", "1000", "5000", "--t-final", "0.4", "--window", "0.2", "0.4"])
     qa = ctx.q([], ["--rates", "1000", "--t-final", "0.5", "--window", "0.25", "0.5"])
     rule = ctx.cli_json(["rates", *q], "rule")
@@ -579,7 +732,10 @@ def section_rates(ctx: Context) -> None:
     tb = rule[0]["tube_bounds"]
     ctx.write_md(
         "rates-tube-bounds",
-        table(["robot", "b̲", "b̄", "F̄ = max‖f‖ [rad/s²]", "Q̄ = max‖q̈_d‖ [rad/s²]"], [["two_link", g(tb["b_lower"]), g(tb["b_upper"]), g(tb["f_max"]), g(tb["qdd_max"])]]),
+        table(
+            ["robot", "b̲", "b̄", "F̄ = max‖f‖ [rad/s²]", "Q̄ = max‖q̈_d‖ [rad/s²]"],
+            [["two_link", g(tb["b_lower"]), g(tb["b_upper"]), g(tb["f_max"]), g(tb["qdd_max"])]],
+        ),
         [ctx.commands[-1]],
     )
     paper = ctx.cli_json(["rates", "--design", "paper", *q], "paper")
@@ -589,8 +745,17 @@ def section_rates(ctx: Context) -> None:
         table(
             ["rate", *[f"{r['rate_hz']:g} Hz" for r in paper]],
             [
-                ["gain limit on", *[joints(r["max_abs_error_deg"], g) + ("" if not r["met"] else " (met)") for r in paper]],
-                ["off (`--no-gain-limit`)", *[joints(r["max_abs_error_deg"], g) + f" (peak {g(worst(r['peak_torque_Nm']), 2)} N·m)" for r in nolim]],
+                [
+                    "gain limit on",
+                    *[joints(r["max_abs_error_deg"], g) + ("" if not r["met"] else " (met)") for r in paper],
+                ],
+                [
+                    "off (`--no-gain-limit`)",
+                    *[
+                        joints(r["max_abs_error_deg"], g) + f" (peak {g(worst(r['peak_torque_Nm']), 2)} N·m)"
+                        for r in nolim
+                    ],
+                ],
             ],
         ),
         ctx.commands[-2:],
@@ -612,13 +777,20 @@ def section_rates(ctx: Context) -> None:
         rates_seen = [r["rate_hz"] for r in res]
         peak_w = worst([worst(r.get("peak_torque_window_Nm")) for r in res])
         rows.append([label, *[joints(r["max_abs_error_deg"]) for r in res], g(peak_w)])
-    ctx.write_md("rates-noise-delay", table(["conditions", *[f"{r:g} Hz" for r in rates_seen], "largest peak \\|τ\\| in the window [N·m]"], rows), cmds)
+    ctx.write_md(
+        "rates-noise-delay",
+        table(["conditions", *[f"{r:g} Hz" for r in rates_seen], "largest peak \\|τ\\| in the window [N·m]"], rows),
+        cmds,
+    )
     # other arms
     for robot in ("ur5", "panda"):
         res = ctx.cli_json(["rates", "--robot", robot, *qa], robot)
         body = rates_table(res)
         tb = res[0]["tube_bounds"]
-        body += "\n" + table(["b̲ (tube)", "b̄", "F̄ [rad/s²]", "Q̄ [rad/s²]", "effort limits [N·m]"], [[g(tb["b_lower"]), g(tb["b_upper"]), g(tb["f_max"]), g(tb["qdd_max"]), "see the arm's URDF"]])
+        body += "\n" + table(
+            ["b̲ (tube)", "b̄", "F̄ [rad/s²]", "Q̄ [rad/s²]", "effort limits [N·m]"],
+            [[g(tb["b_lower"]), g(tb["b_upper"]), g(tb["f_max"]), g(tb["qdd_max"]), "see the arm's URDF"]],
+        )
         cmds = [ctx.commands[-1]]
         if robot == "ur5":
             pap = ctx.cli_json(["rates", "--robot", robot, "--design", "paper", *qa], "ur5-paper")
@@ -627,8 +799,14 @@ def section_rates(ctx: Context) -> None:
             body += "\n" + table(
                 ["UR5", *[f"{r['rate_hz']:g} Hz" for r in pap]],
                 [
-                    ["`--design paper`: worst joint", *[f3(worst(r["max_abs_error_deg"])) + "°" + (" (met)" if r["met"] else "") for r in pap]],
-                    ["designed for 0.8°: worst joint", *[f3(worst(r["max_abs_error_deg"])) + "°" + (" (met)" if r["met"] else "") for r in tight]],
+                    [
+                        "`--design paper`: worst joint",
+                        *[f3(worst(r["max_abs_error_deg"])) + "°" + (" (met)" if r["met"] else "") for r in pap],
+                    ],
+                    [
+                        "designed for 0.8°: worst joint",
+                        *[f3(worst(r["max_abs_error_deg"])) + "°" + (" (met)" if r["met"] else "") for r in tight],
+                    ],
                 ],
             )
         ctx.write_md(f"rates-{robot}", body, cmds)
@@ -651,7 +829,17 @@ def section_sweep(ctx: Context) -> None:
     for r in rows:
         by_rate.setdefault(float(r["rate_hz"]), []).append(r["met"] in ("True", "true", "1"))
     body = table(
-        ["runs", "spec met", "ended early", "errors", "median max \\|e\\| [deg]", "largest max \\|e\\| [deg]", "largest peak \\|τ\\| [N·m]", "wall of the runs", "elapsed"],
+        [
+            "runs",
+            "spec met",
+            "ended early",
+            "errors",
+            "median max \\|e\\| [deg]",
+            "largest max \\|e\\| [deg]",
+            "largest peak \\|τ\\| [N·m]",
+            "wall of the runs",
+            "elapsed",
+        ],
         [
             [
                 str(summ["n"]),
@@ -666,11 +854,22 @@ def section_sweep(ctx: Context) -> None:
             ]
         ],
     )
-    body += "\n" + table(["rate", "runs", "met"], [[f"{k:g} Hz", str(len(v)), str(sum(v))] for k, v in sorted(by_rate.items())])
+    body += "\n" + table(
+        ["rate", "runs", "met"], [[f"{k:g} Hz", str(len(v)), str(sum(v))] for k, v in sorted(by_rate.items())]
+    )
     w = summ["worst"]
     body += "\n" + table(
         ["worst run", "rate", "max \\|e\\| [deg]", "payload", "noise σ_q, σ_q̇", "reason"],
-        [[str(w["index"]), f"{w['rate_hz']:g} Hz", joints([v for k, v in w.items() if k.startswith("max_abs_error_deg_")]), f"{g(w['payload_kg'])} kg", f"{g(w['noise_q_rad'])} rad, {g(w['noise_qdot_rad_s'])} rad/s", w["reason"] or w["error"] or "-"]],
+        [
+            [
+                str(w["index"]),
+                f"{w['rate_hz']:g} Hz",
+                joints([v for k, v in w.items() if k.startswith("max_abs_error_deg_")]),
+                f"{g(w['payload_kg'])} kg",
+                f"{g(w['noise_q_rad'])} rad, {g(w['noise_qdot_rad_s'])} rad/s",
+                w["reason"] or w["error"] or "-",
+            ]
+        ],
     )
     ctx.write_md("sweep-summary", body, [ctx.commands[0]])
 
@@ -678,7 +877,11 @@ def section_sweep(ctx: Context) -> None:
 def compare_row(r: dict) -> list[str]:
     blew = f"**yes, t = {g(r['t_blowup_s'])} s**" if r["blew_up"] else "no"
     mu = r.get("min_mu_hat")
-    mu_txt = "-" if mu is None else g(mu) + (" (<= 0)" if r.get("mu_hat_crossed_zero") or (mu is not None and mu <= 0) else "")
+    mu_txt = (
+        "-"
+        if mu is None
+        else g(mu) + (" (<= 0)" if r.get("mu_hat_crossed_zero") or (mu is not None and mu <= 0) else "")
+    )
     return [
         r["label"],
         joints(r["max_abs_error_deg"]),
@@ -692,7 +895,7 @@ def compare_row(r: dict) -> list[str]:
 
 
 def section_compare(ctx: Context) -> None:
-    """`pinadapt compare`: (51) against the baselines, nominal and perturbed; the (50)-vs-(51) demonstration; Slotine-Li's Γ."""
+    """`pinadapt compare`: (51) against the baselines, nominal and perturbed; (50) vs (51); Slotine-Li's Γ."""
     extra = ctx.q([], ["--t-final", "0.4", "--window", "0.2", "0.4", "--no-demo"])
     args = ["compare", "--out", "compare", *extra]
     proc = ctx.cli(args, key="compare")
@@ -701,13 +904,34 @@ def section_compare(ctx: Context) -> None:
     for png in ("compare_error.png", "ce_vs_51.png"):
         if (ctx.scratch / "compare" / png).exists():
             ctx.copy_png(f"compare/{png}", "compare-" + png.replace("_", "-").replace("compare-", ""))
-    header = ["controller", "max \\|e\\| [deg]", "RMS e [deg]", "peak \\|τ\\| [N·m]", "RMS τ [N·m]", "±bound", "input blew up", "min μ̂ (t > 0)"]
+    header = [
+        "controller",
+        "max \\|e\\| [deg]",
+        "RMS e [deg]",
+        "peak \\|τ\\| [N·m]",
+        "RMS τ [N·m]",
+        "±bound",
+        "input blew up",
+        "min μ̂ (t > 0)",
+    ]
     for cond in ("nominal", "perturbed"):
-        ctx.write_md(f"compare-{cond}", table(header, [compare_row(r) for r in d["rows"] if r["condition"] == cond]), [ctx.commands[0]])
+        ctx.write_md(
+            f"compare-{cond}",
+            table(header, [compare_row(r) for r in d["rows"] if r["condition"] == cond]),
+            [ctx.commands[0]],
+        )
     gains = [[c["key"], c["label"], c["law"], c["gains_chosen"]] for c in d["controllers"]]
-    ctx.write_md("compare-controllers", table(["key", "label", "law", "gains and how they were chosen"], gains), [ctx.commands[0]])
+    ctx.write_md(
+        "compare-controllers",
+        table(["key", "label", "law", "gains and how they were chosen"], gains),
+        [ctx.commands[0]],
+    )
     pert = d["settings"].get("perturbation") or d["settings"].get("perturbed") or {}
-    ctx.write_md("compare-perturbation", "```json\n" + json.dumps(slim(pert, ctx.scratch), indent=1, ensure_ascii=False) + "\n```\n", [ctx.commands[0]])
+    ctx.write_md(
+        "compare-perturbation",
+        "```json\n" + json.dumps(slim(pert, ctx.scratch), indent=1, ensure_ascii=False) + "\n```\n",
+        [ctx.commands[0]],
+    )
     if d.get("ce_demonstration"):
         rows = []
         for r in d["ce_demonstration"]:
@@ -722,12 +946,40 @@ def section_compare(ctx: Context) -> None:
                     "met" if r["met"] else "NOT met",
                 ]
             )
-        ctx.write_md("compare-ce-demo", table(["μ̂(0)/b̲", "law", "input blew up", "min μ̂ (t > 0)", "peak \\|τ\\| [N·m]", "max \\|e\\| [deg]", "±bound"], rows), [ctx.commands[0]])
+        ctx.write_md(
+            "compare-ce-demo",
+            table(
+                [
+                    "μ̂(0)/b̲",
+                    "law",
+                    "input blew up",
+                    "min μ̂ (t > 0)",
+                    "peak \\|τ\\| [N·m]",
+                    "max \\|e\\| [deg]",
+                    "±bound",
+                ],
+                rows,
+            ),
+            [ctx.commands[0]],
+        )
     # Slotine-Li's sensitivity to Γ = γI
     rows = []
     cmds = []
     for gamma in ctx.q(("0.01", "0.1", "1", "10"), ("1",)):
-        res = ctx.cli_json(["compare", "--controllers", "slotine_li", "--gamma", gamma, "--no-demo", "--out", f"gamma-{gamma}", *extra], f"gamma-{gamma}")
+        res = ctx.cli_json(
+            [
+                "compare",
+                "--controllers",
+                "slotine_li",
+                "--gamma",
+                gamma,
+                "--no-demo",
+                "--out",
+                f"gamma-{gamma}",
+                *extra,
+            ],
+            f"gamma-{gamma}",
+        )
         cmds.append(ctx.commands[-1])
         by = {r["condition"]: r for r in res["rows"]}
         nom, per = by.get("nominal"), by.get("perturbed")
@@ -739,13 +991,39 @@ def section_compare(ctx: Context) -> None:
                 return f"input blew up at t = {g(r['t_blowup_s'])} s"
             return joints(r["max_abs_error_deg"])
 
-        rows.append([gamma, cell(nom), cell(per), ints(nom["peak_torque_Nm"]) if nom and nom["peak_torque_Nm"][0] is not None else "∞"])
-    ctx.write_md("compare-gamma", table(["γ", "max \\|e\\| nominal [deg]", "max \\|e\\| perturbed [deg]", "peak \\|τ\\| nominal [N·m]"], rows), cmds)
+        rows.append(
+            [
+                gamma,
+                cell(nom),
+                cell(per),
+                ints(nom["peak_torque_Nm"]) if nom and nom["peak_torque_Nm"][0] is not None else "∞",
+            ]
+        )
+    ctx.write_md(
+        "compare-gamma",
+        table(["γ", "max \\|e\\| nominal [deg]", "max \\|e\\| perturbed [deg]", "peak \\|τ\\| nominal [N·m]"], rows),
+        cmds,
+    )
 
 
 def section_bench(ctx: Context) -> None:
     """`pinadapt bench`: the controller step, the closed loop, the bounds' sampling, the peers (if installed)."""
-    extra = ctx.q([], ["--robots", "two_link", "--steps", "100", "--repeats", "1", "--bounds-samples", "2000", "--t-final", "0.2", "--peers"])
+    extra = ctx.q(
+        [],
+        [
+            "--robots",
+            "two_link",
+            "--steps",
+            "100",
+            "--repeats",
+            "1",
+            "--bounds-samples",
+            "2000",
+            "--t-final",
+            "0.2",
+            "--peers",
+        ],
+    )
     args = ["bench", "--out", "bench.json", *extra]
     proc = ctx.cli(args, key="bench")
     ctx.write_txt("bench-report", "pinadapt " + shlex.join(args), proc.stdout)
@@ -754,33 +1032,85 @@ def section_bench(ctx: Context) -> None:
     blas = ", ".join(f"{b.get('internal_api')} {b.get('version')}" for b in m.get("blas", []))
     machine = table(
         ["CPU", "cores", "Python", "numpy", "BLAS", "numba", "Pinocchio", "load before → after", "total wall"],
-        [[m["cpu"], str(m["cores"]), m["python"], m["numpy"], blas, m.get("numba", "-"), m.get("pinocchio", "-"), f"{d['load_before'][0]:.2f} → {d['load_after'][0]:.2f}", f"{d['total_wall_s']:.0f} s"]],
+        [
+            [
+                m["cpu"],
+                str(m["cores"]),
+                m["python"],
+                m["numpy"],
+                blas,
+                m.get("numba", "-"),
+                m.get("pinocchio", "-"),
+                f"{d['load_before'][0]:.2f} → {d['load_after'][0]:.2f}",
+                f"{d['total_wall_s']:.0f} s",
+            ]
+        ],
     )
-    steps = {}
+    steps: dict[str, dict[str, dict]] = {}
     for r in d["controller_step"]:
         steps.setdefault(r["robot"], {})[r["kernel"]] = r
     rows = []
     for robot, k in steps.items():
         c = k.get("compiled") or next(iter(k.values()))
         ref = k.get("numpy")
-        rows.append([f"{robot}, {c['dof']} joints, {c['weights']} weights", f"{c['median_us']:.1f} µs", f"{c['p99_us']:.1f} µs", f"{ref['median_us']:.1f} µs" if ref else "-"])
-    body = machine + "\n" + table(["controller step, closed loop at 1 kHz", "median", "p99", "numpy reference, median"], rows)
-    sims = {}
+        rows.append(
+            [
+                f"{robot}, {c['dof']} joints, {c['weights']} weights",
+                f"{c['median_us']:.1f} µs",
+                f"{c['p99_us']:.1f} µs",
+                f"{ref['median_us']:.1f} µs" if ref else "-",
+            ]
+        )
+    body = (
+        machine
+        + "\n"
+        + table(["controller step, closed loop at 1 kHz", "median", "p99", "numpy reference, median"], rows)
+    )
+    sims: dict[str, dict[str, dict]] = {}
     for r in d["simulation"]:
         sims.setdefault(r["case"], {})[r["kernel"]] = r
     rows = []
     for case, k in sims.items():
         c = k.get("compiled") or next(iter(k.values()))
         ref = k.get("numpy")
-        rows.append([case, f"{c['wall_s']:.3f} s", g(c["real_time_factor"]), f"{ref['wall_s']:.3f} s" if ref else "-", g(c.get("nfev"))])
-    body += "\n" + table([f"the paper's case 1, {g(d['settings']['t_final_s'])} s simulated", "wall", "× real time", "numpy reference", "RHS evaluations"], rows)
-    body += "\n" + table(["`pinadapt bounds` sampling", "configurations/s"], [[f"{r['robot']} ({r['dof']} joints)", f"{r['configurations_per_s']:,.0f}"] for r in d["bounds"]])
+        rows.append(
+            [
+                case,
+                f"{c['wall_s']:.3f} s",
+                g(c["real_time_factor"]),
+                f"{ref['wall_s']:.3f} s" if ref else "-",
+                g(c.get("nfev")),
+            ]
+        )
+    body += "\n" + table(
+        [
+            f"the paper's case 1, {g(d['settings']['t_final_s'])} s simulated",
+            "wall",
+            "× real time",
+            "numpy reference",
+            "RHS evaluations",
+        ],
+        rows,
+    )
+    body += "\n" + table(
+        ["`pinadapt bounds` sampling", "configurations/s"],
+        [[f"{r['robot']} ({r['dof']} joints)", f"{r['configurations_per_s']:,.0f}"] for r in d["bounds"]],
+    )
     if d.get("peers"):
         rows = [
-            [r["integrator"], g(r.get("steps")), f"{r['wall_s']:.3f} s", g(r.get("ratio")), g(r.get("integration_error_deg"), 2) + "°", joints(r.get("max_abs_error_deg"))]
+            [
+                r["integrator"],
+                g(r.get("steps")),
+                f"{r['wall_s']:.3f} s",
+                g(r.get("ratio")),
+                g(r.get("integration_error_deg"), 2) + "°",
+                joints(r.get("max_abs_error_deg")),
+            ]
             for r in d["peers"]
         ]
-        body += "\n" + table(["simulator, integrator", "steps", "wall", "ratio", "integration error", "max \\|e\\| [deg]"], rows)
+        body += "\n" + table(
+            ["simulator, integrator", "steps", "wall", "ratio", "integration error", "max \\|e\\| [deg]"], rows
+        )
     skipped = d.get("peers_skipped") or d.get("skipped")
     if skipped:
         body += f"\nPeers not measured here: {json.dumps(slim(skipped, ctx.scratch), ensure_ascii=False)}.\n"
@@ -801,8 +1131,21 @@ def section_decisions(ctx: Context) -> None:
     ]:
         key = "dec-" + ("-".join(a.strip("-") for a in args) or "default")
         _, s = run_report(ctx, [*args, *qr], key, key)
-        rows.append([label, joints(s["max_abs_error_deg"]) + "°", "met" if s["met"] else "NOT met", g(s["params"]["simulation"].get("nfev")), f"{s['wall_time_s']:.2f} s"])
-    ctx.write_md("decisions-gains", table(["the paper's case 1 with", "max \\|e\\| in the window", "spec", "RHS evaluations (RK45)", "sim wall"], rows))
+        rows.append(
+            [
+                label,
+                joints(s["max_abs_error_deg"]) + "°",
+                "met" if s["met"] else "NOT met",
+                g(s["params"]["simulation"].get("nfev")),
+                f"{s['wall_time_s']:.2f} s",
+            ]
+        )
+    ctx.write_md(
+        "decisions-gains",
+        table(
+            ["the paper's case 1 with", "max \\|e\\| in the window", "spec", "RHS evaluations (RK45)", "sim wall"], rows
+        ),
+    )
     rows = []
     cmds = []
     for label, args in [
@@ -814,11 +1157,33 @@ def section_decisions(ctx: Context) -> None:
         res = {}
         for kernel in ("numpy", "compiled"):
             key = f"kernel-{kernel}-" + ("-".join(a.strip("-") for a in args) or "continuous")
-            _, res[kernel] = run_report(ctx, [*args, *qr], key, key, env_extra={"PINADAPT_KERNEL": "numpy"} if kernel == "numpy" else None)
+            _, res[kernel] = run_report(
+                ctx, [*args, *qr], key, key, env_extra={"PINADAPT_KERNEL": "numpy"} if kernel == "numpy" else None
+            )
             cmds.append(ctx.commands[-1])
-        diff = max(abs(a - b) for a, b in zip(res["numpy"]["max_abs_error_deg"], res["compiled"]["max_abs_error_deg"]))
-        rows.append([label, joints(res["numpy"]["max_abs_error_deg"]), joints(res["compiled"]["max_abs_error_deg"]), g(diff, 2) + "°"])
-    ctx.write_md("decisions-kernels", table(["the paper's case 1", "max \\|e\\| numpy reference [deg]", "max \\|e\\| compiled [deg]", "largest difference"], rows), cmds)
+        pairs = zip(res["numpy"]["max_abs_error_deg"], res["compiled"]["max_abs_error_deg"], strict=True)
+        diff = max(abs(a - b) for a, b in pairs)
+        rows.append(
+            [
+                label,
+                joints(res["numpy"]["max_abs_error_deg"]),
+                joints(res["compiled"]["max_abs_error_deg"]),
+                g(diff, 2) + "°",
+            ]
+        )
+    ctx.write_md(
+        "decisions-kernels",
+        table(
+            [
+                "the paper's case 1",
+                "max \\|e\\| numpy reference [deg]",
+                "max \\|e\\| compiled [deg]",
+                "largest difference",
+            ],
+            rows,
+        ),
+        cmds,
+    )
 
 
 SECTIONS: dict[str, Callable[[Context], None]] = {
@@ -836,9 +1201,19 @@ SECTIONS: dict[str, Callable[[Context], None]] = {
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--only", action="append", choices=sorted(SECTIONS), metavar="NAME", help=f"run this section only (repeatable): {', '.join(SECTIONS)}")
-    parser.add_argument("--quick", action="store_true", help="short runs (to test the script; the numbers are not the documentation's)")
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--only",
+        action="append",
+        choices=sorted(SECTIONS),
+        metavar="NAME",
+        help=f"run this section only (repeatable): {', '.join(SECTIONS)}",
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="short runs (to test the script; the numbers are not the documentation's)"
+    )
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory (default docs/generated)")
     parser.add_argument("--list", action="store_true", help="list the sections and exit")
     parser.add_argument("--quiet", action="store_true", help="do not print each command")

@@ -48,6 +48,6 @@ def convert(text: str) -> str:
 class SphinxRoles(griffe.Extension):
     """Rewrite Sphinx roles in every docstring griffe loads."""
 
-    def on_instance(self, *, obj: griffe.Object, **kwargs: Any) -> None:  # noqa: D102
+    def on_instance(self, *, obj: griffe.Object, **kwargs: Any) -> None:
         if obj.docstring is not None:
             obj.docstring.value = convert(obj.docstring.value)
