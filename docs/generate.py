@@ -122,6 +122,7 @@ class Context:
         self.section = ""
         self.records: dict[str, Any] = {}
         self.commands: list[str] = []
+        self.last_wall = 0.0
 
     def q(self, full: Any, quick: Any) -> Any:
         """``full`` normally, ``quick`` with --quick."""
@@ -155,6 +156,7 @@ class Context:
             check=False,
         )
         wall = time.perf_counter() - t0
+        self.last_wall = wall
         if self.verbose:
             print(f"  [{wall:6.1f} s] {shown} -> exit {proc.returncode}", file=sys.stderr)
         if proc.returncode not in ok:
@@ -818,8 +820,10 @@ def section_sweep(ctx: Context) -> None:
     extra = ctx.q([], ["--t-final", "0.4"])
     args = ["sweep", "--robot", "two_link", "--n", n, "--seed", "0", "--out", "sweep.csv", *extra]
     proc = ctx.cli(args, key="sweep")
+    elapsed = ctx.last_wall
     ctx.write_txt("sweep-report", "pinadapt " + shlex.join(args), proc.stdout)
-    summ = ctx.cli_json([*args, "--resume"], "summary")
+    where = re.search(r"on (a local pool of \d+ process\(es\)|[^;\n]+?)\n", proc.stdout)
+    summ = ctx.cli_json([*args, "--resume"], "summary")  # nothing left to run: the summary of the rows
     shutil.copyfile(ctx.scratch / "sweep.csv", ctx.out / "sweep.csv")
     # per rate, from the rows of the CSV
     with open(ctx.scratch / "sweep.csv", newline="") as fh:
@@ -837,8 +841,8 @@ def section_sweep(ctx: Context) -> None:
             "median max \\|e\\| [deg]",
             "largest max \\|e\\| [deg]",
             "largest peak \\|τ\\| [N·m]",
-            "wall of the runs",
-            "elapsed",
+            "wall of the runs (sum)",
+            "whole command",
         ],
         [
             [
@@ -850,7 +854,7 @@ def section_sweep(ctx: Context) -> None:
                 joints(summ["max_max_abs_error_deg"]),
                 ints(summ["max_peak_torque_Nm"]),
                 f"{summ['run_wall_time_s']:.1f} s",
-                f"{summ['elapsed_s']:.1f} s on {summ['where']}",
+                f"{elapsed:.1f} s" + (f" on {where.group(1)}" if where else ""),
             ]
         ],
     )
@@ -872,6 +876,46 @@ def section_sweep(ctx: Context) -> None:
         ],
     )
     ctx.write_md("sweep-summary", body, [ctx.commands[0]])
+    proc = ctx.cli(["sweep", "--show-config"])
+    ctx.write_txt("sweep-config", "pinadapt sweep --show-config", proc.stdout)
+    # single conditions, one at a time, by configurations whose ranges are points
+    still = {
+        "rates_hz": [1000.0],
+        "initial_error_rad": [0.0, 0.0],
+        "initial_error_rate_rad_s": [0.0, 0.0],
+        "friction_Nms_rad": [0.0, 0.0],
+        "step_torque_Nm": [0.0, 0.0],
+        "noise_q_rad": [0.0, 0.0],
+        "noise_qdot_rad_s": [0.0, 0.0],
+    }
+    rows = []
+    cmds = []
+    t_one = ctx.q("2", "0.4")
+    for fraction in ctx.q(("0.5", "2", "10", "100"), ("0.5",)):
+        conf = dict(still, payload_fraction=[float(fraction)] * 2)
+        name = f"payload-{fraction}.toml"
+        (ctx.scratch / name).write_text("".join(f"{k} = {json.dumps(v)}\n" for k, v in conf.items()))
+        out = f"payload-{fraction}.csv"
+        res = ctx.cli_json(
+            ["sweep", "--n", "1", "--seed", "0", "--config", name, "--t-final", t_one, "--workers", "0", "--out", out],
+            f"payload-{fraction}",
+        )
+        cmds.append(ctx.commands[-1])
+        w = res["worst"]
+        errs = [v for k, v in w.items() if k.startswith("max_abs_error_deg_")]
+        rows.append(
+            [
+                f"{g(w['payload_kg'])} kg ({float(fraction):g} × the last link)",
+                joints(errs),
+                "met" if w["met"] else "NOT met",
+                "ended early" if not w["completed"] else "ran to the end",
+                w["reason"] or w["error"] or "-",
+            ]
+        )
+    body = table(["payload at the tool, from rest, 1 kHz", "max \\|e\\| [deg]", "spec", "run", "reason"], rows)
+    configs = "; ".join(f"`{k} = {json.dumps(v)}`" for k, v in still.items())
+    body += f"\nEach configuration holds {configs} and one `payload_fraction` as a point range.\n"
+    ctx.write_md("sweep-payload", body, cmds)
 
 
 def compare_row(r: dict) -> list[str]:
