@@ -123,6 +123,7 @@ class Context:
         self.records: dict[str, Any] = {}
         self.commands: list[str] = []
         self.last_wall = 0.0
+        self.walls: dict[str, float] = {}
 
     def q(self, full: Any, quick: Any) -> Any:
         """``full`` normally, ``quick`` with --quick."""
@@ -157,6 +158,8 @@ class Context:
         )
         wall = time.perf_counter() - t0
         self.last_wall = wall
+        if key is not None:
+            self.walls[key] = wall
         if self.verbose:
             print(f"  [{wall:6.1f} s] {shown} -> exit {proc.returncode}", file=sys.stderr)
         if proc.returncode not in ok:
@@ -447,6 +450,7 @@ def section_bounds(ctx: Context) -> None:
                 g(d["psi_mu"]),
                 "holds" if step1 else "fails",
                 f"{d['rate_per_s']:,.0f} /s",
+                f"{ctx.walls[f'bounds-{robot}']:.1f} s",
             ]
         )
     header = [
@@ -459,6 +463,7 @@ def section_bounds(ctx: Context) -> None:
         "ψ_μ",
         "step (1) b̲ > 3ψ_μ",
         "sampling rate",
+        "whole command (with the ψ fit)",
     ]
     ctx.write_md("bounds-arms", table(header, rows))
     few = ctx.cli_json(
@@ -611,6 +616,7 @@ def section_arms(ctx: Context) -> None:
                 f"up to {g(max(r['max_deviation_over_radius']))}×",
                 g(s["adaptation_last_active_s"]) + " s",
                 f"{s['wall_time_s']:.1f} s",
+                f"{ctx.walls[robot]:.1f} s",
             ]
         )
     ctx.write_md(
@@ -623,6 +629,7 @@ def section_arms(ctx: Context) -> None:
                 "x(t) outside the tube",
                 "adaptation last active",
                 "sim wall",
+                "whole command (design and run)",
             ],
             rows,
         ),
@@ -828,9 +835,9 @@ def section_sweep(ctx: Context) -> None:
     # per rate, from the rows of the CSV
     with open(ctx.scratch / "sweep.csv", newline="") as fh:
         next(fh)
-        rows = [r for r in csv.DictReader(fh)]
+        csv_rows = list(csv.DictReader(fh))
     by_rate: dict[float, list[bool]] = {}
-    for r in rows:
+    for r in csv_rows:
         by_rate.setdefault(float(r["rate_hz"]), []).append(r["met"] in ("True", "true", "1"))
     body = table(
         [
@@ -888,7 +895,7 @@ def section_sweep(ctx: Context) -> None:
         "noise_q_rad": [0.0, 0.0],
         "noise_qdot_rad_s": [0.0, 0.0],
     }
-    rows = []
+    rows: list[list[str]] = []
     cmds = []
     t_one = ctx.q("2", "0.4")
     for fraction in ctx.q(("0.5", "2", "10", "100"), ("0.5",)):

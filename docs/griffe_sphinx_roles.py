@@ -5,7 +5,8 @@ pinadapt's docstrings are Google style with Sphinx cross-reference roles such as
 does not know them; left alone they render as ``:class:`` followed by a code span.
 This extension rewrites each role to a code span before rendering: with ``~``
 the last dotted component (Sphinx's short form), else the whole target. A bare
-``[name]`` (a TOML table, say) is escaped, or Markdown would take it for a link. The
+``[name]`` (a TOML table, say) is escaped, or Markdown would take it for a link, and
+a reST simple table (``====`` borders) becomes a preformatted block. The
 targets are not turned into links, so a renamed module in a docstring can never
 break the strict build; the API pages are one click away in the navigation.
 """
@@ -39,10 +40,36 @@ def _escape_brackets(line: str) -> str:
     return "`".join(parts)
 
 
+_BORDER = re.compile(r"^\s*=+(\s+=+)+\s*$")
+
+
+def _fence_simple_tables(lines: list[str]) -> list[str]:
+    """reST simple tables (``====  ====`` borders) as preformatted blocks: Markdown has no such tables."""
+    out: list[str] = []
+    i = 0
+    while i < len(lines):
+        if _BORDER.match(lines[i]):
+            borders = [j for j in range(i, len(lines)) if _BORDER.match(lines[j])]
+            end = borders[2] if len(borders) >= 3 else borders[-1]
+            indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
+            out += ["", indent + "```text", *lines[i : end + 1], indent + "```", ""]
+            i = end + 1
+            continue
+        out.append(lines[i])
+        i += 1
+    return out
+
+
 def convert(text: str) -> str:
-    """``text`` with every Sphinx role replaced by a code span and bare ``[name]`` escaped."""
+    """``text`` with Sphinx roles as code spans, bare ``[name]`` escaped and simple tables preformatted."""
     text = _ROLE.sub(_replace, text)
-    return "\n".join(line if line.startswith("    ") else _escape_brackets(line) for line in text.split("\n"))
+    out = []
+    fenced = False
+    for line in _fence_simple_tables(text.split("\n")):
+        if line.strip().startswith("```"):
+            fenced = not fenced
+        out.append(line if fenced or line.startswith("    ") else _escape_brackets(line))
+    return "\n".join(out)
 
 
 class SphinxRoles(griffe.Extension):
