@@ -797,8 +797,8 @@ def section_rates(ctx: Context) -> None:
         body = rates_table(res)
         tb = res[0]["tube_bounds"]
         body += "\n" + table(
-            ["b̲ (tube)", "b̄", "F̄ [rad/s²]", "Q̄ [rad/s²]", "effort limits [N·m]"],
-            [[g(tb["b_lower"]), g(tb["b_upper"]), g(tb["f_max"]), g(tb["qdd_max"]), "see the arm's URDF"]],
+            ["tube bounds of the rule: b̲", "b̄", "F̄ [rad/s²]", "Q̄ [rad/s²]"],
+            [[g(tb["b_lower"]), g(tb["b_upper"]), g(tb["f_max"]), g(tb["qdd_max"])]],
         )
         cmds = [ctx.commands[-1]]
         if robot == "ur5":
@@ -925,6 +925,13 @@ def section_sweep(ctx: Context) -> None:
     ctx.write_md("sweep-payload", body, cmds)
 
 
+def peak_text(r: dict) -> str:
+    """Peak |τ| of a comparison row; a run stopped at the input limit reached at least that."""
+    if r["peak_torque_Nm"][0] is None:
+        return "∞"
+    return ("≥ " if r["blew_up"] else "") + ints(r["peak_torque_Nm"])
+
+
 def compare_row(r: dict) -> list[str]:
     blew = f"**yes, t = {g(r['t_blowup_s'])} s**" if r["blew_up"] else "no"
     mu = r.get("min_mu_hat")
@@ -937,7 +944,7 @@ def compare_row(r: dict) -> list[str]:
         r["label"],
         joints(r["max_abs_error_deg"]),
         joints(r["rms_error_deg"]),
-        ints(r["peak_torque_Nm"]) if r["peak_torque_Nm"][0] is not None else "∞",
+        peak_text(r),
         joints(r["rms_torque_Nm"], lambda v: "n/a" if v is None else f"{v:.1f}"),
         "met" if r["met"] else "NOT met",
         blew,
@@ -992,7 +999,7 @@ def section_compare(ctx: Context) -> None:
                     r["label"],
                     f"**yes**, t = {g(r['t_blowup_s'])} s" if r["blew_up"] else "no",
                     g(r.get("min_mu_hat")),
-                    ints(r["peak_torque_Nm"]) if r["peak_torque_Nm"][0] is not None else "∞",
+                    peak_text(r),
                     joints(r["max_abs_error_deg"]),
                     "met" if r["met"] else "NOT met",
                 ]
@@ -1047,7 +1054,7 @@ def section_compare(ctx: Context) -> None:
                 gamma,
                 cell(nom),
                 cell(per),
-                ints(nom["peak_torque_Nm"]) if nom and nom["peak_torque_Nm"][0] is not None else "∞",
+                peak_text(nom) if nom else "n/a",
             ]
         )
     ctx.write_md(
@@ -1108,6 +1115,7 @@ def section_bench(ctx: Context) -> None:
             [
                 f"{robot}, {c['dof']} joints, {c['weights']} weights",
                 f"{c['median_us']:.1f} µs",
+                f"{c['cpu_median_us']:.1f} µs" if c.get("cpu_median_us") is not None else "-",
                 f"{c['p99_us']:.1f} µs",
                 f"{ref['median_us']:.1f} µs" if ref else "-",
             ]
@@ -1115,7 +1123,16 @@ def section_bench(ctx: Context) -> None:
     body = (
         machine
         + "\n"
-        + table(["controller step, closed loop at 1 kHz", "median", "p99", "numpy reference, median"], rows)
+        + table(
+            [
+                "controller step, closed loop at 1 kHz",
+                "median (wall)",
+                "median (CPU)",
+                "p99 (wall)",
+                "numpy reference, median",
+            ],
+            rows,
+        )
     )
     sims: dict[str, dict[str, dict]] = {}
     for r in d["simulation"]:
@@ -1128,6 +1145,7 @@ def section_bench(ctx: Context) -> None:
             [
                 case,
                 f"{c['wall_s']:.3f} s",
+                f"{c['cpu_s']:.3f} s" if c.get("cpu_s") is not None else "-",
                 g(c["real_time_factor"]),
                 f"{ref['wall_s']:.3f} s" if ref else "-",
                 g(c.get("nfev")),
@@ -1137,34 +1155,74 @@ def section_bench(ctx: Context) -> None:
         [
             f"the paper's case 1, {g(d['settings']['t_final_s'])} s simulated",
             "wall",
-            "× real time",
-            "numpy reference",
+            "CPU",
+            "× real time (wall)",
+            "numpy reference (wall)",
             "RHS evaluations",
         ],
         rows,
     )
+    tg = d.get("targets") or {}
+    trows = []
+    for robot, key in (("two_link", "step_us_two_link"), ("panda", "step_us_panda")):
+        cs = steps.get(robot, {}).get("compiled")
+        if cs and key in tg:
+            trows.append(
+                [
+                    f"controller step, {robot}",
+                    f"≤ {g(tg[key])} µs",
+                    f"{cs['median_us']:.1f} µs" + (" (met)" if cs["median_us"] <= tg[key] else " (not met)"),
+                    f"{cs['cpu_median_us']:.1f} µs" + (" (met)" if cs["cpu_median_us"] <= tg[key] else " (not met)"),
+                ]
+            )
+    cs = sims.get("sampled 1 kHz", {}).get("compiled")
+    if cs and "sampled_1khz_wall_s" in tg:
+        lim = tg["sampled_1khz_wall_s"]
+        trows.append(
+            [
+                "the paper's case 1 sampled at 1 kHz",
+                f"≤ {g(lim)} s",
+                f"{cs['wall_s']:.3f} s" + (" (met)" if cs["wall_s"] <= lim else " (not met)"),
+                f"{cs['cpu_s']:.3f} s" + (" (met)" if cs["cpu_s"] <= lim else " (not met)"),
+            ]
+        )
+    if trows:
+        body += "\n" + table(["target", "asked", "measured (wall)", "measured (CPU)"], trows)
     body += "\n" + table(
         ["`pinadapt bounds` sampling", "configurations/s"],
         [[f"{r['robot']} ({r['dof']} joints)", f"{r['configurations_per_s']:,.0f}"] for r in d["bounds"]],
     )
-    if d.get("peers"):
+    measured = [r for r in d.get("peers") or [] if "skipped" not in r]
+    skipped = [r for r in d.get("peers") or [] if "skipped" in r]
+    if measured:
         rows = [
             [
-                r["integrator"],
+                r.get("integrator") or r.get("simulator", "?"),
                 g(r.get("steps")),
                 f"{r['wall_s']:.3f} s",
                 g(r.get("ratio")),
                 g(r.get("integration_error_deg"), 2) + "°",
                 joints(r.get("max_abs_error_deg")),
             ]
-            for r in d["peers"]
+            for r in measured
         ]
         body += "\n" + table(
-            ["simulator, integrator", "steps", "wall", "ratio", "integration error", "max \\|e\\| [deg]"], rows
+            [
+                "the sampled 1 kHz case: simulator, integrator",
+                "steps",
+                "wall",
+                "ratio",
+                "integration error",
+                "max \\|e\\| [deg]",
+            ],
+            rows,
         )
-    skipped = d.get("peers_skipped") or d.get("skipped")
     if skipped:
-        body += f"\nPeers not measured here: {json.dumps(slim(skipped, ctx.scratch), ensure_ascii=False)}.\n"
+        body += (
+            "\nPeers not measured on this machine: "
+            + "; ".join(f"{r['simulator']} ({r['skipped']})" for r in skipped)
+            + ".\n"
+        )
     ctx.write_md("bench", body, [ctx.commands[0]])
 
 
