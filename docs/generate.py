@@ -4,6 +4,7 @@
     python docs/generate.py --only rates     # one section (repeat --only for more)
     python docs/generate.py --quick          # short runs, to check that the script works
     python docs/generate.py --list           # the sections and what they run
+    python docs/generate.py --installed      # measure the installed pinadapt, not this checkout's
 
 Each section runs pinadapt's command-line tools (``pinadapt run``, ``bounds``,
 ``design``, ``rates``, ``sweep``, ``compare``, ``bench``) in a scratch directory,
@@ -114,7 +115,8 @@ def worst(values: Sequence[Any] | None) -> float | None:
 class Context:
     """Where a run writes, how it calls pinadapt, and what it records."""
 
-    def __init__(self, out: Path, quick: bool, verbose: bool) -> None:
+    def __init__(self, out: Path, quick: bool, verbose: bool, installed: bool = False) -> None:
+        self.installed = installed
         self.out = out
         self.quick = quick
         self.verbose = verbose
@@ -144,7 +146,8 @@ class Context:
     ) -> subprocess.CompletedProcess:
         """Run ``pinadapt ARGS`` in the scratch directory (this checkout's code) and return the process."""
         env = dict(os.environ, **(env_extra or {}))
-        env["PYTHONPATH"] = os.pathsep.join([str(REPO), *filter(None, [env.get("PYTHONPATH")])])
+        if not self.installed:  # this checkout's code, whatever is installed
+            env["PYTHONPATH"] = os.pathsep.join([str(REPO), *filter(None, [env.get("PYTHONPATH")])])
         env.setdefault("MPLBACKEND", "Agg")
         shown = "".join(f"{k}={v} " for k, v in (env_extra or {}).items()) + "pinadapt " + shlex.join(args)
         t0 = time.perf_counter()
@@ -693,7 +696,9 @@ def section_arms(ctx: Context) -> None:
         lines.append(f"$ pinadapt {shlex.join(args)}\n{proc.stderr.strip().splitlines()[-1]}")
     (ctx.out / "arms-refused.txt").write_text("\n".join(lines) + "\n")
     # the example script: quintic move, a user callable, a refused move
-    env = dict(os.environ, PYTHONPATH=str(REPO), MPLBACKEND="Agg")
+    env = dict(os.environ, MPLBACKEND="Agg")
+    if not ctx.installed:
+        env["PYTHONPATH"] = os.pathsep.join([str(REPO), *filter(None, [env.get("PYTHONPATH")])])
     if not ctx.quick:
         t0 = time.perf_counter()
         proc = subprocess.run(
@@ -1326,13 +1331,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory (default docs/generated)")
     parser.add_argument("--list", action="store_true", help="list the sections and exit")
     parser.add_argument("--quiet", action="store_true", help="do not print each command")
+    parser.add_argument(
+        "--installed",
+        action="store_true",
+        help="run the pinadapt this interpreter imports (default: this checkout's, by PYTHONPATH)",
+    )
     args = parser.parse_args(argv)
     if args.list:
         for name, fn in SECTIONS.items():
             print(f"{name:8s} {(fn.__doc__ or '').strip()}")
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
-    ctx = Context(args.out, args.quick, not args.quiet)
+    ctx = Context(args.out, args.quick, not args.quiet, installed=args.installed)
     t_all = time.perf_counter()
     try:
         for name in args.only or list(SECTIONS):

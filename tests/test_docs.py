@@ -67,11 +67,7 @@ def python_blocks(path: Path) -> list[tuple[str, str | None]]:
 def run_code(code: str, cwd: Path, timeout: float = 240) -> subprocess.CompletedProcess[str]:
     script = cwd / "block.py"
     script.write_text(code)
-    env = {
-        **os.environ,
-        "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
-        "MPLBACKEND": "Agg",
-    }
+    env = {**os.environ, "MPLBACKEND": "Agg"}  # the pinadapt the tests run against (installed, or on PYTHONPATH)
     return subprocess.run(
         [sys.executable, str(script)], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
     )
@@ -148,7 +144,6 @@ def test_getting_started_blocks_run(tmp_path):
 
 
 def test_generate_writes_tables_that_name_their_command(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     out = tmp_path / "generated"
     proc = subprocess.run(
         [
@@ -160,8 +155,8 @@ def test_generate_writes_tables_that_name_their_command(tmp_path):
             "--out",
             str(out),
             "--quiet",
+            "--installed",  # the pinadapt the tests run against
         ],
-        env=env,
         capture_output=True,
         text=True,
         timeout=240,
