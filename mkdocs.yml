@@ -1,0 +1,87 @@
+site_name: pinadapt
+site_description: Robust adaptive control (Xu & Ioannou) of robot arms with unknown dynamics, on Pinocchio
+docs_dir: docs
+strict: true
+exclude_docs: |
+  generate.py
+  griffe_sphinx_roles.py
+  generated/*.md
+  generated/*.txt
+  generated/*.json
+  generated/*.csv
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.indexes
+    - content.code.copy
+    - search.highlight
+markdown_extensions:
+  - admonition
+  - attr_list
+  - def_list
+  - footnotes
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.details
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: [docs/generated]
+      check_paths: true
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: google
+            docstring_options:
+              warn_unknown_params: false
+              warn_missing_types: false
+            show_source: false
+            show_root_heading: true
+            show_submodules: false
+            members_order: source
+            merge_init_into_class: true
+            heading_level: 2
+            extensions:
+              - docs/griffe_sphinx_roles.py
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - The control law: control-law.md
+  - Bounds and design: bounds-and-design.md
+  - Sampled-data control: sampled-data.md
+  - Other arms: other-arms.md
+  - Robustness campaigns: robustness.md
+  - Baselines and comparison: baselines.md
+  - Performance: performance.md
+  - Design decisions: design-decisions.md
+  - Dependencies: dependencies.md
+  - Layout: layout.md
+  - API reference:
+      - api/index.md
+      - pinadapt and errors: api/top-level.md
+      - control: api/control.md
+      - plant: api/plant.md
+      - trajectories: api/trajectories.md
+      - design: api/design.md
+      - sim: api/sim.md
+      - baselines: api/baselines.md
+      - viz: api/viz.md
+      - studies: api/studies.md
+      - cli: api/cli.md
