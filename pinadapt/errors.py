@@ -95,3 +95,11 @@ class ViewerError(PinadaptError, RuntimeError):
 
 class PinadaptTypeError(PinadaptError, TypeError):
     """An argument has the wrong type."""
+
+
+class OutputPathError(PinadaptError, ValueError):
+    """An output path (``--out``, ``--record``, ...) cannot be written; checked before any work."""
+
+
+class OutputLockedError(PinadaptError, RuntimeError):
+    """Another process is writing the same output (a sweep file); pinadapt refuses a second writer."""

@@ -9,12 +9,12 @@ reports; it does not judge a noisy machine), 2 for bad input.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import positive_float, whole_number
+from pinadapt._atomic import atomic_write_text, check_writable_dir, json_text
+from pinadapt.cli._common import t_final_type, whole_number
 from pinadapt.errors import DesignConstantError
 
 
@@ -48,7 +48,7 @@ def add_parser(sub: Any) -> None:
         "--bounds-samples", type=whole_number, default=100_000, metavar="N", help="bounds configurations (default 1e5)"
     )
     p.add_argument("--no-reference", action="store_true", help="skip the numpy reference kernel")
-    p.add_argument("--t-final", type=positive_float, default=2.0, metavar="S", help="simulated time (default 2 s)")
+    p.add_argument("--t-final", type=t_final_type, default=2.0, metavar="S", help="simulated time (default 2 s)")
     p.add_argument("--json", action="store_true", help="print the JSON to stdout instead of the tables")
     p.set_defaults(handler=bench_command)
 
@@ -59,6 +59,7 @@ def bench_command(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix != ".json":
         raise DesignConstantError("--out", str(out), "a path ending in .json")
+    check_writable_dir(out, "--out file")  # before the minute of work, not after it
     out.parent.mkdir(parents=True, exist_ok=True)
     report = run_benchmark(
         robots=tuple(args.robots),
@@ -71,11 +72,9 @@ def bench_command(args: argparse.Namespace) -> int:
         progress=None if args.json else lambda line: print(f"  ... {line}", file=sys.stderr),
     )
     report["options"] = {k: v for k, v in vars(args).items() if k not in ("handler", "command")}
-    tmp = out.with_name(out.name + ".part")
-    tmp.write_text(json.dumps(report, indent=2, default=str) + "\n")
-    tmp.replace(out)
+    atomic_write_text(out, json_text(report) + "\n")
     if args.json:
-        print(json.dumps(report, indent=2, default=str))
+        print(json_text(report))
     else:
         print_report(report)
         print(f"  wrote {out}")

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float
+from pinadapt._atomic import atomic_write_text, json_text
+from pinadapt.cli._common import finite_float, positive_float, rate_type, t_final_type
 from pinadapt.cli._common import nonnegative_float as _nonneg_float
 from pinadapt.studies.experiment import RUN_DEFAULTS
 
@@ -23,9 +23,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
     p.add_argument("--bound", type=positive_float, default=1.0, metavar="DEG", help="spec |e_i| <= DEG (default 1)")
     p.add_argument("--mode", choices=["continuous", "sampled"], default="continuous", help="default continuous")
-    p.add_argument("--rate", type=positive_float, default=1000.0, metavar="HZ", help="sampled mode (default 1000)")
+    p.add_argument("--rate", type=rate_type, default=1000.0, metavar="HZ", help="sampled mode (default 1000)")
     p.add_argument("--no-rate-rule", action="store_true", help="sampled mode: keep the constants as given")
-    p.add_argument("--t-final", type=positive_float, default=RUN_DEFAULTS["t_final"], metavar="S")
+    p.add_argument("--t-final", type=t_final_type, default=RUN_DEFAULTS["t_final"], metavar="S")
     p.add_argument("--window", type=finite_float, nargs=2, metavar=("T0", "T1"), help="default: second half")
     p.add_argument(
         "--controllers",
@@ -77,7 +77,7 @@ def compare_command(args: argparse.Namespace) -> int:
     text = markdown(cmp)
     write_outputs(cmp, out, data, text)
     if args.json:
-        print(json.dumps(data, indent=2))
+        print(json_text(data))
     else:
         print(text, end="")
         print(f"wrote {out}/compare.md, compare.json, compare_error.png" + (", ce_vs_51.png" if cmp.demo else ""))
@@ -91,12 +91,8 @@ def write_outputs(cmp: Any, out: Path, data: dict[str, Any], text: str) -> list[
     written = [error_figure(cmp, out / "compare_error.png")]
     if cmp.demo:
         written.append(ce_figure(cmp, out / "ce_vs_51.png"))
-    for name, content in (("compare.md", text), ("compare.json", json.dumps(data, indent=2) + "\n")):
-        path = out / name
-        tmp = path.with_name(path.name + ".part")
-        tmp.write_text(content)
-        tmp.replace(path)
-        written.append(path)
+    for name, content in (("compare.md", text), ("compare.json", json_text(data) + "\n")):
+        written.append(atomic_write_text(out / name, content))
     return written
 
 

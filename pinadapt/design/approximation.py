@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pinadapt._atomic import atomic_file
 from pinadapt._validate import as_array, positive
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks, StructuredMu
@@ -61,8 +62,11 @@ from pinadapt.trajectories.base import Trajectory, sample_many
 FloatArray = NDArray[np.float64]
 
 #: Defaults of :func:`estimate_psi` (printed with every result).
+#: The fewest fit samples: the validated ridge fits on part of them and checks on the rest.
+MIN_FIT_SAMPLES = 10
+
 PSI_DEFAULTS: dict[str, Any] = {
-    "fit_samples": 5_000,
+    "fit_samples": 5_000,  # at least MIN_FIT_SAMPLES
     "held_out_samples": 20_000,
     "seed": 0,
     "ridge": (1e-8, 1e-10, 1e-12, 0.0),
@@ -270,9 +274,9 @@ def estimate_psi(
     if region.trajectory.m != m:
         raise DesignConstantError("region.trajectory.m", region.trajectory.m, f"= plant dof {m}")
     n_fit, n_test = int(fit_samples), int(held_out_samples)
-    for name, value in (("fit_samples", n_fit), ("held_out_samples", n_test)):
-        if value < 1:
-            raise DesignConstantError(name, value, ">= 1")
+    for name, value, least in (("fit_samples", n_fit, MIN_FIT_SAMPLES), ("held_out_samples", n_test, 1)):
+        if value < least:  # the validated ridge splits the fit samples in two: each part needs rows
+            raise DesignConstantError(name, value, f">= {least}")
     rng = np.random.default_rng(int(seed))
     x_fit, yd_fit = region.sample(n_fit, rng)
     x_test, yd_test = region.sample(n_test, rng)
@@ -366,11 +370,9 @@ def save_weights(path: str | Path, fit: ApproximationFit, networks: Networks) ->
     Keys: ``weights`` (θ = [vec(Θ_f), θ_0]), ``theta_f`` (m, l_f), ``theta_0`` (l_0,), ``info`` (JSON).
     """
     p = Path(path)
-    tmp = p.with_name(p.name + ".part")
     info = {**fit.to_dict(), "networks": networks.describe(), "layout": "weights = [Theta_f.ravel(), theta_0]"}
-    with open(tmp, "wb") as fh:
+    with atomic_file(p, "wb") as fh:
         np.savez(fh, weights=fit.weights, theta_f=fit.theta_f, theta_0=fit.theta_0, info=np.array(json.dumps(info)))
-    tmp.replace(p)
     return p
 
 

@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pinadapt._atomic import atomic_file
+
 FloatArray = NDArray[np.float64]
 
 SERIES = ("t", "q", "qdot", "q_d", "qdot_d", "e", "S", "norm_S", "u", "rho", "mu_hat", "f_hat")
@@ -61,12 +63,10 @@ class SimulationResult:
         write never leaves a complete-looking file.
         """
         p = Path(path)
-        tmp = p.with_name(p.name + ".part")
         arrays = {name: getattr(self, name) for name in SERIES}
         arrays["weights_final"] = self.weights_final
-        with open(tmp, "wb") as fh:
+        with atomic_file(p, "wb") as fh:  # a unique temporary name, no symlink followed (pinadapt._atomic)
             np.savez_compressed(fh, **arrays, info=np.array(json.dumps(self.info, default=str)))
-        tmp.replace(p)
         return p
 
     @classmethod

@@ -7,7 +7,7 @@ timeseries.npz, figures) into a directory.
 
 from __future__ import annotations
 
-import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pinadapt._atomic import atomic_write_text, json_text
 from pinadapt._validate import as_array, positive
 from pinadapt.control.constants import DesignConstants
 from pinadapt.control.controller import RobustAdaptiveController
@@ -28,7 +29,7 @@ from pinadapt.errors import DesignConstantError, RobotModelError
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.arm_report import STATE_LAYOUT, joint_table, region_report, torque_report
 from pinadapt.sim.result import SimulationResult
-from pinadapt.sim.simulate import simulate
+from pinadapt.sim.simulate import check_sample_count, simulate
 from pinadapt.sim.summary import summarize
 from pinadapt.trajectories.base import Trajectory
 from pinadapt.trajectories.limits import JointLimits, check_trajectory
@@ -61,6 +62,20 @@ def default_trajectory(plant: RobotModel) -> Trajectory:
     ``pinadapt bounds`` (for ψ_f, ψ_μ) and ``pinadapt rates`` take it from here.
     """
     return default_setup(plant).trajectory
+
+
+def check_window(window: tuple[float, float], t_final: float) -> None:
+    """Refuse, before the run, a steady-state window that is reversed or ends after t_final.
+
+    Raises:
+        DesignConstantError: unless 0 <= t0 < t1 <= t_final (all finite) [s].
+    """
+    try:
+        t0, t1 = (float(v) for v in window)
+    except (TypeError, ValueError):
+        raise DesignConstantError("window", window, "two numbers (t0, t1) [s]") from None
+    if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1 <= t_final * (1.0 + 1e-12)):
+        raise DesignConstantError("window", [t0, t1], f"0 <= t0 < t1 <= t_final = {t_final:g} s")
 
 
 @dataclass
@@ -180,6 +195,8 @@ def run_tracking(
     t_final = positive(t_final, "t_final")
     if window is None:
         window = (t_final / 2.0, t_final)
+    check_window(window, t_final)
+    check_sample_count(t_final=t_final, mode=mode, rate_hz=rate_hz, output_dt=output_dt, m=plant.m)  # before work
     limits = JointLimits.from_robot(plant, acceleration=acceleration_limit)
     check = check_trajectory(trajectory, limits, t_final=t_final, inverse_dynamics=plant.inverse_dynamics)
     torque_limit = None
@@ -266,11 +283,19 @@ def run_tracking(
 def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True) -> list[Path]:
     """Write summary.json, timeseries.npz and (optionally) the PNG figures into ``out_dir``.
 
-    Every file is written under a temporary name and renamed when complete;
-    summary.json is written last, so its presence means the set is complete.
+    Every file is written under a unique temporary name and renamed when
+    complete (:mod:`pinadapt._atomic`). The directory never holds a mix of two
+    runs: the previous run's summary.json goes first, then its time series and
+    every figure (also with ``figures=False``), and the new summary.json is
+    written last, so its presence means the set beside it is complete and
+    belongs to it.
     """
+    from pinadapt.viz.figures import FIGURE_NAMES
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for name in ("summary.json", "timeseries.npz", *FIGURE_NAMES):  # summary first: it marks a complete set
+        (out / name).unlink(missing_ok=True)
     written = [run.result.save_npz(out / "timeseries.npz")]
     if figures:
         from pinadapt.viz.figures import true_mu, write_figures
@@ -287,17 +312,6 @@ def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True
             constants=run.controller.constants,
             mu_true=true_mu(run.robot.B, run.result.q, run.result.S),  # the plant's μ, for mu.png only
         )
-    path = out / "summary.json"
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text(json.dumps(run.summary, indent=2, default=_json_default) + "\n")
-    tmp.replace(path)
-    written.append(path)
+    text = json_text(run.summary) + "\n"  # strict JSON: NaN and inf as null
+    written.append(atomic_write_text(out / "summary.json", text))
     return written
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    return str(value)

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pinadapt._atomic import atomic_file
 from pinadapt.control.constants import DesignConstants
 from pinadapt.sim.result import SimulationResult
 
@@ -62,14 +63,17 @@ def _pyplot() -> Any:  # lazily, with a backend that needs no display
 
 
 def _save(fig: Any, path: Path) -> Path:
-    tmp = path.with_name(path.stem + ".part.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    tmp.replace(path)
+    with atomic_file(path, "wb") as fh:  # a unique temporary name, no symlink followed (pinadapt._atomic)
+        fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
     return path
 
 
 def _title(title: str, text: str) -> str:
     return (title + ": " if title else "") + text
+
+
+#: Every figure :func:`write_figures` can write (a new run removes them all first).
+FIGURE_NAMES = ("tracking_error.png", "rho.png", "torque.png", "norm_S.png", "mu.png")
 
 
 def write_figures(

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pinadapt._atomic import atomic_write_text
 from pinadapt._validate import as_array
 from pinadapt.errors import ShapeError, ViewerError
 from pinadapt.plant.robot import RobotModel
@@ -98,15 +99,7 @@ class Recording:
 
     def save(self, path: str | Path) -> Path:
         """Write the page to ``path`` under a temporary name, renamed when complete."""
-        p = Path(path)
-        tmp = p.with_name(p.name + ".part")
-        try:
-            tmp.write_text(self.html, encoding="utf-8")
-            tmp.replace(p)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
-        return p
+        return atomic_write_text(path, self.html)  # a unique temporary name, no symlink followed
 
 
 def record_html(
@@ -153,12 +146,14 @@ def view_live(
     browser to open it (up to ``wait_timeout`` s; None waits until Ctrl-C);
     play the frames at wall-clock speed; put the animation in the viewer's
     Animations panel; call ``hold()`` (default: wait for Enter, or return at
-    once when stdin is closed); stop the server. Ctrl-C at any step closes
-    the viewer and returns.
+    once when stdin is closed); stop the server. Ctrl-C during the wait for a
+    browser skips the wait (the run plays); Ctrl-C after it closes the viewer
+    and returns. When no browser opens the page within ``wait_timeout``, the
+    viewer closes without playing (nobody would see it).
 
     Args:
         robot, t, q, q_d, fps: as :func:`record_html`.
-        wait_timeout: seconds to wait for a browser, or None.
+        wait_timeout: seconds to wait for a browser, or None (until one opens it or Ctrl-C).
         hold: called after playback, before the server stops.
         log: where the URL and progress lines go.
     """
@@ -169,8 +164,14 @@ def view_live(
             scene = MeshcatScene(vis, robot, frames)
             scene.show(0)
             log(f"meshcat viewer: open {server.web_url} in a browser (Ctrl-C to close)")
-            if not server.wait_for_browser(vis, timeout=wait_timeout):
-                log(f"meshcat viewer: no browser within {wait_timeout:g} s; playing anyway")
+            try:
+                opened = server.wait_for_browser(vis, timeout=wait_timeout)
+            except KeyboardInterrupt:  # Ctrl-C skips the wait (README): play now
+                log("meshcat viewer: wait for a browser skipped (Ctrl-C); playing")
+                opened = True
+            if not opened:
+                log(f"meshcat viewer: no browser opened the page within {wait_timeout:g} s (--view-timeout); closing")
+                return
             start = time.perf_counter()
             for k in range(frames.count):
                 delay = start + k / frames.fps - time.perf_counter()
@@ -187,4 +188,5 @@ def view_live(
                     input()
     except KeyboardInterrupt:
         pass
-    log("meshcat viewer: closed")
+    finally:
+        log("meshcat viewer: closed")
