@@ -23,17 +23,31 @@ def as_array(value: ArrayLike, shape: tuple[int, ...], name: str, *, finite: boo
     Raises:
         ShapeError: the shape differs (message names ``name`` and both shapes).
         NonFiniteError: ``finite`` and the array holds NaN or inf.
-        PinadaptTypeError: the value is not numeric.
+        PinadaptTypeError: the value is not numeric (None, text, bools, complex
+            numbers and objects are not numbers here, even where numpy would convert them).
     """
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise PinadaptTypeError(f"{name}: expected a numeric array of shape {shape}: {exc}") from None
+    arr = numeric_array(value, name, shape)
     if arr.shape != shape:
         raise ShapeError(name, tuple(arr.shape), shape)
     if finite and not np.all(np.isfinite(arr)):
         raise NonFiniteError(f"{name}: expected finite values, got {arr.tolist()}")
     return arr
+
+
+def numeric_array(value: ArrayLike, name: str, shape: tuple[int, ...] | None = None) -> FloatArray:
+    """``value`` as a float64 array if it holds real numbers (ints or floats), else PinadaptTypeError."""
+    expected = "a numeric array" + ("" if shape is None else f" of shape {shape}")
+    if value is None or isinstance(value, (str, bytes)):
+        raise PinadaptTypeError(f"{name}: expected {expected}, got {type(value).__name__} {value!r}")
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        return value
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise PinadaptTypeError(f"{name}: expected {expected}: {exc}") from None
+    if raw.dtype.kind not in "iuf":
+        raise PinadaptTypeError(f"{name}: expected {expected}, got values of dtype {raw.dtype}")
+    return raw.astype(np.float64, copy=False)
 
 
 def positive(value: float, name: str) -> float:

@@ -222,10 +222,10 @@ def weight_rate(x, desired, weights, law, out, rate):
 
 @njit(cache=True)
 def _status(u, rate, x, desired, weights):
-    """0: outputs finite; 1: not, from finite inputs; 2: the inputs were not finite."""
-    if _finite(u) and _finite(rate):
-        return 0
-    return 1 if _finite(x) and _finite(desired) and _finite(weights) else 2
+    """2: the inputs were not finite (whatever the outputs); 1: outputs not finite from finite inputs; 0: finite."""
+    if not (_finite(x) and _finite(desired) and _finite(weights)):
+        return 2
+    return 0 if _finite(u) and _finite(rate) else 1
 
 
 @njit(cache=True)

@@ -25,9 +25,10 @@ from pinadapt.control.constants import DesignConstants
 from pinadapt.control.error_metric import ErrorMetric, s1, s_phi
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import DirectMu, Networks, RBFLayer, StructuredMu
-from pinadapt.errors import DesignConstantError
+from pinadapt.errors import DesignConstantError, NonFiniteError
 
 FloatArray = NDArray[np.float64]
+_NDARRAY, _FLOAT64 = np.ndarray, np.dtype(np.float64)
 
 
 class ControlTerms(NamedTuple):
@@ -92,6 +93,7 @@ class RobustAdaptiveController:
             raise DesignConstantError("networks.mu.m", networks.mu.m, f"= m = {m}")
         self.n_f = m * networks.f_layer.size
         self.n_0 = networks.mu.n_weights
+        self._shapes = ((r,), layout.desired_shape, (self.n_f + self.n_0,))  # of x, desired, θ (_checked)
         self._default_dir = np.full(m, 1.0 / math.sqrt(m))
         self.kernel = kernels.check_kernel(kernel)
         self._compiled: kernels.LawArrays | None = None
@@ -125,9 +127,8 @@ class RobustAdaptiveController:
             desired: y_d and its derivatives, shape (m, max r_i + 1).
             weights: θ, shape (n_weights,).
         """
-        xa = self.layout.check_state(x)
-        da = self.layout.check_desired(desired)
-        wa = as_array(weights, (self.n_weights,), "weights")
+        xa, da, wa = self._checked(x, desired, weights)
+        _require_finite(xa, da, wa)
         return self._evaluate(xa, da, wa)[0]
 
     @property
@@ -135,30 +136,73 @@ class RobustAdaptiveController:
         """True if :meth:`weight_rate` runs the compiled kernel (:mod:`pinadapt.control.kernels`)."""
         return self._compiled is not None
 
-    def weight_rate(self, x: FloatArray, desired: FloatArray, weights: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Continuous time: (u, θ̇) with θ̇ from (54a-b). No input checks (fast path)."""
+    def weight_rate(self, x: ArrayLike, desired: ArrayLike, weights: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Continuous time: (u, θ̇) with θ̇ from (54a-b).
+
+        Args:
+            x: measured state, shape (r,) (for an arm [q_1, q̇_1, ...], rad, rad/s).
+            desired: y_d and its derivatives, shape (m, max r_i + 1).
+            weights: θ, shape (n_weights,).
+
+        Returns:
+            u, shape (m,) [N·m for an arm], and θ̇, shape (n_weights,).
+
+        Raises:
+            ShapeError, PinadaptTypeError: an argument has the wrong shape or is not numeric
+                (checked before any kernel runs; float64 arrays of the right shape take a
+                fast path of a few attribute tests).
+            NonFiniteError: x, desired or θ holds NaN or inf (the compiled kernel tests it
+                in the same call; no torque is returned for such an input).
+        """
+        xa, da, wa = self._checked(x, desired, weights)
         pack, mod = self._compiled, self._kernel_module
         if pack is not None and mod is not None:
             out = np.empty(pack.out_size)
             rate = np.empty(self.n_weights)
-            status = mod.weight_rate(
-                np.ascontiguousarray(x, dtype=np.float64),
-                np.ascontiguousarray(desired, dtype=np.float64).ravel(),
-                np.ascontiguousarray(weights, dtype=np.float64),
-                pack.law,
-                out,
-                rate,
-            )
+            status = mod.weight_rate(xa, da.ravel(), wa, pack.law, out, rate)
+            if status == 2:
+                raise NonFiniteError(_nonfinite_message(xa, da, wa))
             if status == 1 and "raise" in (np.geterr()["over"], np.geterr()["invalid"]):
                 # what numpy's errstate makes of the reference (simulate's continuous mode uses it)
                 raise FloatingPointError("overflow in the compiled law: the torque or a weight rate is not finite")
             return out[: self.layout.m], rate
-        terms, zeta_f, zeta_0 = self._evaluate(x, desired, weights)
+        _require_finite(xa, da, wa)
+        terms, zeta_f, zeta_0 = self._evaluate(xa, da, wa)
         return terms.u, self._rate(terms, zeta_f, zeta_0)
 
-    def evaluate(self, x: FloatArray, desired: FloatArray, weights: FloatArray) -> ControlTerms:
-        """The law's terms at one instant, for the recorded time series. No input checks (fast path)."""
-        return self._evaluate(x, desired, weights)[0]
+    def evaluate(self, x: ArrayLike, desired: ArrayLike, weights: ArrayLike) -> ControlTerms:
+        """The law's terms at one instant, for the recorded time series.
+
+        Shapes and types are checked as by :meth:`weight_rate`; non-finite values
+        pass through (the terms of a diverged run are recorded as they are).
+        """
+        return self._evaluate(*self._checked(x, desired, weights))[0]
+
+    def _checked(
+        self, x: ArrayLike, desired: ArrayLike, weights: ArrayLike
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """x, desired, θ as C-contiguous float64 arrays of the right shapes, or ShapeError/PinadaptTypeError.
+
+        The common case (float64 ndarrays of the right shapes, what simulate passes)
+        costs a handful of attribute tests; anything else goes through
+        :func:`~pinadapt._validate.as_array`, which converts or raises.
+        """
+        x_shape, d_shape, w_shape = self._shapes
+        if not (
+            type(x) is _NDARRAY
+            and type(desired) is _NDARRAY
+            and type(weights) is _NDARRAY
+            and x.dtype is _FLOAT64  # numpy's float64 descriptor is a singleton; anything else takes as_array
+            and desired.dtype is _FLOAT64
+            and weights.dtype is _FLOAT64
+            and x.shape == x_shape
+            and desired.shape == d_shape
+            and weights.shape == w_shape
+        ):
+            x = as_array(x, x_shape, "x", finite=False)
+            desired = as_array(desired, d_shape, "desired", finite=False)
+            weights = as_array(weights, w_shape, "weights", finite=False)
+        return np.ascontiguousarray(x), np.ascontiguousarray(desired), np.ascontiguousarray(weights)
 
     def _evaluate(
         self, x: FloatArray, desired: FloatArray, weights: FloatArray
@@ -206,6 +250,19 @@ class RobustAdaptiveController:
             "initial_weights": "zero",
             "kernel": "compiled (numba)" if self.compiled else "numpy",
         }
+
+
+def _require_finite(x: FloatArray, desired: FloatArray, weights: FloatArray) -> None:
+    if not (np.isfinite(x).all() and np.isfinite(desired).all() and np.isfinite(weights).all()):
+        raise NonFiniteError(_nonfinite_message(x, desired, weights))
+
+
+def _nonfinite_message(x: FloatArray, desired: FloatArray, weights: FloatArray) -> str:
+    bad = [name for name, a in (("x", x), ("desired", desired), ("weights", weights)) if not np.isfinite(a).all()]
+    return (
+        f"{', '.join(bad)}: expected finite values, got NaN or inf (x={x.tolist()}); "
+        "the law returns no torque for a non-finite input"
+    )
 
 
 def compiled_obstacle(controller: RobustAdaptiveController, estimator: Any = None) -> str | None:

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pinadapt._validate import as_array
-from pinadapt.errors import DesignConstantError
+from pinadapt._validate import as_array, numeric_array
+from pinadapt.errors import DesignConstantError, ShapeError
 
 IntArray = NDArray[np.intp]
 
@@ -101,10 +101,10 @@ def manipulator_state(q: ArrayLike, qdot: ArrayLike) -> NDArray[np.float64]:
     Returns:
         x = [q_1, q̇_1, ..., q_m, q̇_m], shape (2m,).
     """
-    q_arr = np.asarray(q, dtype=np.float64)
+    q_arr = numeric_array(q, "q")
+    if q_arr.ndim != 1:
+        raise ShapeError("q", tuple(q_arr.shape), (q_arr.size,))
     v_arr = as_array(qdot, q_arr.shape, "qdot", finite=False)
-    if q_arr.ndim != 1:  # column_stack's rules for other shapes
-        return np.column_stack([q_arr, v_arr]).ravel()
     x = np.empty(2 * q_arr.size)
     x[0::2] = q_arr
     x[1::2] = v_arr
@@ -113,7 +113,9 @@ def manipulator_state(q: ArrayLike, qdot: ArrayLike) -> NDArray[np.float64]:
 
 def manipulator_desired(q_d: ArrayLike, qdot_d: ArrayLike, qddot_d: ArrayLike) -> NDArray[np.float64]:
     """Stack a desired joint trajectory sample into shape (m, 3): [q_d, q̇_d, q̈_d] per joint."""
-    q_arr = np.asarray(q_d, dtype=np.float64)
+    q_arr = numeric_array(q_d, "q_d")
+    if q_arr.ndim != 1:
+        raise ShapeError("q_d", tuple(q_arr.shape), (q_arr.size,))
     shape = q_arr.shape
     return np.column_stack(
         [q_arr, as_array(qdot_d, shape, "qdot_d", finite=False), as_array(qddot_d, shape, "qddot_d", finite=False)]
