@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 from typing import NoReturn
 
 PROG = "pinadapt"
@@ -30,7 +31,36 @@ def positive_float(text: str) -> float:
     return value
 
 
-def whole_number(text: str, least: int = 1) -> int:
+#: Sane ranges of the numbers the subcommands take, checked by argparse before any work
+#: (a value outside is a usage error, exit 2). A duration of a day, a loop at 1 MHz
+#: and a joint swing of a full turn are far beyond any use of pinadapt.
+MAX_T_FINAL_S = 86400.0
+MAX_RATE_HZ = 1e6
+MAX_AMPLITUDE_DEG = 360.0
+MAX_FREQUENCY_HZ = 1e3
+#: The largest ``design --dof`` (its procedure allocates O(m²) per sample: 1e9 asked for 7.45 GiB).
+MAX_DOF = 100
+#: The largest ``sweep --n`` (rows of one sweep file).
+MAX_SWEEP_RUNS = 1_000_000
+
+
+def bounded_float(high: float, unit: str) -> Callable[[str], float]:
+    """argparse type: a finite number in (0, ``high``] (``unit`` names the quantity in the message)."""
+
+    def parse(text: str) -> float:
+        value = positive_float(text)
+        if value > high:
+            raise argparse.ArgumentTypeError(f"expected a number in (0, {high:g}] {unit}, got {text!r}")
+        return value
+
+    return parse
+
+
+t_final_type = bounded_float(MAX_T_FINAL_S, "s")
+rate_type = bounded_float(MAX_RATE_HZ, "Hz")
+
+
+def whole_number(text: str, least: int = 1, most: int | None = None) -> int:
     """argparse type: an int >= ``least`` (default 1)."""
     try:
         value = int(text)
@@ -38,6 +68,8 @@ def whole_number(text: str, least: int = 1) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if value < least:
         raise argparse.ArgumentTypeError(f"expected a whole number >= {least}, got {text!r}")
+    if most is not None and value > most:
+        raise argparse.ArgumentTypeError(f"expected a whole number in [{least}, {most}], got {text!r}")
     return value
 
 

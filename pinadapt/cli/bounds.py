@@ -7,12 +7,13 @@ fails, reported), 2 (bad input).
 from __future__ import annotations
 
 import argparse
-import json
+import functools
 import math
 from typing import Any
 
+from pinadapt._atomic import check_writable_dir, json_text
 from pinadapt.cli._common import finite_float, positive_float, whole_number
-from pinadapt.design.approximation import PSI_DEFAULTS
+from pinadapt.design.approximation import MIN_FIT_SAMPLES, PSI_DEFAULTS
 from pinadapt.design.procedure import DESIGN_DEFAULTS
 from pinadapt.errors import DesignConstantError
 from pinadapt.plant.bounds import BOUNDS_DEFAULTS
@@ -53,7 +54,7 @@ def add_parser(sub: Any) -> None:
     grp.add_argument("--mu-network", choices=["structured", "direct"], default="structured", help="μ̂ form to fit")
     grp.add_argument(
         "--fit-samples",
-        type=whole_number,
+        type=functools.partial(whole_number, least=MIN_FIT_SAMPLES),
         default=PSI_DEFAULTS["fit_samples"],
         metavar="N",
         help=f"samples the weights are fitted on (default {PSI_DEFAULTS['fit_samples']})",
@@ -92,10 +93,12 @@ def run_command(args: argparse.Namespace) -> int:
         joint: (_number(lo, f"--range {joint} LO"), _number(hi, f"--range {joint} HI"))
         for joint, lo, hi in args.range or []
     }
+    if args.save_weights:  # before the work, not after it
+        check_writable_dir(args.save_weights, "--save-weights file")
     robot = RobotModel.load(args.robot, lock=args.lock)
     result = bounds_and_psi(args, robot, ranges)
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json_text(result))
     else:
         print_report(result)
     return 0 if result["definite"] != "indefinite" else 1

@@ -8,13 +8,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import sys
 import unicodedata
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float, whole_number
+from pinadapt._atomic import json_text
+from pinadapt.cli._common import MAX_DOF, finite_float, positive_float, rate_type, whole_number
 from pinadapt.cli.run import CONSTANT_OPTIONS
 from pinadapt.design.paper import DEFAULT_K_F, DEFAULT_K_MU
 from pinadapt.design.procedure import DESIGN_DEFAULTS, DesignReport
@@ -43,7 +45,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--b-lower", type=positive_float, metavar="B", help="b̲ of (7) (from `pinadapt bounds`)")
     p.add_argument("--psi-f", type=positive_float, metavar="F", help="ψ_f of (25a) [rad/s²]")
     p.add_argument("--psi-mu", type=positive_float, metavar="M", help="ψ_μ of (25b)")
-    p.add_argument("--dof", type=whole_number, metavar="m", help="number of joints m")
+    p.add_argument(
+        "--dof",
+        type=functools.partial(whole_number, most=MAX_DOF),
+        metavar="m",
+        help=f"number of joints m (at most {MAX_DOF})",
+    )
     p.add_argument("--bound", type=positive_float, metavar="DEG", help="steady-state bound |e_i| <= DEG")
     p.add_argument("--lambda", dest="lam", type=positive_float, metavar="L", help="λ [1/s] (default 20)")
     for flag, dest, meta in (
@@ -66,7 +73,7 @@ def add_parser(sub: Any) -> None:
         help="factor >= 1 on the lower bounds of k_s, σ_v, σ_f, σ_μ (default 1)",
     )
     rate = p.add_argument_group("sample rate (pinadapt.design.sampled: rules (R1)-(R2) for a zero-order-hold loop)")
-    rate.add_argument("--rate", type=positive_float, metavar="HZ", help="control loop rate; adapts Φ, λ, k_s to it")
+    rate.add_argument("--rate", type=rate_type, metavar="HZ", help="control loop rate; adapts Φ, λ, k_s to it")
     rate.add_argument("--robot", metavar="NAME|PATH.urdf", help="compute b̄, F̄, Q̄ on the robot's default trajectory")
     rate.add_argument("--b-upper", type=positive_float, metavar="B", help="b̄, max eigenvalue of ½(B+Bᵀ) on the tube")
     rate.add_argument("--f-max", type=finite_float, metavar="F", help="F̄ = max ‖f(x)‖ on the tube [rad/s²]")
@@ -182,14 +189,25 @@ def _warn(warnings: list[str]) -> None:
 def _load(path: str) -> tuple[dict[str, Any], int | None, Any]:
     """Constants, m and bound from a JSON file: flat, {"constants": ...}, or a pinadapt summary.json."""
     try:
-        data = json.loads(Path(path).read_text())
-    except json.JSONDecodeError as exc:
-        raise DesignConstantError(f"--check {path}", f"invalid JSON ({exc})", "a JSON object") from None
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise DesignConstantError(f"--check {path}", f"not UTF-8 text (byte {exc.start})", "a JSON object") from None
+    except (json.JSONDecodeError, RecursionError) as exc:
+        why = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)
+        raise DesignConstantError(f"--check {path}", f"invalid JSON ({why})", "a JSON object") from None
     if not isinstance(data, dict):
         raise DesignConstantError(f"--check {path}", type(data).__name__, "a JSON object")
     if isinstance(data.get("params"), dict):  # a summary.json of `pinadapt run`
-        return dict(data["params"]["controller"]["constants"]), data.get("dof"), data.get("bound_deg")
+        constants = data["params"].get("controller", {})
+        constants = constants.get("constants") if isinstance(constants, dict) else None
+        if not isinstance(constants, dict):
+            raise DesignConstantError(
+                f"--check {path}", "a summary without params.controller.constants", "a JSON object of constants"
+            )
+        return dict(constants), data.get("dof"), data.get("bound_deg")
     source = data.get("constants", data)
+    if not isinstance(source, dict):
+        raise DesignConstantError(f"--check {path}: constants", type(source).__name__, "a JSON object")
     known = {*CHECKED, "k_f", "k_mu", "mu_sign"}
     values = {k: v for k, v in source.items() if k in known}
     return values, data.get("dof"), data.get("bound_deg")
@@ -198,7 +216,7 @@ def _load(path: str) -> tuple[dict[str, Any], int | None, Any]:
 def _emit(report: DesignReport, as_json: bool, mode: str, sampled: dict[str, Any] | None = None) -> None:
     if as_json:
         extra = {} if sampled is None else {"sampled": sampled}
-        print(json.dumps({"mode": mode, **report.to_dict(), **extra}, indent=2))
+        print(json_text({"mode": mode, **report.to_dict(), **extra}))
         return
     c = report.constants
     bound = "" if report.bound_deg is None else f", bound ±{_vec(report.bound_deg)}°"

@@ -12,6 +12,7 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 
 from pinadapt.cli._common import PROG, _Parser
@@ -43,7 +44,13 @@ def get_argument_parser() -> argparse.ArgumentParser:
 
 def _dispatch(args: argparse.Namespace) -> int:
     handler: Callable[[argparse.Namespace], int] = args.handler
-    return handler(args)
+    # numpy's RuntimeWarnings (overflow, invalid value) on extreme input are not the output: a result
+    # reports a non-finite number itself (n/a in the report, null in JSON) and the run says why it ended
+    import numpy as np
+
+    with warnings.catch_warnings(), np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return handler(args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

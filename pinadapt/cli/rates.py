@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float, whole_number
+from pinadapt._atomic import json_text
+from pinadapt.cli._common import finite_float, positive_float, rate_type, t_final_type, whole_number
 from pinadapt.cli._common import nonnegative_float as _nonneg_float
 from pinadapt.control.digital import DEFAULT_KAPPA
 from pinadapt.studies.experiment import RUN_DEFAULTS
@@ -26,7 +26,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--bound", type=positive_float, default=1.0, metavar="DEG", help="spec |e_i| <= DEG (default 1)")
     p.add_argument(
         "--rates",
-        type=positive_float,
+        type=rate_type,
         nargs="+",
         default=list(DEFAULT_RATES),
         metavar="HZ",
@@ -49,7 +49,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--delay", type=_count, default=0, metavar="N", help="torque delay in samples (default 0)")
     p.add_argument("--seed", type=_count, metavar="N", help="noise seed (default: drawn and printed)")
     p.add_argument("--no-gain-limit", action="store_true", help="evaluate the paper's law at the samples, unlimited")
-    p.add_argument("--t-final", type=positive_float, default=None, metavar="S", help="default: the robot's")
+    p.add_argument("--t-final", type=t_final_type, default=None, metavar="S", help="default: the robot's")
     p.add_argument("--window", type=finite_float, nargs=2, metavar=("T0", "T1"), help="default: second half")
     steps = RUN_DEFAULTS["substeps"]
     p.add_argument("--substeps", type=whole_number, default=steps, metavar="N", help="RK4 steps per sample")
@@ -76,7 +76,7 @@ def rates_command(args: argparse.Namespace) -> int:
         lock=args.lock,
     )
     if args.json:
-        print(json.dumps(sweep.rows, indent=2, default=str))
+        print(json_text(sweep.rows))
     else:
         _print_table(sweep)
     return 0

@@ -3,16 +3,32 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float
+from pinadapt._atomic import check_writable_dir, json_text
+from pinadapt.cli._common import (
+    MAX_AMPLITUDE_DEG,
+    MAX_FREQUENCY_HZ,
+    bounded_float,
+    finite_float,
+    positive_float,
+    rate_type,
+    t_final_type,
+)
+from pinadapt.sim.guard import RunGuard
 from pinadapt.studies.experiment import RUN_DEFAULTS
 from pinadapt.studies.run_report import joint_lines, network_line, region_line, trajectory_lines
+
+#: ``run --max-wall`` default [s]: a stiff or runaway set of constants ends as "spec not met", never a hang.
+DEFAULT_MAX_WALL_S = 600.0
+#: ``run --view-timeout`` default [s]: how long the viewer waits for a browser before it closes.
+DEFAULT_VIEW_TIMEOUT_S = 120.0
+#: A progress bar appears on a terminal when a run has taken this long [s].
+PROGRESS_AFTER_S = 3.0
 
 #: CLI option -> DesignConstants field, for ``run``'s overrides.
 CONSTANT_OPTIONS = {
@@ -53,14 +69,14 @@ def add_parser(sub: Any) -> None:
     run.add_argument("--mode", choices=["continuous", "sampled"], default=RUN_DEFAULTS["mode"])
     run.add_argument(
         "--rate",
-        type=positive_float,
+        type=rate_type,
         default=RUN_DEFAULTS["rate_hz"],
         metavar="HZ",
         help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g})",
     )
     run.add_argument(
         "--t-final",
-        type=positive_float,
+        type=t_final_type,
         default=None,
         metavar="S",
         help="duration (default: the robot's; 2 s for two_link, two periods of the trajectory otherwise)",
@@ -77,9 +93,17 @@ def add_parser(sub: Any) -> None:
         "--home", type=finite_float, nargs="+", metavar="RAD", help="home pose, one angle per joint [rad]"
     )
     traj.add_argument(
-        "--amplitude", type=positive_float, metavar="DEG", help="amplitude of every joint [deg] (default: the rule)"
+        "--amplitude",
+        type=bounded_float(MAX_AMPLITUDE_DEG, "deg"),
+        metavar="DEG",
+        help="amplitude of every joint [deg] (default: the rule)",
     )
-    traj.add_argument("--frequency", type=positive_float, metavar="HZ", help="frequency [Hz] (default: the rule)")
+    traj.add_argument(
+        "--frequency",
+        type=bounded_float(MAX_FREQUENCY_HZ, "Hz"),
+        metavar="HZ",
+        help="frequency [Hz] (default: the rule)",
+    )
     traj.add_argument(
         "--q0",
         type=finite_float,
@@ -117,6 +141,20 @@ def add_parser(sub: Any) -> None:
         help="after the run, play it in meshcat in real time (server on 127.0.0.1; open the printed URL)",
     )
     run.add_argument(
+        "--view-timeout",
+        type=positive_float,
+        default=DEFAULT_VIEW_TIMEOUT_S,
+        metavar="S",
+        help=f"--view: close the viewer if no browser opens it within S seconds (default {DEFAULT_VIEW_TIMEOUT_S:g})",
+    )
+    run.add_argument(
+        "--max-wall",
+        type=positive_float,
+        default=DEFAULT_MAX_WALL_S,
+        metavar="S",
+        help=f"end the simulation after S s of wall time, reported as spec not met (default {DEFAULT_MAX_WALL_S:g})",
+    )
+    run.add_argument(
         "--record",
         type=html_path,
         metavar="FILE.html",
@@ -146,6 +184,7 @@ def add_parser(sub: Any) -> None:
 
 def run_command(args: argparse.Namespace) -> int:
     from pinadapt.plant.robot import RobotModel
+    from pinadapt.sim.simulate import check_sample_count
     from pinadapt.studies.experiment import run_tracking, write_outputs
     from pinadapt.trajectories.robot_defaults import default_setup
 
@@ -153,17 +192,27 @@ def run_command(args: argparse.Namespace) -> int:
         from pinadapt.viz.meshcat_server import require_meshcat
 
         require_meshcat()
+    check_writable_dir(args.out, "--out directory")  # before the run, not after it
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     bound = float(args.bound)
     robot = RobotModel.load(args.robot, lock=args.lock)
+    if (args.record or args.view) and robot.visual_model is None:  # before the run, with the reason
+        from pinadapt.errors import ViewerError
+
+        why = robot.visual_error or "the model has none"
+        raise ViewerError(f"--record/--view: robot {robot.name!r} has no visual geometry to draw: {why}")
     custom = args.home is not None or args.amplitude is not None or args.frequency is not None
     setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args)) if custom else default_setup(robot)
+    t_final = setup.t_final if args.t_final is None else args.t_final
+    dt = RUN_DEFAULTS["output_dt"]
+    check_sample_count(t_final=t_final, mode=args.mode, rate_hz=args.rate, output_dt=dt, m=robot.m)  # before work
     base, design = None, None
     if args.mode == "sampled" and not args.no_rate_rule:
         base, sources, design = _apply_rate_rule(args, robot, setup, bound, overrides, sources)
         overrides = {}
     window = tuple(args.window) if args.window else None
+    guard = _ProgressGuard.for_run(args.max_wall, t_final)
     run = run_tracking(
         robot=robot,
         bound_deg=bound,
@@ -181,15 +230,18 @@ def run_command(args: argparse.Namespace) -> int:
         rate_hz=args.rate,
         saturate=args.saturate,
         acceleration_limit=args.accel_limit,
+        guard=guard,
     )
+    guard.close()
     write_outputs(run, args.out, figures=not args.no_figures)
     s = run.summary
     if args.json:
-        print(json.dumps(s, indent=2, default=str))
+        print(json_text(s))
     else:
         _print_report(s, args.out, figures=not args.no_figures)
     if args.record or args.view:
-        _view_and_record(run, record=args.record, view=args.view, report=sys.stderr if args.json else sys.stdout)
+        report = sys.stderr if args.json else sys.stdout
+        _view_and_record(run, record=args.record, view=args.view, report=report, view_timeout=args.view_timeout)
     return 0 if s["met"] else 1
 
 
@@ -261,7 +313,7 @@ def html_path(text: str) -> Path:
     return path
 
 
-def _view_and_record(run: Any, *, record: Path | None, view: bool, report: Any) -> None:
+def _view_and_record(run: Any, *, record: Path | None, view: bool, report: Any, view_timeout: float = 120.0) -> None:
     """--record writes the HTML page (reported on ``report``); --view plays the run in meshcat (stderr)."""
     from pinadapt.viz.viewer import record_html, view_live
 
@@ -277,7 +329,8 @@ def _view_and_record(run: Any, *, record: Path | None, view: bool, report: Any) 
             file=report,
         )
     if view:
-        view_live(run.robot, **motion, log=lambda line: print(line, file=sys.stderr, flush=True))
+        log = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
+        view_live(run.robot, **motion, wait_timeout=view_timeout, log=log)
 
 
 def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
@@ -379,3 +432,45 @@ def _fmt(values: Any, digits: int = 3) -> str:
     if values is None:
         return "n/a"
     return "[" + ", ".join("n/a" if v is None else f"{v:.{digits}f}" for v in values) + "]"
+
+
+class _ProgressGuard(RunGuard):
+    """``--max-wall``'s wall-time guard (no limit on the state), with a tqdm bar on a terminal for a long run.
+
+    The bar (stderr, simulated seconds) shows only when stderr is a terminal
+    and the run has taken PROGRESS_AFTER_S seconds; a short run prints nothing.
+    """
+
+    @classmethod
+    def for_run(cls, max_wall_s: float, t_final: float) -> _ProgressGuard:
+        guard = cls(max_error_rad=math.inf, max_velocity_rad_s=math.inf, max_wall_s=max_wall_s)
+        object.__setattr__(guard, "_bar", None)
+        object.__setattr__(guard, "_tty", sys.stderr.isatty())
+        object.__setattr__(guard, "_t_final", float(t_final))
+        return guard
+
+    def check(self, t: float, q: Any, qdot: Any, q_d: Any, started: float) -> str | None:
+        reason = super().check(t, q, qdot, q_d, started)
+        if self._tty:  # type: ignore[attr-defined]
+            self._progress(float(t), started)
+        return reason
+
+    def _progress(self, t: float, started: float) -> None:
+        import time
+
+        bar = self._bar  # type: ignore[attr-defined]
+        if bar is None:
+            if time.perf_counter() - started < PROGRESS_AFTER_S:
+                return
+            from tqdm import tqdm
+
+            total = self._t_final  # type: ignore[attr-defined]
+            bar = tqdm(total=total, unit="s", desc="simulated", file=sys.stderr, dynamic_ncols=True, leave=False)
+            object.__setattr__(self, "_bar", bar)
+        if t > bar.n:
+            bar.update(t - bar.n)
+
+    def close(self) -> None:
+        """Remove the bar (if one was shown)."""
+        if self._bar is not None:  # type: ignore[attr-defined]
+            self._bar.close()  # type: ignore[attr-defined]

@@ -186,6 +186,19 @@ def estimate_b_bounds(
         return _estimate(input_matrices, workspace, int(samples), int(seed), int(refine_starts), int(chunk))
 
 
+def _finite_B(B: FloatArray, Q: FloatArray) -> FloatArray:
+    """B itself, or AssumptionError: a NaN or inf B(q) is no evidence of definiteness (a singular M(q))."""
+    ok = np.isfinite(B).all(axis=(1, 2))
+    if not ok.all():
+        i = int(np.argmin(ok))
+        raise AssumptionError(
+            f"B(q) = M(q)⁻¹ is not finite at q = {np.round(Q[i], 6).tolist()} rad ({int(np.count_nonzero(~ok))} of "
+            f"{ok.size} samples): the inertia matrix is singular there (a link with zero mass and inertia?); "
+            "Assumption 1 cannot be checked"
+        )
+    return B
+
+
 def _estimate(
     input_matrices: BatchInputMatrix, workspace: Workspace, n: int, seed: int, refine_starts: int, chunk: int
 ) -> BBounds:
@@ -196,7 +209,7 @@ def _estimate(
     started = time.perf_counter()
     for start in range(0, n, chunk):
         Q = workspace.sample(min(chunk, n - start), rng)
-        lam = symmetric_part_eigenvalues(input_matrices(Q))  # (N, m) ascending
+        lam = symmetric_part_eigenvalues(_finite_B(input_matrices(Q), Q))  # (N, m) ascending
         low.push(lam[:, 0], Q)
         high.push(-lam[:, -1], Q)
         n_nonpos += int(np.count_nonzero(lam[:, 0] <= 0.0))

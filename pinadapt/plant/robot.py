@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
@@ -99,6 +100,8 @@ class RobotModel:
         self.locked = tuple(locked)
         self.urdf_path = urdf_path
         self.reference_q: FloatArray | None = None
+        #: why the visual geometry could not be loaded (a missing mesh), or None
+        self.visual_error: str | None = None
         slots = []
         for jid in range(1, model.njoints):
             joint = model.joints[jid]
@@ -108,9 +111,16 @@ class RobotModel:
                     f"joint {jname!r} ({joint.shortname()}) has nq={joint.nq}, nv={joint.nv}: "
                     "pinadapt controls fixed-base arms whose joints each have one degree of freedom"
                 )
+            if joint.shortname().startswith("JointModelP"):  # PX, PY, PZ, PrismaticUnaligned
+                raise RobotModelError(
+                    f"joint {jname!r} is prismatic ({joint.shortname()}): pinadapt supports revolute and continuous "
+                    "joints only (its errors, bounds and limits are in radians and degrees); lock it with --lock "
+                    f"{jname} or make it revolute"
+                )
             slots.append(_JointSlot(jname, joint.idx_q, joint.idx_v, joint.nq == 2))
         if not slots:
             raise RobotModelError(f"robot {name!r} has no movable joint")
+        _check_inertias(model, name)
         self._slots = tuple(slots)
         self._has_continuous = any(s.continuous for s in slots)
         self._zero = np.zeros(model.nv)
@@ -170,6 +180,7 @@ class RobotModel:
             raise RobotModelError(f"malformed URDF {p}: {exc}") from None
         if root.tag != "robot":
             raise RobotModelError(f"malformed URDF {p}: root element is <{root.tag}>, expected <robot>")
+        _check_urdf_numbers(root, p)
         dirs = [str(d) for d in package_dirs] or [str(p.parent)]
         with _captured_stderr() as captured:
             try:
@@ -179,13 +190,18 @@ class RobotModel:
                 hint = f" ({detail[0].strip()})" if detail else ""
                 raise RobotModelError(f"malformed URDF {p}: {exc}{hint}") from None
             visual = collision = None
-            with contextlib.suppress(Exception):  # missing meshes: dynamics still usable
+            visual_error = None
+            try:  # missing meshes: dynamics still usable; --record and --view say why they cannot draw it
                 visual = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
                 collision = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.COLLISION, package_dirs=dirs)
+            except Exception as exc:
+                visual = collision = None
+                visual_error = " ".join(str(exc).split()) or type(exc).__name__
         robot = cls._assemble(
             model, visual, collision, pin.neutral(model), lock, gravity, name or root.get("name") or p.stem, str(p)
         )
         robot.urdf_path = p
+        robot.visual_error = visual_error
         return robot
 
     @classmethod
@@ -235,6 +251,9 @@ class RobotModel:
         source: str,
     ) -> RobotModel:
         lock = tuple(lock)
+        repeated = sorted({j for j in lock if lock.count(j) > 1})
+        if repeated:
+            raise RobotModelError(f"joint(s) {', '.join(repeated)} named more than once in the joints to lock")
         if lock:
             names = list(model.names)
             missing = [j for j in lock if j not in names]
@@ -385,3 +404,63 @@ class _Reader:
         self._handle.flush()
         self._handle.seek(0)
         return str(self._handle.read())
+
+
+def _check_urdf_numbers(root: ET.Element, path: Path) -> None:
+    """Every <mass> and <inertia> value of the URDF is a finite number, masses >= 0 (before Pinocchio reads it)."""
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"URDF {path}: link {link.get('name')!r}"
+        mass = inertial.find("mass")
+        items = [("mass", mass.get("value") if mass is not None else None)]
+        inertia = inertial.find("inertia")
+        if inertia is not None:
+            items += [(k, inertia.get(k)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")]
+        for key, text in items:
+            if text is None:
+                continue
+            try:
+                value = float(text)
+            except ValueError:
+                raise RobotModelError(f"{where}: {key} = {text!r} is not a number") from None
+            if not math.isfinite(value):
+                raise RobotModelError(f"{where}: {key} = {text!r} is not finite")
+            if key == "mass" and value < 0.0:
+                raise RobotModelError(f"{where}: mass = {value:g} kg is negative; expected >= 0")
+
+
+def _check_inertias(model: pin.Model, name: str) -> None:
+    """Every body's mass >= 0 and inertia physical; M(q) at the neutral pose finite and positive definite.
+
+    A body's rotational inertia about its centre of mass must be symmetric
+    positive semi-definite with principal moments that satisfy the triangle
+    inequality (I_1 + I_2 >= I_3); a joint that moves no mass at all makes
+    M(q) singular, and B = M⁻¹ of class (3) does not exist.
+    """
+    for jid in range(1, model.njoints):
+        inertia = model.inertias[jid]
+        joint = model.names[jid]
+        mass = float(inertia.mass)
+        I = np.asarray(inertia.inertia, dtype=np.float64)
+        if not (math.isfinite(mass) and np.isfinite(I).all()):
+            raise RobotModelError(f"robot {name!r}: the body of joint {joint!r} has a non-finite mass or inertia")
+        if mass < 0.0:
+            raise RobotModelError(f"robot {name!r}: the body of joint {joint!r} has mass {mass:g} kg; expected >= 0")
+        moments = np.linalg.eigvalsh(0.5 * (I + I.T))
+        tol = 1e-9 * max(1.0, float(np.abs(moments).max()))
+        if moments[0] < -tol or moments[0] + moments[1] < moments[2] - tol:
+            raise RobotModelError(
+                f"robot {name!r}: the body of joint {joint!r} has principal moments of inertia "
+                f"{np.round(moments, 9).tolist()} kg·m², not physical (each >= 0, I_1 + I_2 >= I_3)"
+            )
+    data = model.createData()
+    M = np.asarray(pin.crba(model, data, pin.neutral(model)), dtype=np.float64)
+    M = 0.5 * (M + M.T)
+    eig = np.linalg.eigvalsh(M) if np.isfinite(M).all() else np.array([math.nan])
+    if not (np.isfinite(eig).all() and eig[0] > 1e-12 * max(1.0, float(eig[-1]))):
+        raise RobotModelError(
+            f"robot {name!r}: the inertia matrix M(q) at the neutral pose is singular or not finite (smallest "
+            f"eigenvalue {float(eig[0]):.3g}): some joint moves no mass and inertia, so B(x) = M⁻¹ does not exist"
+        )

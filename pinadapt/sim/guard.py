@@ -47,8 +47,8 @@ class RunGuard:
     """Limits that end a run (module docstring).
 
     Attributes:
-        max_error_rad: largest admissible |e_i| [rad].
-        max_velocity_rad_s: largest admissible |q̇_i| [rad/s].
+        max_error_rad: largest admissible |e_i| [rad]; ``math.inf``: no limit.
+        max_velocity_rad_s: largest admissible |q̇_i| [rad/s]; ``math.inf``: no limit.
         max_wall_s: wall-clock budget of one run [s].
     """
 
@@ -58,7 +58,15 @@ class RunGuard:
 
     def __post_init__(self) -> None:
         for name in ("max_error_rad", "max_velocity_rad_s", "max_wall_s"):
-            object.__setattr__(self, name, positive(getattr(self, name), f"guard {name}"))
+            value = getattr(self, name)
+            if name != "max_wall_s" and isinstance(value, float) and value == math.inf:
+                continue  # no limit on this one (a wall-time-only guard: RunGuard.wall_time_only)
+            object.__setattr__(self, name, positive(value, f"guard {name}"))
+
+    @classmethod
+    def wall_time_only(cls, max_wall_s: float) -> RunGuard:
+        """A guard that ends a run only when it exceeds ``max_wall_s`` [s] of wall time (or its state is not finite)."""
+        return cls(max_error_rad=math.inf, max_velocity_rad_s=math.inf, max_wall_s=max_wall_s)
 
     def check(self, t: float, q: FloatArray, qdot: FloatArray, q_d: FloatArray, started: float) -> str | None:
         """The reason to stop at time t [s] (q, q̇, q_d shape (m,)), or None; ``started`` is a perf_counter()."""

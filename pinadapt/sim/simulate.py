@@ -63,6 +63,11 @@ Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
 
 MODES = ("continuous", "sampled")
 
+#: The most samples one run may record (t_final/output_dt in continuous mode, t_final·rate_hz
+#: sampled); a run above it is refused before any work. A recorded sample costs about
+#: 400 + 500·m bytes (the law's terms at it): 1e6 samples of the two-link arm are ~1.4 GB.
+MAX_SAMPLES = 1_000_000
+
 
 def simulate(
     *,
@@ -136,6 +141,7 @@ def simulate(
     if mode not in MODES:
         raise DesignConstantError("mode", mode, f"one of {MODES}")
     t_final = positive(t_final, "t_final")
+    check_sample_count(t_final=t_final, mode=mode, rate_hz=rate_hz, output_dt=output_dt, m=m)
     q_init = np.zeros(m) if q0 is None else as_array(q0, (m,), "q0")
     v_init = np.zeros(m) if qdot0 is None else as_array(qdot0, (m,), "qdot0")
     w_init = (
@@ -196,6 +202,29 @@ def simulate(
     return out
 
 
+def check_sample_count(*, t_final: float, mode: str, rate_hz: float, output_dt: float, m: int) -> None:
+    """Refuse, before any work, a run that would record more than :data:`MAX_SAMPLES` samples.
+
+    Args:
+        t_final: duration [s]; mode: ``"continuous"`` (one sample per ``output_dt`` [s])
+            or ``"sampled"`` (one per control period 1/``rate_hz``); m: joints.
+
+    Raises:
+        DesignConstantError: with the sample count and the memory it would take.
+    """
+    t_final = positive(t_final, "t_final")
+    step = positive(output_dt, "output_dt") if mode == "continuous" else 1.0 / positive(rate_hz, "rate_hz")
+    n = t_final / step
+    if not n <= MAX_SAMPLES:
+        gb = n * (400 + 500 * m) / 1e9
+        raise DesignConstantError(
+            "t_final",
+            t_final,
+            f"at most {MAX_SAMPLES:.0e} recorded samples: {t_final:g} s at a {step:g} s step is {n:.3g} samples "
+            f"(about {gb:.3g} GB); shorten the run, or lower the rate (sampled) or raise output_dt (continuous)",
+        )
+
+
 def _apply(u: FloatArray, limit: FloatArray | None) -> FloatArray:
     return u if limit is None else np.clip(u, -limit, limit)
 
@@ -242,6 +271,8 @@ def _continuous(
 
     n_out = math.floor(t_final / output_dt + 1e-9) + 1
     t_eval = np.linspace(0.0, (n_out - 1) * output_dt, n_out)
+    if t_eval[-1] < t_final * (1.0 - 1e-9):  # t_final off the output grid (or below one step): end there too
+        t_eval = np.append(t_eval, t_final)
     z0 = np.concatenate([q0, v0, w0])
     failure: str | None = None
     events = None if u_stop is None else [_input_event(ctl, traj, m, u_stop)]

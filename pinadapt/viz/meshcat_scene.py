@@ -75,7 +75,8 @@ class MeshcatScene:
         from pinocchio.visualize import MeshcatVisualizer
 
         if robot.visual_model is None:
-            raise ViewerError(f"robot {robot.name!r} has no visual geometry to draw")
+            why = getattr(robot, "visual_error", None)
+            raise ViewerError(f"robot {robot.name!r} has no visual geometry to draw" + (f": {why}" if why else ""))
         if frames.q.shape[1] != robot.m:
             raise ShapeError("q", tuple(frames.q.shape), (frames.count, robot.m))
         self.vis = vis
