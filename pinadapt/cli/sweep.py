@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import os
@@ -11,7 +12,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import positive_float, whole_number
+from pinadapt._atomic import check_writable_dir, exclusive_lock, json_text
+from pinadapt.cli._common import MAX_SWEEP_RUNS, rate_type, t_final_type, whole_number
 from pinadapt.cli.rates import _vec as rates_vec
 from pinadapt.errors import ConfigError
 
@@ -23,7 +25,12 @@ def add_parser(sub: Any) -> None:
         help="Monte-Carlo robustness campaign over initial state, payload, friction, disturbance, noise and rate",
     )
     p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
-    p.add_argument("--n", type=whole_number, metavar="N", help="number of runs (rows)")
+    p.add_argument(
+        "--n",
+        type=functools.partial(whole_number, most=MAX_SWEEP_RUNS),
+        metavar="N",
+        help=f"number of runs (rows; at most {MAX_SWEEP_RUNS})",
+    )
     p.add_argument("--seed", type=lambda s: whole_number(s, least=0), default=0, metavar="S", help="default 0")
     p.add_argument("--out", metavar="FILE", help="the CSV file the rows are appended to as runs finish")
     p.add_argument("--resume", action="store_true", help="continue FILE: run only the rows it does not have")
@@ -35,8 +42,8 @@ def add_parser(sub: Any) -> None:
         help="local pool size (default: the number of CPUs, at most N; 0 = run in this process)",
     )
     p.add_argument("--config", metavar="FILE.toml", help="ranges and settings; keys override the defaults")
-    p.add_argument("--t-final", type=positive_float, metavar="S", help="run length [s] (overrides the config)")
-    p.add_argument("--rates", type=positive_float, nargs="+", metavar="HZ", help="control rates (overrides)")
+    p.add_argument("--t-final", type=t_final_type, metavar="S", help="run length [s] (overrides the config)")
+    p.add_argument("--rates", type=rate_type, nargs="+", metavar="HZ", help="control rates (overrides)")
     p.add_argument("--design", choices=["rule", "paper"], help="constants per rate (overrides the config)")
     p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
     p.add_argument("--show-config", action="store_true", help="print the configuration as TOML and exit")
@@ -45,9 +52,7 @@ def add_parser(sub: Any) -> None:
 
 
 def sweep_command(args: argparse.Namespace) -> int:
-    from pinadapt.studies.sweep import SweepTask, prepare_sweep, summarize_sweep
-    from pinadapt.studies.sweep_exec import connect, iter_rows
-    from pinadapt.studies.sweep_store import RowAppender, write_sweep
+    from pinadapt.studies.sweep import prepare_sweep
 
     config = _config(args)
     if args.show_config:
@@ -57,6 +62,15 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise ConfigError("pinadapt sweep needs --n N and --out FILE (or --show-config)")
     out = _out_path(args.out)
     setup = prepare_sweep(robot=args.robot, lock=args.lock, config=config)
+    with exclusive_lock(out, "--out"):  # one writer per sweep file: a second sweep on it exits 2 at once
+        return _sweep_locked(args, config, setup, out)
+
+
+def _sweep_locked(args: argparse.Namespace, config: Any, setup: Any, out: Path) -> int:
+    from pinadapt.studies.sweep import SweepTask, summarize_sweep
+    from pinadapt.studies.sweep_exec import connect, iter_rows
+    from pinadapt.studies.sweep_store import RowAppender, read_sweep, write_sweep
+
     n, seed = int(args.n), int(args.seed)
     meta = {
         "format": "pinadapt sweep v1",
@@ -96,25 +110,15 @@ def sweep_command(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
-    summary = summarize_sweep(rows, n=n, joint_names=setup.joint_names, bound_deg=config.bound_deg)
+    on_disk = read_sweep(out)  # the report counts the rows in the file, not those in memory
+    summary = summarize_sweep(on_disk.rows, n=n, joint_names=setup.joint_names, bound_deg=config.bound_deg)
     elapsed = time.perf_counter() - started
     summary.update({"file": str(out), "seed": seed, "elapsed_s": elapsed, "ran": len(missing), "where": where})
     if args.json:
-        print(json.dumps(_strict(summary), indent=2, default=str, allow_nan=False))
+        print(json_text(summary))
     else:
         _print_summary(summary, setup.joint_names, config.bound_deg)
-    return 0 if summary["met"] == n else 1
-
-
-def _strict(value: Any) -> Any:
-    """NaN and inf as null, so that the JSON is strict (jq, JavaScript)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _strict(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_strict(v) for v in value]
-    return value
+    return 0 if summary["met"] == n and summary["rows"] == n else 1
 
 
 def _config(args: argparse.Namespace) -> Any:
@@ -159,6 +163,7 @@ def _out_path(text: str) -> Path:
         raise ConfigError(f"--out {text!r} is a directory; expected a file name such as sweep.csv")
     if not path.parent.absolute().is_dir():
         raise ConfigError(f"--out {text!r}: the directory {str(path.parent)!r} does not exist")
+    check_writable_dir(path, "--out file")  # before any run
     return path
 
 
@@ -252,13 +257,22 @@ def worst_conditions(w: dict[str, Any], joints: tuple[str, ...]) -> list[str]:
 
     if w.get("rate_hz") is None or (isinstance(w.get("rate_hz"), float) and math.isnan(w["rate_hz"])):
         return ["n/a"]
+
+    def num(key: str, spec: str = ".4g", scale: float = 1.0) -> str:
+        """A cell that a failed run may lack (no design constants when it raised before simulating)."""
+        value = w.get(key)
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+            return "n/a"
+        return format(scale * value, spec)
+
     return [
-        f"rate {w['rate_hz']:g} Hz (Φ = {w['Phi']:.4g}, λ = {w['lambda']:.4g}, k_s = {w['k_s']:.4g}); "
+        f"rate {num('rate_hz', 'g')} Hz (Φ = {num('Phi')}, λ = {num('lambda')}, k_s = {num('k_s')}); "
         f"e(0) {per('e0_rad')} rad, ė(0) {per('edot0_rad_s')} rad/s",
-        f"payload {w['payload_kg']:.3g} kg ({100 * w['payload_fraction']:.0f}% of the last link); "
+        f"payload {num('payload_kg', '.3g')} kg ({num('payload_fraction', '.0f', 100.0)}% of the last link); "
         f"friction D {per('friction_Nms_rad')} N·m·s/rad; "
-        f"step {per('step_torque_Nm', 1)} N·m at t = {w['step_time_s']:.3g} s",
-        f"noise σ_q = {w['noise_q_rad']:.3g} rad, σ_q̇ = {w['noise_qdot_rad_s']:.3g} rad/s (seed {w['noise_seed']})",
+        f"step {per('step_torque_Nm', 1)} N·m at t = {num('step_time_s', '.3g')} s",
+        f"noise σ_q = {num('noise_q_rad', '.3g')} rad, σ_q̇ = {num('noise_qdot_rad_s', '.3g')} rad/s "
+        f"(seed {w.get('noise_seed')})",
     ]
 
 

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from pinadapt._atomic import atomic_file
 from pinadapt.errors import ConfigError
 
 MAGIC = "# pinadapt sweep v1 "
@@ -78,17 +79,12 @@ def write_sweep(
     path: str | Path, meta: Mapping[str, Any], columns: list[str], rows: Iterable[Mapping[str, Any]]
 ) -> None:
     """Write the header and ``rows`` under a temporary name, fsync, and rename onto ``path``."""
-    p = Path(path)
-    tmp = p.with_name(p.name + ".part")
     kinds = meta["kinds"]
-    with open(tmp, "w", encoding="utf-8", newline="") as fh:
+    with atomic_file(path, "w", encoding="utf-8", newline="") as fh:  # unique temporary name, no symlink followed
         fh.write(MAGIC + json.dumps(meta, sort_keys=True) + "\n")
         fh.write(",".join([*columns, CRC_COLUMN]) + "\n")
         for row in rows:
             fh.write(format_row(columns, kinds, row))
-        fh.flush()
-        os.fsync(fh.fileno())
-    tmp.replace(p)
 
 
 class RowAppender:
@@ -97,7 +93,9 @@ class RowAppender:
     def __init__(self, path: str | Path, columns: list[str], kinds: Mapping[str, str]) -> None:
         self.columns = columns
         self.kinds = kinds
-        self._fh: TextIO = open(path, "a", encoding="utf-8", newline="")  # noqa: SIM115 - closed by close()
+        flags = os.O_WRONLY | os.O_APPEND | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+        fd = os.open(path, flags)  # the file write_sweep made; a symlink planted there is refused, not followed
+        self._fh: TextIO = open(fd, "a", encoding="utf-8", newline="")  # noqa: SIM115 - closed by close()
 
     def append(self, row: Mapping[str, Any]) -> None:
         self._fh.write(format_row(self.columns, self.kinds, row))
