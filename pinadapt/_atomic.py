@@ -101,8 +101,10 @@ def check_writable_dir(path: str | Path, what: str) -> Path:
     """
     p = Path(path).expanduser()
     base = p.absolute()
-    if base.is_dir() and what.endswith("file"):
-        raise OutputPathError(f"{what} {str(path)!r} is a directory; expected a file name")
+    if what.endswith("file"):  # a file to (over)write: its directory is what must be writable
+        if base.is_dir():
+            raise OutputPathError(f"{what} {str(path)!r} is a directory; expected a file name")
+        base = base.parent
     while not base.exists():
         base = base.parent
     if not base.is_dir():

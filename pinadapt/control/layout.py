@@ -41,7 +41,11 @@ class OutputLayout:
     top_index: IntArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        rd = tuple(int(r) for r in self.relative_degrees)
+        try:
+            rd = tuple(int(r) for r in self.relative_degrees)
+        except (TypeError, ValueError):
+            need = "a sequence of whole numbers"
+            raise DesignConstantError("relative_degrees", self.relative_degrees, need) from None
         if len(rd) == 0:
             raise DesignConstantError("relative_degrees", self.relative_degrees, "a non-empty sequence")
         for i, r in enumerate(rd):

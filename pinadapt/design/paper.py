@@ -16,6 +16,8 @@ workable at 0.2 ms steps; 0.01 keeps the paper's cases met at 5 kHz too.
 
 from __future__ import annotations
 
+import math
+
 from pinadapt.control.constants import DesignConstants
 from pinadapt.errors import DesignConstantError
 
@@ -31,7 +33,10 @@ PAPER_CASES: dict[float, dict[str, float]] = {
 
 def paper_constants(bound_deg: float = 1.0) -> DesignConstants:
     """The constants of the paper's case for a ±1° (case 1) or ±0.5° (case 2) bound."""
-    key = float(bound_deg)
+    try:
+        key = float(bound_deg)
+    except (TypeError, ValueError):
+        key = math.nan
     if key not in PAPER_CASES:
         raise DesignConstantError("bound_deg", bound_deg, "1.0 (paper case 1) or 0.5 (paper case 2)")
     case = PAPER_CASES[key]

@@ -31,7 +31,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from pinadapt._validate import as_array
-from pinadapt.errors import RobotModelError
+from pinadapt.errors import PinadaptError, RobotModelError
 
 FloatArray = NDArray[np.float64]
 
@@ -327,8 +327,15 @@ class RobotModel:
 
     # ------------------------------------------------------------ dynamics
     def forward_dynamics(self, q: FloatArray, qdot: FloatArray, tau: FloatArray) -> FloatArray:
-        """q̈ = ABA(q, q̇, τ) = f(x) + B(x) τ, shape (m,) [rad/s²]. No checks (fast path)."""
-        return np.asarray(pin.aba(self.model, self.data, self.pin_configuration(q), qdot, tau))
+        """q̈ = ABA(q, q̇, τ) = f(x) + B(x) τ, shape (m,) [rad/s²].
+
+        No checks on the way in (fast path); a wrong shape or type is a
+        ShapeError/PinadaptTypeError (checked after Pinocchio refused it), never a raw Pinocchio error.
+        """
+        try:
+            return np.asarray(pin.aba(self.model, self.data, self.pin_configuration(q), qdot, tau))
+        except Exception:
+            raise self._input_error(q=q, qdot=qdot, tau=tau) from None
 
     def forward_dynamics_function(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
         """:meth:`forward_dynamics` as a bare callable: Pinocchio's ABA bound to this model when q needs
@@ -367,8 +374,20 @@ class RobotModel:
         return np.asarray(pin.rnea(self.model, self.data, self.pin_configuration(qa), va, self._zero))
 
     def inverse_dynamics(self, q: FloatArray, qdot: FloatArray, qddot: FloatArray) -> FloatArray:
-        """τ = RNEA(q, q̇, q̈), shape (m,) [N·m]. No checks (fast path)."""
-        return np.asarray(pin.rnea(self.model, self.data, self.pin_configuration(q), qdot, qddot))
+        """τ = RNEA(q, q̇, q̈), shape (m,) [N·m]. No checks on the way in (fast path; errors as forward_dynamics)."""
+        try:
+            return np.asarray(pin.rnea(self.model, self.data, self.pin_configuration(q), qdot, qddot))
+        except Exception:
+            raise self._input_error(q=q, qdot=qdot, qddot=qddot) from None
+
+    def _input_error(self, **arrays: Any) -> Exception:
+        """The PinadaptError for arguments Pinocchio refused: the first of wrong type or shape."""
+        for name, value in arrays.items():
+            try:
+                as_array(value, (self.m,), name, finite=False)
+            except PinadaptError as exc:
+                return exc
+        return RobotModelError(f"Pinocchio refused the arguments {', '.join(arrays)} of shape ({self.m},)")
 
 
 def _joint_angles(model: pin.Model, q: FloatArray) -> dict[str, float]:

@@ -14,7 +14,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pinadapt._validate import as_array
+from pinadapt._validate import as_array, numeric_array
 from pinadapt.errors import TrajectoryError
 
 FloatArray = NDArray[np.float64]
@@ -63,12 +63,15 @@ class Sinusoid:
     _terms: tuple[FloatArray, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        amp = np.atleast_1d(np.asarray(self.amplitude, dtype=np.float64))
+        amp = np.atleast_1d(numeric_array(self.amplitude, "amplitude"))
         if amp.ndim != 1 or amp.size == 0:
             raise TrajectoryError(f"amplitude: expected shape (m,), got {amp.shape}")
         shape = amp.shape
         for name in ("frequency", "phase", "offset"):
-            val = np.broadcast_to(np.asarray(getattr(self, name), dtype=np.float64), shape).copy()
+            try:
+                val = np.broadcast_to(numeric_array(getattr(self, name), name), shape).copy()
+            except ValueError:  # not broadcastable
+                raise TrajectoryError(f"{name}: expected a number or shape {shape}") from None
             as_array(val, shape, name)
             object.__setattr__(self, name, val)
         as_array(amp, shape, "amplitude")
