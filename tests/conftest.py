@@ -2,8 +2,43 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import threading
+
 import numpy as np
 import pytest
+
+#: Wall-time budget of one test [s]; ``@pytest.mark.wall(S)`` sets another, PINADAPT_TEST_WALL_S
+#: overrides the default. A broken law shows up as a stiff or diverging closed loop: this makes
+#: it a failure within the budget, not a suite that runs for hours.
+TEST_WALL_S = float(os.environ.get("PINADAPT_TEST_WALL_S", "300"))
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "wall(seconds): wall-time budget of this test (default TEST_WALL_S)")
+
+
+@pytest.fixture(autouse=True)
+def _wall_time_budget(request):
+    """Fail a test that runs past its wall-time budget (SIGALRM; the main thread only)."""
+    marker = request.node.get_closest_marker("wall")
+    budget = float(marker.args[0]) if marker else TEST_WALL_S
+    if not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expired(signum, frame):
+        pytest.fail(f"{request.node.nodeid} ran past its wall-time budget of {budget:g} s", pytrace=False)
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, budget)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
 
 I1, M1, LC1, IE, ME, LCE, L1, DE = 0.12, 1.0, 0.5, 0.25, 2.0, 0.6, 1.0, np.radians(30.0)
 A1 = I1 + M1 * LC1**2 + IE + ME * LCE**2 + ME * L1**2

@@ -8,6 +8,7 @@ import pytest
 
 from pinadapt.cli import main
 from pinadapt.plant.robot import shipped_urdf
+from pinadapt.studies.sweep_store import read_sweep
 
 
 def _one_line_exit_2(argv, capsys) -> str:
@@ -75,7 +76,8 @@ def test_sweep_needs_n_and_out(capsys):
 
 def test_sweep_never_overwrites_and_resumes_only_the_same_sweep(tmp_path, capsys):
     out = tmp_path / "s.csv"
-    assert main(["sweep", "--n", "1", "--workers", "0", "--t-final", "0.3", "--out", str(out)]) in (0, 1)
+    code = main(["sweep", "--n", "1", "--workers", "0", "--t-final", "0.3", "--out", str(out)])
+    assert code == (0 if read_sweep(out).rows[0]["met"] else 1)  # 0 only when every row met the spec
     capsys.readouterr()
     before = out.read_bytes()
     assert "pass --resume" in _one_line_exit_2(["sweep", "--n", "1", "--out", str(out)], capsys)

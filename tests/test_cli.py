@@ -102,8 +102,9 @@ def test_installed_command_works_from_any_directory(tmp_path):
         text=True,
         env=env,
     )
-    assert proc.returncode in (0, 1), proc.stderr
-    assert json.loads(proc.stdout)["robot"] == "two_link"
+    summary = json.loads(proc.stdout)
+    assert proc.returncode == (0 if summary["met"] else 1), proc.stderr  # 0: spec met, 1: not met
+    assert summary["robot"] == "two_link"
     assert (Path(tmp_path) / "pinadapt-out" / "summary.json").exists()
 
 

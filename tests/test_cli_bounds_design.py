@@ -125,8 +125,9 @@ def test_run_design_auto_records_where_each_constant_came_from(tmp_path, capsys)
     out = tmp_path / "o"
     argv = ["run", "--design", "auto", "--psi-f", "1", "--psi-mu", "0.01", "--t-final", "0.4", "--window", "0.3"]
     argv += ["0.4", "--no-figures", "--json", "--out", str(out)]
-    assert main(argv) in (0, 1)
+    code = main(argv)
     s = json.loads((out / "summary.json").read_text())
+    assert code == (0 if s["met"] else 1)
     src = s["params"]["constants_source"]
     assert src["b_lower"]["source"].startswith("bounds (refined)") and round(src["b_lower"]["value"], 5) == 0.15199
     assert src["psi_mu"] == {"value": 0.01, "source": src["psi_mu"]["source"]}
@@ -158,8 +159,10 @@ def test_run_design_auto_with_too_large_psi_mu_names_step_1(tmp_path, capsys):
 def test_run_records_paper_and_option_sources(tmp_path):
     out = tmp_path / "o"
     argv = ["run", "--k-s", "25", "--t-final", "0.2", "--window", "0.1", "0.2", "--no-figures", "--out", str(out)]
-    assert main(argv) in (0, 1)
-    src = json.loads((out / "summary.json").read_text())["params"]["constants_source"]
+    code = main(argv)
+    s = json.loads((out / "summary.json").read_text())
+    assert code == (0 if s["met"] else 1)
+    src = s["params"]["constants_source"]
     assert src["k_s"] == {"value": 25.0, "source": "option --k-s"}
     assert src["Phi"] == {"value": 0.3, "source": "paper Section 4, case 1"}
     assert src["k_f"]["source"] == "pinadapt default (not in the paper)"

@@ -74,7 +74,7 @@ def test_a_compiled_step_matches_the_numpy_step(m, mu_kind, options):
 
 @pytest.mark.parametrize(("m", "mu_kind"), [(2, "structured"), (3, "direct"), (7, "structured")])
 def test_the_compiled_weight_rate_matches_the_numpy_one(m, mu_kind):
-    fast, ref = _controller(m, mu_kind), _controller(m, mu_kind, kernel="numpy")
+    fast, ref = _controller(m, mu_kind, kernel="compiled"), _controller(m, mu_kind, kernel="numpy")
     assert fast.compiled and not ref.compiled
     rng = np.random.default_rng(m)
     for _ in range(5):
@@ -122,7 +122,7 @@ def test_the_hold_integrator_is_bit_identical_to_the_reference(two_link, disturb
 
 
 def test_the_compiled_step_keeps_the_checks_and_the_nonfinite_policy():
-    ctl = _controller(2, "structured")
+    ctl = _controller(2, "structured", kernel="compiled")
     d = paper_trajectory().sample(0.0)
     x = manipulator_state(np.array([0.1, 0.2]), np.array([0.0, 0.3]))
     dig = DigitalController(ctl, 1e-3)
@@ -140,6 +140,7 @@ def test_the_compiled_step_keeps_the_checks_and_the_nonfinite_policy():
 
 
 def test_the_kernel_is_chosen_explicitly(monkeypatch):
+    monkeypatch.delenv("PINADAPT_KERNEL", raising=False)  # "auto" as without the variable
     assert _controller(2, "structured").compiled
     reference = _controller(2, "structured", kernel="numpy")
     assert not reference.compiled

@@ -22,6 +22,12 @@ from pinadapt.studies.sweep_store import format_row, read_sweep, write_sweep
 SHORT = ["--t-final", "0.3"]
 
 
+def _exit_code_of(path) -> int:
+    """The exit code a finished sweep must have: 0 if its file holds every row and each met the spec, else 1."""
+    f = read_sweep(path)
+    return 0 if f.complete and all(r["met"] for r in f.rows.values()) else 1
+
+
 def _conditions_of(row: dict) -> dict:
     skip = ("wall_time_s",)
     return {k: v for k, v in row.items() if k not in skip}
@@ -164,8 +170,9 @@ def test_a_killed_sweep_resumes_with_only_the_missing_rows(tmp_path, capsys):
     assert not before.complete and len(before.missing) == n - len(before.rows)  # it does not look complete
     with open(out, "a") as fh:
         fh.write("7,true,tr")  # as if killed in the middle of writing a row
-    assert main([*argv, "--resume", "--workers", "0"]) in (0, 1)
+    code = main([*argv, "--resume", "--workers", "0"])
     text = capsys.readouterr().out
+    assert code == _exit_code_of(out)
     assert f"{len(before.rows)} kept, 1 damaged line(s) dropped; running {n - len(before.rows)}" in text
     after = read_sweep(out)
     assert sorted(after.rows) == list(range(n)) and after.skipped == 0 and after.complete
@@ -185,9 +192,10 @@ def test_a_sweep_on_a_dask_local_cluster_gives_the_same_rows(tmp_path, capsys):
 
     local, remote = tmp_path / "local.csv", tmp_path / "dask.csv"
     argv = ["sweep", "--n", "3", "--seed", "11", *SHORT]
-    assert main([*argv, "--out", str(local), "--workers", "0"]) in (0, 1)
+    assert main([*argv, "--out", str(local), "--workers", "0"]) == _exit_code_of(local)
     with LocalCluster(processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None) as cluster:
-        assert main([*argv, "--out", str(remote), "--scheduler", cluster.scheduler_address]) in (0, 1)
+        code = main([*argv, "--out", str(remote), "--scheduler", cluster.scheduler_address])
+    assert code == _exit_code_of(remote)
     assert f"on Dask scheduler {cluster.scheduler_address}" in capsys.readouterr().out
     a, b = read_sweep(local).rows, read_sweep(remote).rows
     assert sorted(b) == [0, 1, 2]

@@ -211,8 +211,9 @@ def test_live_view_serves_on_localhost_plays_and_shuts_down(tmp_path, screenshot
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode in (0, 1), stderr
-    assert json.loads(stdout)["dof"] == 2  # --json keeps stdout for the summary
+    summary = json.loads(stdout)  # --json keeps stdout for the summary
+    assert proc.returncode == (0 if summary["met"] else 1), stderr
+    assert summary["dof"] == 2
     assert "played 19 frames at 60 fps" in stderr and "closed" in stderr
     deadline = time.monotonic() + 5
     while Path(f"/proc/{server}").exists() and time.monotonic() < deadline:
