@@ -639,3 +639,19 @@ def test_extreme_values_print_no_numpy_warning(tmp_path, capsys):
 def test_raw_numpy_and_pinocchio_errors_become_pinadapt_errors(call, two_link):
     with pytest.raises(PinadaptError):
         call(two_link)
+
+
+def test_a_long_run_on_a_terminal_shows_a_progress_bar_of_simulated_time():
+    from pinadapt.cli.run import PROGRESS_AFTER_S, _ProgressGuard
+
+    guard = _ProgressGuard.for_run(600.0, 2.0)
+    object.__setattr__(guard, "_tty", True)  # as on a terminal
+    q = np.zeros(2)
+    assert guard.check(0.5, q, q, q, time.perf_counter()) is None and guard._bar is None  # a short run: no bar
+    assert guard.check(1.25, q, q, q, time.perf_counter() - PROGRESS_AFTER_S - 1.0) is None
+    assert guard._bar is not None and guard._bar.total == 2.0 and guard._bar.n == pytest.approx(1.25)
+    guard.close()
+    quiet = _ProgressGuard.for_run(600.0, 2.0)
+    object.__setattr__(quiet, "_tty", False)  # not a terminal (a pipe, a log): never a bar
+    quiet.check(1.0, q, q, q, time.perf_counter() - 100.0)
+    assert quiet._bar is None and quiet.describe()["max_wall_s"] == 600.0

@@ -70,6 +70,13 @@ class RunGuard:
 
     def check(self, t: float, q: FloatArray, qdot: FloatArray, q_d: FloatArray, started: float) -> str | None:
         """The reason to stop at time t [s] (q, q̇, q_d shape (m,)), or None; ``started`` is a perf_counter()."""
+        if self.max_error_rad == math.inf and self.max_velocity_rad_s == math.inf:  # wall time only: cheap
+            wall = time.perf_counter() - started
+            if wall > self.max_wall_s:
+                return (
+                    f"wall time {wall:.1f} s exceeded the run guard max_wall_s = {self.max_wall_s:g} s at t={t:.6g} s"
+                )
+            return None
         e = np.abs(q - q_d)
         if not (np.all(np.isfinite(e)) and np.all(np.isfinite(qdot))):
             return f"state not finite at t={t:.6g} s"
@@ -86,6 +93,9 @@ class RunGuard:
                 f"left Ω at t={t:.6g} s: |qdot_{j}| = {v[j]:.4g} rad/s > {self.max_velocity_rad_s:.4g} rad/s "
                 "(run guard max_velocity_rad_s)"
             )
+        return self._wall_reason(t, started)
+
+    def _wall_reason(self, t: float, started: float) -> str | None:
         wall = time.perf_counter() - started
         if wall > self.max_wall_s:
             return f"wall time {wall:.1f} s exceeded the run guard max_wall_s = {self.max_wall_s:g} s at t={t:.6g} s"
