@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptTypeError, ShapeError
 
 FloatArray = NDArray[np.float64]
+_FLOAT64 = np.dtype(np.float64)  # numpy's float64 descriptor (a singleton): an identity test is the fast path
 
 
 def as_array(value: ArrayLike, shape: tuple[int, ...], name: str, *, finite: bool = True) -> FloatArray:
@@ -39,7 +40,7 @@ def numeric_array(value: ArrayLike, name: str, shape: tuple[int, ...] | None = N
     expected = "a numeric array" + ("" if shape is None else f" of shape {shape}")
     if value is None or isinstance(value, (str, bytes)):
         raise PinadaptTypeError(f"{name}: expected {expected}, got {type(value).__name__} {value!r}")
-    if type(value) is np.ndarray and value.dtype == np.float64:
+    if type(value) is np.ndarray and value.dtype is _FLOAT64:
         return value
     try:
         raw = np.asarray(value)

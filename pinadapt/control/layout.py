@@ -26,6 +26,7 @@ from pinadapt._validate import as_array, numeric_array
 from pinadapt.errors import DesignConstantError, ShapeError
 
 IntArray = NDArray[np.intp]
+_FLOAT64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -105,10 +106,20 @@ def manipulator_state(q: ArrayLike, qdot: ArrayLike) -> NDArray[np.float64]:
     Returns:
         x = [q_1, q̇_1, ..., q_m, q̇_m], shape (2m,).
     """
-    q_arr = numeric_array(q, "q")
-    if q_arr.ndim != 1:
-        raise ShapeError("q", tuple(q_arr.shape), (q_arr.size,))
-    v_arr = as_array(qdot, q_arr.shape, "qdot", finite=False)
+    if (  # the simulators' call: float64 vectors of one shape, a few attribute tests
+        type(q) is np.ndarray
+        and type(qdot) is np.ndarray
+        and q.dtype is _FLOAT64
+        and qdot.dtype is _FLOAT64
+        and q.ndim == 1
+        and qdot.shape == q.shape
+    ):
+        q_arr, v_arr = q, qdot
+    else:
+        q_arr = numeric_array(q, "q")
+        if q_arr.ndim != 1:
+            raise ShapeError("q", tuple(q_arr.shape), (q_arr.size,))
+        v_arr = as_array(qdot, q_arr.shape, "qdot", finite=False)
     x = np.empty(2 * q_arr.size)
     x[0::2] = q_arr
     x[1::2] = v_arr
