@@ -618,7 +618,7 @@ def test_wrong_kinds_of_value_are_a_pinadapt_error(call):
 
 
 def test_extreme_values_print_no_numpy_warning(tmp_path, capsys):
-    argv = ["run", "--k-s", "1e300", "--t-final", "0.05", "--window", "0.02", "0.05", "--no-figures"]
+    argv = ["run", "--lambda", "1e300", "--t-final", "0.05", "--window", "0.02", "0.05", "--no-figures"]
     code = main([*argv, "--out", str(tmp_path / "o")])
     std = capsys.readouterr()
     assert code == 1 and "RuntimeWarning" not in std.err and "overflow" not in std.err.lower(), std.err
