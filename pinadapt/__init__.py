@@ -63,10 +63,13 @@ __all__ = [
     "NonFiniteError",
     "OperatingRegion",
     "OutputLayout",
+    "OverrunPolicy",
     "PinadaptError",
     "PinadaptTypeError",
     "QuinticMoves",
     "RBFLayer",
+    "RealtimeSetup",
+    "RobotInterface",
     "RobotModelError",
     "RobotSetup",
     "RobustAdaptiveController",
@@ -76,6 +79,7 @@ __all__ = [
     "StructuredMu",
     "TrajectoryCheck",
     "TrajectoryError",
+    "UdpRobot",
     "ViewerError",
     "Workspace",
     "__version__",
@@ -98,9 +102,13 @@ __all__ = [
     "per_sample",
     "quintic_move",
     "robot_b_bounds",
+    "run_loop",
     "save_weights",
     "symmetric_part_eigenvalues",
 ]
+
+
+_REALTIME = ("OverrunPolicy", "RealtimeSetup", "RobotInterface", "UdpRobot", "run_loop")
 
 
 def __getattr__(name: str):  # these import pinocchio: load them only when asked for
@@ -108,6 +116,10 @@ def __getattr__(name: str):  # these import pinocchio: load them only when asked
         from pinadapt.plant.robot import RobotModel
 
         return RobotModel
+    if name in _REALTIME:  # the wall-clock loop: sockets and scheduling, loaded when asked for
+        from pinadapt.realtime import interface, loop
+
+        return getattr(loop if hasattr(loop, name) else interface, name)
     if name in ("AutoDesign", "auto_design"):
         from pinadapt.design import auto as autodesign
 

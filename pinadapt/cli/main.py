@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "pinadapt.cli.sweep",
     "pinadapt.cli.compare",
     "pinadapt.cli.bench",
+    "pinadapt.cli.robot_server",
 )
 
 

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float
+from pinadapt.cli._common import finite_float, positive_float, whole_number
 from pinadapt.studies.experiment import RUN_DEFAULTS
 from pinadapt.studies.run_report import joint_lines, network_line, region_line, trajectory_lines
 
@@ -50,13 +50,33 @@ def add_parser(sub: Any) -> None:
         help="constants: the paper's Section 4 set (default for two_link), or auto: bounds -> design procedure "
         "for --bound (default for every other arm)",
     )
-    run.add_argument("--mode", choices=["continuous", "sampled"], default=RUN_DEFAULTS["mode"])
+    run.add_argument(
+        "--mode",
+        choices=["continuous", "sampled"],
+        default=None,
+        help=f"default {RUN_DEFAULTS['mode']}; sampled with --robot-server",
+    )
     run.add_argument(
         "--rate",
         type=positive_float,
-        default=RUN_DEFAULTS["rate_hz"],
+        default=None,
         metavar="HZ",
-        help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g})",
+        help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g}; with --robot-server the server's, "
+        "1000)",
+    )
+    run.add_argument(
+        "--robot-server",
+        metavar="HOST:PORT",
+        help="run the controller on the wall clock against `pinadapt robot-server` at HOST:PORT (loopback only) "
+        "instead of simulating; the summary gains deadline statistics (docs/realtime.md)",
+    )
+    run.add_argument(
+        "--max-misses",
+        type=whole_number,
+        default=None,
+        metavar="K",
+        help="with --robot-server: stop safely after K consecutive missed deadlines (default 10; the last torque "
+        "is held on each miss)",
     )
     run.add_argument(
         "--t-final",
@@ -153,6 +173,7 @@ def run_command(args: argparse.Namespace) -> int:
         from pinadapt.viz.meshcat_server import require_meshcat
 
         require_meshcat()
+    _resolve_robot_server(args)
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     bound = float(args.bound)
@@ -181,6 +202,8 @@ def run_command(args: argparse.Namespace) -> int:
         rate_hz=args.rate,
         saturate=args.saturate,
         acceleration_limit=args.accel_limit,
+        robot_server=args.robot_server,
+        overrun_policy=_overrun_policy(args),
     )
     write_outputs(run, args.out, figures=not args.no_figures)
     s = run.summary
@@ -191,6 +214,34 @@ def run_command(args: argparse.Namespace) -> int:
     if args.record or args.view:
         _view_and_record(run, record=args.record, view=args.view, report=sys.stderr if args.json else sys.stdout)
     return 0 if s["met"] else 1
+
+
+def _overrun_policy(args: argparse.Namespace) -> Any:
+    if args.robot_server is None or args.max_misses is None:
+        return None
+    from pinadapt.realtime.loop import OverrunPolicy
+
+    return OverrunPolicy(max_consecutive_misses=args.max_misses)
+
+
+def _resolve_robot_server(args: argparse.Namespace) -> None:
+    """--mode and --rate defaults (sampled at the server's rate with --robot-server); refuse what cannot apply."""
+    from pinadapt.errors import ConfigError
+
+    if args.robot_server is None:
+        if args.max_misses is not None:
+            raise ConfigError("--max-misses applies with --robot-server only")
+        args.mode = args.mode or RUN_DEFAULTS["mode"]
+        args.rate = args.rate or RUN_DEFAULTS["rate_hz"]
+        return
+    from pinadapt.realtime.interface import loopback_address
+
+    loopback_address(args.robot_server)  # a bad address fails before the design
+    if args.mode == "continuous":
+        raise ConfigError("--robot-server runs a digital loop: --mode continuous does not apply (use sampled)")
+    if args.saturate:
+        raise ConfigError("--robot-server: the robot server applies its own effort limits; drop --saturate")
+    args.mode, args.rate = "sampled", args.rate or 1000.0
 
 
 def _sinusoid_rule(args: argparse.Namespace) -> dict[str, float] | None:
@@ -328,6 +379,8 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
             f"  simulation: continuous, solve_ivp {solver['method']} rtol={solver['rtol']} atol={solver['atol']} "
             f"max_step={solver['max_step_s']} s, {sim['nfev']} evaluations; seed: none (deterministic)"
         )
+    elif sim["mode"] == "realtime":
+        print(f"  {realtime_settings(sim)}")
     else:
         print(f"  simulation: {sampled_settings(sim)}")
     print(f"  steady-state window: {s['window_s'][0]:g}-{s['window_s'][1]:g} s, bound ±{_fmt(s['bound_deg'])} deg")
@@ -350,8 +403,59 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         f"  adaptation (S_Φ > 0) last active at t = {last:.3g} s; ρ final {s['rho_final']:.3g}, "
         f"{s['rho_switches_in_window']} switches of ρ in the window ({where})"
     )
-    print(f"  simulated {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
+    if "deadline" in s:
+        for line in deadline_lines(s["deadline"]):
+            print(line)
+    print(f"  {'ran' if 'deadline' in s else 'simulated'} {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
     print(f"  wrote {out}/summary.json, timeseries.npz" + (" and figures" if figures else ""))
+
+
+def realtime_settings(sim: dict[str, Any]) -> str:
+    """One line with the settings of a run against a robot (interface, rate, the server's limits)."""
+    itf = sim.get("interface") or {}
+    dig = sim.get("digital") or {}
+    if not isinstance(itf, dict):
+        itf = {"interface": str(itf)}
+    limits = ""
+    if itf.get("server_effort_limit_Nm") is not None:
+        limits = (
+            f"; server: watchdog {itf['server_watchdog_s'] * 1e3:g} ms, effort limits {itf['server_effort_limit_Nm']} "
+            f"N*m, rate limits {itf['server_rate_limit_Nm_s']} N*m/s"
+        )
+    return (
+        f"real time: {itf.get('interface', '?')} at {itf.get('address', '?')}, {sim['rate_hz']:g} Hz on the "
+        "wall clock, "
+        f"{'ZOH gain limit on' if dig.get('gain_limit') else 'no ZOH gain limit'}, kernel {dig.get('kernel')}{limits}"
+    )
+
+
+def deadline_lines(d: dict[str, Any]) -> list[str]:
+    """The deadline statistics of a run against a robot (summary["deadline"])."""
+    c = d["cycle_us"]
+
+    def us(v: float | None) -> str:
+        return "n/a" if v is None else f"{v:.1f}"
+
+    lines = [
+        f"  deadline: {d['cycles']} cycles, {d['missed']} missed ({d['missed_late']} over the {d['budget_us']:g} µs "
+        f"budget, {d['missed_skipped']} robot ticks unanswered, {d['missed_timeout']} read timeouts); "
+        f"worst run {d['max_consecutive_missed']}",
+        f"  cycle time µs: median {us(c['median'])}, p99 {us(c['p99'])}, p99.9 {us(c['p99_9'])}, max {us(c['max'])}; "
+        f"jitter p99 {us(d['jitter_us'])} µs, max {us(d['jitter_max_us'])} µs; warm-up {d['warm_up_s']:.2f} s, "
+        f"{d['compiled_in_loop']} kernel compilations in the loop",
+        f"  overrun policy: hold the last torque; stop safely after "
+        f"{d['policy']['stop_after_consecutive_misses']} consecutive misses"
+        + (f"; STOPPED: {d['stopped']}" if d["stopped"] else ""),
+    ]
+    rep = d.get("robot_report") or {}
+    if rep:
+        lines.append(
+            f"  robot server: {rep.get('ticks')} ticks, {rep.get('late_ticks')} late (torque held), "
+            f"{rep.get('refused_nonfinite')} non-finite torques refused, {rep.get('clipped_ticks')} ticks clipped, "
+            f"{rep.get('server_overruns')} server overruns, "
+            f"watchdog {'TRIPPED' if rep.get('watchdog_tripped') else 'quiet'}"
+        )
+    return lines
 
 
 def sampled_settings(sim: dict[str, Any]) -> str:

@@ -244,6 +244,8 @@ class DigitalController:
         est = self.estimator
         state = self._no_estimator if est is None else kernels.estimator_state(est, self.controller.layout.m)
         x_c, d_c = np.ascontiguousarray(x), np.ascontiguousarray(desired).ravel()
+        if not (x_c.flags.writeable and d_c.flags.writeable):  # a read-only array is another numba type
+            x_c, d_c = x_c.copy(), d_c.copy()
         status = mod.digital_step(x_c, d_c, self.weights, *args, state, out)
         if status & kernels.ST_NONFINITE_INPUT:  # nothing changed; step() applies on_nonfinite
             return None

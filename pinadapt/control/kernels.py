@@ -154,14 +154,23 @@ def use_compiled(kernel: str, obstacle: str | None) -> bool:
     return why is None
 
 
+def _owned(values: Any, dtype: Any = np.float64) -> Any:
+    """A fresh, writable, C-contiguous copy: the one array type the kernels are compiled for.
+
+    numba types a read-only array apart from a writable one (and a non-contiguous one apart from
+    a contiguous one), so handing it the controller's read-only arrays for one arm and fresh ones for
+    another would compile a second specialisation on the first step of the second arm.
+    """
+    return np.array(values, dtype=dtype, order="C", copy=True)
+
+
 def _layer_arrays(layer: RBFLayer) -> tuple[FloatArray, IntArray, FloatArray]:
     """(a = √π σ, inputs, √π σ ξ) of an RBF layer, as the kernel reads them; its constant node a row of NaN."""
-    a = np.ascontiguousarray(np.sqrt(np.pi) * layer.sigma, dtype=np.float64)
+    a = _owned(np.sqrt(np.pi) * layer.sigma)
     sc = np.asarray(layer._scaled_centres, dtype=np.float64)
     if layer.constant:
         sc = np.vstack([sc, np.full((1, sc.shape[1]), np.nan)])
-    sc = np.ascontiguousarray(sc)
-    return a, np.ascontiguousarray(layer.inputs, dtype=np.int64), sc
+    return a, _owned(layer.inputs, np.int64), _owned(sc)
 
 
 @dataclass(frozen=True)
@@ -197,8 +206,8 @@ def law_arrays(
     f_a, f_idx, f_sc = _layer_arrays(nets.f_layer)
     mu_a, mu_idx, mu_sc = _layer_arrays(nets.mu.layer)
     iu, ju = np.triu_indices(m)
-    pairs = np.ascontiguousarray(np.stack([iu, ju], axis=1), dtype=np.int64)
-    pc = np.where(iu == ju, 1.0, 2.0)
+    pairs = _owned(np.stack([iu, ju], axis=1), np.int64)
+    pc = _owned(np.where(iu == ju, 1.0, 2.0))
     est_step = estimator.step if estimator is not None else ESTIMATOR_DEFAULTS["step"]
     est_ref = estimator.du_ref if estimator is not None else ESTIMATOR_DEFAULTS["du_ref"]
     prm = np.array(
@@ -228,10 +237,10 @@ def law_arrays(
         ]
     )
     law = (
-        np.ascontiguousarray(controller.metric.A_S, dtype=np.float64),
-        np.ascontiguousarray(controller.metric.A_v, dtype=np.float64),
-        np.ascontiguousarray(layout.state_index, dtype=np.int64),
-        np.ascontiguousarray(layout.top_index, dtype=np.int64),
+        _owned(controller.metric.A_S, dtype=np.float64),
+        _owned(controller.metric.A_v, dtype=np.float64),
+        _owned(layout.state_index, dtype=np.int64),
+        _owned(layout.top_index, dtype=np.int64),
         f_a,
         f_idx,
         f_sc,
@@ -240,9 +249,9 @@ def law_arrays(
         mu_sc,
         pairs,
         pc,
-        np.ascontiguousarray(controller._default_dir, dtype=np.float64),
+        _owned(controller._default_dir, dtype=np.float64),
         prm,
-        np.ascontiguousarray(controller.k_f, dtype=np.float64),
+        _owned(controller.k_f, dtype=np.float64),
     )
     return LawArrays(law, prm, m)
 
@@ -251,7 +260,7 @@ def estimator_layer_arrays(estimator: IncrementalGainEstimator | None, m: int) -
     """The estimator's layer (a, inputs, scaled centres) and the indices of y^(r-1) in x, in kernel order."""
     if estimator is None:  # placeholders of the right types; the kernel does not read them
         return (np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros((1, 1)), np.zeros(m, dtype=np.int64))
-    return (*_layer_arrays(estimator.layer), np.ascontiguousarray(estimator._top, dtype=np.int64))
+    return (*_layer_arrays(estimator.layer), _owned(estimator._top, np.int64))
 
 
 def estimator_state(estimator: IncrementalGainEstimator | None, m: int) -> tuple[Any, ...]:

@@ -1,12 +1,27 @@
 """Compile (or load from numba's cache) the control kernels before a loop needs them.
 
 A real-time loop must never wait for a compiler in its first ``step``: call
-:func:`warm_up` during start-up. It builds a one-joint controller, takes one
-sampled-data step and one continuous-time ``weight_rate`` evaluation with the
-compiled kernel, and returns whether the kernels are available.
+:func:`warm_up` during start-up. Without an argument it builds a one-joint
+controller, takes one sampled-data step and one continuous-time
+``weight_rate`` evaluation with the compiled kernel, and returns whether the
+kernels are available.
+
+numba compiles one specialisation per argument *type*: dtype, number of
+dimensions, layout and whether an array is read-only, not its length. So the
+one-joint warm-up serves any arm size m as long as the arrays handed to the
+kernel have the same types, which :func:`pinadapt.control.kernels.law_arrays`
+ensures (fresh writable copies). Loading a specialisation from the cache still
+costs tens of milliseconds on its first call in a process, so a real-time
+loop passes its own :class:`~pinadapt.control.digital.DigitalController` to
+:func:`warm_up`: a throw-away copy of it (same controller, sample time and
+settings) takes a few steps, so the loop's first step runs code already loaded
+and run. :func:`compiled_signatures` counts the specialisations compiled or
+loaded so far; a loop can compare it before and after its first cycle.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,9 +32,24 @@ from pinadapt.control.digital import DigitalController
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks, RBFLayer, StructuredMu
 
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
 
-def warm_up() -> bool:
-    """Compile (or load from cache) the kernels now; True if they are available."""
+#: The controller's compiled functions (:mod:`pinadapt.control._numba_loop`; the RK4 ones are the plant's).
+KERNEL_FUNCTIONS = ("digital_step", "weight_rate")
+
+
+def warm_up(digital: DigitalController | None = None, *, steps: int = 5) -> bool:
+    """Compile (or load from cache) the kernels now; True if they are available.
+
+    Args:
+        digital: the controller a loop is about to run; a copy of it (same
+            controller and settings, its own weights and estimator) takes
+            ``steps`` steps, at x = 0 and a zero desired sample, so that the
+            exact specialisation it needs is loaded and has run. The argument
+            itself is not changed. None: the one-joint warm-up only.
+        steps: steps of the copy (>= 1).
+    """
     if kernels.compiled_module() is None:
         return False
     # Any valid constants do: the compiled code does not depend on their values.
@@ -32,4 +62,26 @@ def warm_up() -> bool:
     ctl = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(1))
     DigitalController(ctl, 1e-3, kernel="compiled").step(0.0, np.array([0.1, 0.0]), np.zeros((1, 3)))
     ctl.weight_rate(np.array([0.1, 0.0]), np.zeros((1, 3)), ctl.initial_weights())
+    if digital is not None:
+        twin = DigitalController(
+            digital.controller,
+            digital.sample_time,
+            gain_limit=digital.gain_limit,
+            kappa=digital.kappa,
+            input_delay=digital.input_delay,
+            kernel=digital.kernel,
+        )
+        layout = digital.controller.layout
+        x: NDArray[np.float64] = np.zeros(layout.r)
+        desired: NDArray[np.float64] = np.zeros(layout.desired_shape)
+        for k in range(max(1, int(steps))):
+            twin.step(k * digital.sample_time, x, desired)
     return True
+
+
+def compiled_signatures() -> int:
+    """Specialisations of the controller's kernels compiled or loaded in this process (0 without numba)."""
+    mod = kernels.compiled_module()
+    if mod is None:
+        return 0
+    return sum(len(getattr(mod, name).signatures) for name in KERNEL_FUNCTIONS)

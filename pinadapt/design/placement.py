@@ -57,7 +57,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import qmc
 
 from pinadapt._validate import positive
 from pinadapt.control.networks import DirectMu, Networks, RBFLayer, StructuredMu, grid_centres, width_for_spacing
@@ -228,6 +227,8 @@ def _tube_layer(
     components of x (the positions, for b̂; one ``reach`` entry per column), and
     such a layer gets the constant node too.
     """
+    from scipy.stats import qmc  # imported here: scipy.stats costs ~0.5 s, and only placement needs it
+
     dim = reach.size
     with warnings.catch_warnings():  # Sobol prefers powers of two; other n are fine here
         warnings.simplefilter("ignore", UserWarning)

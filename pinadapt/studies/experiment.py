@@ -108,6 +108,8 @@ def run_tracking(
     saturate: bool = False,
     acceleration_limit: ArrayLike | None = None,
     setup: RobotSetup | None = None,
+    robot_server: Any = None,
+    overrun_policy: Any = None,
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
 
@@ -157,6 +159,14 @@ def run_tracking(
             checked against the effort limits instead).
         setup: the set-up whose trajectory, start, duration, window and design
             are the defaults; default :func:`~pinadapt.trajectories.robot_defaults.default_setup`.
+        robot_server: run against a robot instead of simulating: ``"HOST:PORT"`` of
+            ``pinadapt robot-server`` (loopback only) or any
+            :class:`~pinadapt.realtime.interface.RobotInterface`; the loop is
+            :func:`~pinadapt.realtime.loop.run_loop` at ``rate_hz`` (``mode`` must be
+            ``"sampled"``), and the summary gains ``deadline``.
+        overrun_policy: with ``robot_server``, the loop's
+            :class:`~pinadapt.realtime.loop.OverrunPolicy` (default: hold the last torque, stop
+            after 10 consecutive missed deadlines).
 
     Raises:
         RobotModelError: the robot cannot be loaded, or ``saturate`` without effort limits.
@@ -210,7 +220,7 @@ def run_tracking(
     controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(plant.m))
     guaranteed = controller.metric.error_bound(constants.Phi)
     sim_plant: Any = plant if perturbation is None else perturbation.plant(plant)
-    result = simulate(
+    result = (simulate if robot_server is None else _robot_loop(robot_server, plant, window, overrun_policy))(
         plant=sim_plant,
         controller=controller,
         trajectory=trajectory,
@@ -254,13 +264,45 @@ def run_tracking(
     if perturbation is not None:
         params["perturbation"] = perturbation.describe()
     described = plant.describe()
+    deadline = result.info.pop("deadline", None)
     summary = summarize(result, bound_deg=bound_deg, window=window, robot=described, params=params, Phi=constants.Phi)
+    if deadline is not None:
+        summary["deadline"] = deadline
     summary["robot"] = plant.name
     summary["state_layout"] = STATE_LAYOUT
     summary["joints"] = joint_table(described)
     summary["torque"] = torque_report(result, plant.effort_limit, saturated=saturate)
     summary["operating_region"] = region_report(result, nets.tube_radius)
     return TrackingRun(plant, controller, trajectory, result, summary)
+
+
+def _robot_loop(robot_server: Any, plant: RobotModel, window: tuple[float, float], policy: Any) -> Any:
+    """A stand-in for :func:`simulate` that runs the controller against a robot by
+    :func:`~pinadapt.realtime.loop.run_loop` (``robot_server``: ``"HOST:PORT"`` or an interface)."""
+    from pinadapt.control.digital import DigitalController
+    from pinadapt.realtime.interface import UdpRobot
+    from pinadapt.realtime.loop import RealtimeSetup, run_loop
+
+    def on_robot(**kw: Any) -> SimulationResult:
+        if kw["mode"] != "sampled":
+            raise DesignConstantError("mode", kw["mode"], "'sampled' with a robot server (a digital loop)")
+        for name in ("noise", "disturbance", "guard", "torque_limit", "qdot0"):
+            if kw[name] is not None:
+                raise DesignConstantError(name, kw[name], "None with a robot server (the robot applies its own)")
+        if kw["plant"] is not plant:
+            raise DesignConstantError("perturbation", "given", "None with a robot server (the robot is what it is)")
+        if kw["delay_samples"]:
+            raise DesignConstantError("delay_samples", kw["delay_samples"], "0 with a robot server")
+        rate = positive(kw["rate_hz"], "rate_hz")
+        ctl, traj, q0 = kw["controller"], kw["trajectory"], kw["q0"]
+        digital = DigitalController(ctl, 1.0 / rate, gain_limit=kw["gain_limit"])
+        setup = RealtimeSetup(ctl, digital, traj, plant, q0, kw["t_final"], window)
+        interface = (
+            UdpRobot(robot_server, plant.m, q0=q0, rate_hz=rate) if isinstance(robot_server, str) else robot_server
+        )
+        return run_loop(interface, setup, rate, policy=policy)
+
+    return on_robot
 
 
 def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True) -> list[Path]:

@@ -1,0 +1,94 @@
+"""``pinadapt robot-server``: a simulated torque-controlled arm on 127.0.0.1, stepped in real time.
+
+See :mod:`pinadapt.realtime.server` for what it does and docs/realtime.md for the protocol.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from pinadapt.cli._common import positive_float, whole_number
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``robot-server`` on the subparsers ``sub``."""
+    from pinadapt.realtime.server import SERVER_DEFAULTS
+
+    p = sub.add_parser(
+        "robot-server",
+        help="a simulated arm behind a real-time UDP interface on 127.0.0.1 (drive it with run --robot-server)",
+        description="Step a plant in real time at 1 kHz and serve its state over UDP on 127.0.0.1 only: state out, "
+        "torque in, sequence numbers, effort and rate limits, refusal of non-finite torques, and a watchdog that "
+        "zeroes the torque when commands stop. Serves until killed (or --once / --timeout). "
+        "Protocol: docs/realtime.md.",
+    )
+    p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
+    p.add_argument(
+        "--plant", choices=["pinocchio", "mujoco"], default="pinocchio", help="the simulator (default %(default)s)"
+    )
+    p.add_argument(
+        "--port", type=lambda s: whole_number(s, 0), required=True, metavar="P", help="UDP port (0: any free)"
+    )
+    p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    p.add_argument(
+        "--rate", type=positive_float, default=SERVER_DEFAULTS["rate_hz"], metavar="HZ", help="tick rate (default 1000)"
+    )
+    p.add_argument(
+        "--watchdog-ms",
+        type=positive_float,
+        default=SERVER_DEFAULTS["watchdog_s"] * 1e3,
+        metavar="MS",
+        help="zero the torque after this long without a valid command (default %(default)g ms)",
+    )
+    p.add_argument(
+        "--rate-limit-factor",
+        type=positive_float,
+        default=SERVER_DEFAULTS["rate_limit_factor_per_s"],
+        metavar="F",
+        help="torque rate limit = F x effort limit per second (default %(default)g)",
+    )
+    p.add_argument(
+        "--no-limits",
+        action="store_true",
+        help="apply the torque as commanded (no effort or rate limit): the plant of `run --mode sampled`",
+    )
+    p.add_argument("--once", action="store_true", help="exit after the first session ends (BYE or watchdog)")
+    p.add_argument("--timeout", type=positive_float, metavar="S", help="exit after S seconds of serving")
+    p.add_argument("--json", action="store_true", help="print the server's summary (every session's counters) at exit")
+    p.set_defaults(handler=robot_server_command)
+
+
+def robot_server_command(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from pinadapt.plant.robot import RobotModel
+    from pinadapt.realtime.server import RobotServer, TorqueLimits, plant_stepper, write_summary
+    from pinadapt.trajectories.robot_defaults import default_setup
+
+    robot = RobotModel.load(args.robot, lock=args.lock)
+    T = 1.0 / args.rate
+    substeps = 4
+    stepper, what = plant_stepper(robot, args.plant, T, substeps)
+    limits = (
+        TorqueLimits(np.full(robot.m, np.inf), np.full(robot.m, np.inf), T)
+        if args.no_limits
+        else TorqueLimits.from_effort(robot.effort_limit, T, args.rate_limit_factor)
+    )
+    q_default = default_setup(robot).q0
+    stepper(q_default.copy(), 0.0 * q_default, 0.0 * q_default, 0.0)  # compile/load the RK4 kernels now
+    server = RobotServer(
+        stepper,
+        robot.m,
+        q_default,
+        limits,
+        port=args.port,
+        rate_hz=args.rate,
+        watchdog_s=args.watchdog_ms / 1e3,
+        description={"robot": robot.name, "dof": robot.m, "joint_names": list(robot.joint_names), "plant": what},
+    )
+    summary = server.serve(once=args.once, timeout_s=args.timeout)
+    if args.json:
+        write_summary(summary, sys.stdout)
+    return 0

@@ -1,0 +1,454 @@
+"""The loopback robot server: a plant stepped in real time at 1 kHz behind a small UDP protocol.
+
+``pinadapt robot-server`` runs :class:`RobotServer`, the way a torque-controlled arm's
+real-time interface behaves (Franka's FCI, UR's RTDE), on 127.0.0.1 only:
+
+* **Ticks.** Every T = 1/rate seconds of wall time (``time.perf_counter``) the server applies
+  the current torque command over [t_k, t_k + T) (zero-order hold), integrates the plant over
+  the period (Pinocchio: classical RK4 with 4 substeps, :class:`~pinadapt.sim.zoh.HoldIntegrator`,
+  as ``simulate(mode="sampled")``; MuJoCo: its own steps, if pinadapt has the MuJoCo plant), and
+  sends STATE k+1. A torque packet that answers STATE k and arrives before the tick t_{k+1} is
+  applied over [t_k, t_k + T): the server models no transport delay beyond the loop's own. If
+  none arrived in time, the last torque is held and the tick counts as ``late``. If the server
+  itself falls more than a period behind (a loaded machine), it does not catch up in a burst:
+  it re-anchors its clock and counts an ``overrun``.
+* **Limits.** Each torque is clipped at the effort limits and its change per tick at the rate
+  limit (:class:`TorqueLimits`: URDF effort limits and 10 × effort per second; a tick where
+  either acted counts as ``clipped``).
+* **Refusal.** A torque packet with a NaN or inf entry is refused (never applied; the
+  previous torque stays) and counted (``refused``).
+* **Watchdog.** When no valid torque packet has arrived for ``watchdog_s`` (default 5 ms),
+  the server zeroes the torque, reports it (one line on stderr, the REPORT/summary fields
+  ``watchdog_*``, the STATE flag) and ends the session: zero torque is applied at the first
+  tick after the timeout, i.e. within watchdog_s + T of the last command (of the last
+  packet's *handling*: the server drains its socket before every tick, so its own stalls do
+  not trip the watchdog). Before the first command of a session the limit is a start-up grace
+  of 1 s (``start_grace_s``).
+* **Scheduling.** The server asks for SCHED_FIFO (:mod:`pinadapt.realtime.sched`) and reports
+  whether it got it; between ticks it blocks in ``select``.
+* **Sessions.** A HELLO (optionally with q0) starts one: plant at rest at q0 (else the
+  robot's default start), t = 0; only that client's packets are served until a BYE or the
+  watchdog ends it. ``--once`` exits after the first session; ``--timeout`` bounds the
+  server's life; it also exits on SIGTERM / SIGINT.
+
+The protocol: :mod:`pinadapt.realtime.protocol` and docs/realtime.md.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import select
+import signal
+import socket
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, TextIO
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pinadapt._validate import positive
+from pinadapt.errors import ConfigError
+from pinadapt.realtime import protocol as wire
+from pinadapt.realtime.interface import loopback_address
+
+FloatArray = NDArray[np.float64]
+Stepper = Callable[[FloatArray, FloatArray, FloatArray, float], tuple[FloatArray, FloatArray]]
+
+#: Defaults of ``pinadapt robot-server`` (printed at start).
+SERVER_DEFAULTS: dict[str, Any] = {
+    "rate_hz": 1000.0,
+    "watchdog_s": 0.005,
+    "rate_limit_factor_per_s": 10.0,
+    "substeps": 4,
+}
+
+
+class TorqueLimits:
+    """The actuator limits the server applies: |τ_i| <= effort_i and |τ_i - τ_i,prev| <= rate_i T.
+
+    This is the one place the server limits torque; an actuator model with the same
+    ``apply``/``describe`` methods replaces it.
+
+    Args:
+        effort: per-joint effort limits [N·m], shape (m,); inf for none.
+        rate: per-joint rate limits [N·m/s], shape (m,); inf for none.
+        sample_time: T [s].
+    """
+
+    def __init__(self, effort: FloatArray, rate: FloatArray, sample_time: float) -> None:
+        self.effort = np.asarray(effort, dtype=np.float64).copy()
+        self.rate = np.asarray(rate, dtype=np.float64).copy()
+        self.step = self.rate * float(sample_time)
+
+    @classmethod
+    def from_effort(cls, effort: FloatArray, sample_time: float, factor: float) -> TorqueLimits:
+        """Effort limits from the URDF and a rate limit of ``factor`` × effort per second."""
+        e = np.asarray(effort, dtype=np.float64)
+        e = np.where(np.isfinite(e) & (e > 0.0), e, np.inf)
+        return cls(e, factor * e, sample_time)
+
+    def apply(self, tau: FloatArray, previous: FloatArray) -> tuple[FloatArray, bool]:
+        """(the limited torque [N·m], whether a limit acted)."""
+        limited = np.clip(tau, previous - self.step, previous + self.step)
+        limited = np.clip(limited, -self.effort, self.effort)
+        return limited, bool(np.any(limited != tau))
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "model": "clip at the effort limit, then at the rate limit per tick",
+            "effort_Nm": self.effort.tolist(),
+            "rate_Nm_s": self.rate.tolist(),
+        }
+
+
+@dataclass
+class Session:
+    """The counters of one session (reported by REPORT and in the server's summary)."""
+
+    client: str
+    started_wall: float
+    ticks: int = 0
+    torque_packets: int = 0
+    late: int = 0
+    refused_nonfinite: int = 0
+    malformed: int = 0
+    clipped: int = 0
+    overruns: int = 0
+    watchdog_tripped: bool = False
+    watchdog: dict[str, Any] | None = None
+    ended: str | None = None
+    sim_time_s: float | None = None
+    tick_lateness_us: list[float] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        lat = np.asarray(self.tick_lateness_us)
+        return {
+            "client": self.client,
+            "ticks": self.ticks,
+            "sim_time_s": self.sim_time_s,
+            "torque_packets": self.torque_packets,
+            "late_ticks": self.late,
+            "refused_nonfinite": self.refused_nonfinite,
+            "malformed": self.malformed,
+            "clipped_ticks": self.clipped,
+            "server_overruns": self.overruns,
+            "server_tick_lateness_us": None
+            if lat.size == 0
+            else {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "max": float(lat.max())},
+            "watchdog_tripped": self.watchdog_tripped,
+            "watchdog": self.watchdog,
+            "ended": self.ended,
+        }
+
+
+def plant_stepper(robot: Any, plant: str, sample_time: float, substeps: int) -> tuple[Stepper, str]:
+    """The function that advances (q, q̇) by one period with τ held, and a description of it.
+
+    ``plant``: ``"pinocchio"`` (RK4 on the robot's ABA) or ``"mujoco"`` (pinadapt's MuJoCo
+    plant, when this installation has it).
+
+    Raises:
+        ConfigError: an unknown plant, or mujoco without pinadapt's MuJoCo plant.
+    """
+    if plant == "pinocchio":
+        from pinadapt.sim.zoh import HoldIntegrator, acceleration_function
+
+        hold = HoldIntegrator(acceleration_function(robot), robot.m, sample_time / substeps, substeps)
+        return hold, f"pinocchio ABA, RK4 with {substeps} substeps of {sample_time / substeps * 1e3:g} ms"
+    if plant == "mujoco":
+        import importlib
+        import importlib.util
+
+        if importlib.util.find_spec("pinadapt.plant.mujoco_plant") is None:
+            raise ConfigError(
+                "--plant mujoco: this pinadapt has no MuJoCo plant (module pinadapt.plant.mujoco_plant); "
+                "use --plant pinocchio"
+            )
+        mod = importlib.import_module("pinadapt.plant.mujoco_plant")
+        mj = mod.MujocoPlant.from_robot(robot)
+        mj.set_hold(sample_time, substeps)
+        return mj.hold, f"MuJoCo, {substeps} steps of {sample_time / substeps * 1e3:g} ms per period"
+    raise ConfigError(f"--plant {plant!r}: expected 'pinocchio' or 'mujoco'")
+
+
+class RobotServer:
+    """The loopback robot server (module docstring).
+
+    Args:
+        stepper: advances (q, q̇) over one period with τ held: ``stepper(q, q̇, τ, t) -> (q, q̇)``.
+        m: joints. q_default: start when a HELLO carries no q0, shape (m,) [rad].
+        limits: :class:`TorqueLimits`. port: UDP port on 127.0.0.1 (0: any free port).
+        rate_hz: tick rate [Hz]. watchdog_s: silence after which the torque is zeroed [s].
+        log: where the server's lines go (default stderr).
+        description: plain data for the summary (robot, plant).
+        priority: SCHED_FIFO priority to ask for (:mod:`pinadapt.realtime.sched`; None its default, 0 off).
+        start_grace_s: how long the first torque command may take after the HELLO [s] (the
+            watchdog's limit before it; after it, ``watchdog_s``).
+    """
+
+    def __init__(
+        self,
+        stepper: Stepper,
+        m: int,
+        q_default: FloatArray,
+        limits: TorqueLimits,
+        *,
+        port: int,
+        host: str = "127.0.0.1",
+        rate_hz: float = SERVER_DEFAULTS["rate_hz"],
+        watchdog_s: float = SERVER_DEFAULTS["watchdog_s"],
+        log: TextIO | None = None,
+        description: dict[str, Any] | None = None,
+        priority: int | None = None,
+        start_grace_s: float = 1.0,
+    ) -> None:
+        self.host, self.port = loopback_address(f"{host}:{port if port else 1}")
+        self.port = int(port)
+        self.stepper, self.m = stepper, int(m)
+        self.q_default = np.asarray(q_default, dtype=np.float64).copy()
+        self.limits = limits
+        self.rate_hz = positive(rate_hz, "rate_hz")
+        self.T = 1.0 / self.rate_hz
+        self.watchdog_s = positive(watchdog_s, "watchdog_s")
+        self.log = log or sys.stderr
+        self.description = description or {}
+        self.sessions: list[Session] = []
+        self._stop = False
+        family = socket.AF_INET6 if ":" in self.host else socket.AF_INET
+        self.sock = socket.socket(family, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self.sock.bind((self.host, self.port))
+        self.port = self.sock.getsockname()[1]
+        self.sock.setblocking(False)
+        self.priority = priority
+        self.start_grace_s = float(start_grace_s)
+        self.scheduler = "not serving yet"
+        self._buf = bytearray(wire.MAX_PACKET)
+        self._once = False
+        self.session: Session | None = None
+        self.addr: Any = None
+        self.q = self.v = self.tau_cmd = self.tau = np.zeros(self.m)
+        self.k, self.t, self.answered, self.commanded = 0, 0.0, -1, False
+        self.last_cmd_wall, self.last_cmd_tick = 0.0, 0
+        self.next_tick = math.inf
+
+    def say(self, line: str) -> None:
+        print(f"pinadapt robot-server: {line}", file=self.log, flush=True)
+
+    def stop(self, *_: Any) -> None:
+        self._stop = True
+
+    # ------------------------------------------------------------------ serving
+    def serve(self, *, once: bool = False, timeout_s: float | None = None) -> dict[str, Any]:
+        """Serve until stopped (SIGTERM/SIGINT), ``timeout_s`` of wall time, or (``once``) one session ends."""
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            with contextlib.suppress(ValueError):  # not the main thread
+                signal.signal(sig, self.stop)
+        from pinadapt.realtime.sched import realtime_priority
+
+        self.scheduler, restore = realtime_priority(self.priority)
+        began = time.perf_counter()
+        end_at = math.inf if timeout_s is None else began + float(timeout_s)
+        self._once = once
+        self.say(
+            f"serving on {self.host}:{self.port} at {self.rate_hz:g} Hz, watchdog {self.watchdog_s * 1e3:g} ms; "
+            f"plant {self.description.get('plant', '?')}; limits: effort {self.limits.effort.tolist()} N*m, "
+            f"rate {self.limits.rate.tolist()} N*m/s; {self.scheduler}"
+        )
+        try:
+            while not self._stop:
+                now = time.perf_counter()
+                if now >= end_at:
+                    self.say(f"timeout: {timeout_s:g} s of serving reached; exiting")
+                    break
+                self._drain()  # every packet that arrived, before the tick looks at the watchdog
+                if self._stop:
+                    break
+                if self.session is None:
+                    select.select([self.sock], [], [], min(0.5, end_at - now))
+                    continue
+                now = time.perf_counter()
+                if now < self.next_tick:
+                    select.select([self.sock], [], [], self.next_tick - now)
+                    continue
+                self._tick(now)
+        finally:
+            restore()
+        if self.session is not None:
+            self._end("server stopped")
+        self.sock.close()
+        return {
+            "server": {**self.description, "address": f"{self.host}:{self.port}", "rate_hz": self.rate_hz},
+            "scheduler": self.scheduler,
+            "watchdog_s": self.watchdog_s,
+            "limits": self.limits.describe(),
+            "sessions": [s.to_dict() for s in self.sessions],
+            "served_s": time.perf_counter() - began,
+        }
+
+    def _drain(self) -> None:
+        """Handle every datagram waiting in the socket (non-blocking)."""
+        buf = self._buf
+        while True:
+            try:
+                n, src = self.sock.recvfrom_into(buf)
+            except (BlockingIOError, InterruptedError):
+                return
+            except ConnectionResetError:
+                continue
+            data = bytes(buf[:n])
+            try:
+                kind, seq = wire.parse_header(data)
+            except wire.ProtocolError:
+                if self.session is not None and src == self.addr:
+                    self.session.malformed += 1
+                continue
+            if kind == wire.HELLO:
+                self._hello(data, seq, src)
+            elif self.session is None or src != self.addr:
+                continue
+            elif kind == wire.TORQUE:
+                self._torque(data)
+            elif kind == wire.BYE:
+                report = self._session_report()
+                self._end("BYE from the client")
+                self._send(wire.report(seq, report), src)
+                if self._once:
+                    self._stop = True
+                    return
+
+    def _hello(self, data: bytes, seq: int, src: Any) -> None:
+        if self.session is not None and src != self.addr:
+            self._send(wire.text(wire.ERROR, 0, f"busy: serving {self.session.client}"), src)
+            return
+        try:
+            m, q0 = wire.parse_hello(data)
+        except wire.ProtocolError as exc:
+            self._send(wire.text(wire.ERROR, 0, str(exc)), src)
+            return
+        if m != self.m:
+            self._send(wire.text(wire.ERROR, 0, f"this robot has {self.m} joints, the client {m}"), src)
+            return
+        if q0 is not None and not np.all(np.isfinite(q0)):
+            self._send(wire.text(wire.ERROR, 0, f"q0 not finite: {q0.tolist()}"), src)
+            return
+        if self.session is not None:
+            self._end("restarted by a new HELLO")
+        self.addr = src
+        self.session = Session(client=f"{src[0]}:{src[1]}", started_wall=time.time())
+        self.sessions.append(self.session)
+        self.q = (self.q_default if q0 is None else q0).copy()
+        self.v, self.tau_cmd, self.tau = np.zeros(self.m), np.zeros(self.m), np.zeros(self.m)
+        self.k, self.t, self.answered, self.commanded = 0, 0.0, -1, False
+        self._send(wire.welcome(seq, self.rate_hz, self.watchdog_s, self.limits.effort, self.limits.rate), src)
+        self.say(f"session from {self.session.client}: start at rest at q0 = {self.q.tolist()} rad")
+        self.last_cmd_wall, self.last_cmd_tick = time.perf_counter(), 0
+        self._send_state(0)
+        self.next_tick = time.perf_counter() + self.T
+
+    def _torque(self, data: bytes) -> None:
+        s = self.session
+        assert s is not None
+        try:
+            state_seq, cmd = wire.parse_torque(data, self.m)
+        except wire.ProtocolError:
+            s.malformed += 1
+            return
+        if not np.all(np.isfinite(cmd)):  # refused: never applied, and no sign of life for the watchdog
+            s.refused_nonfinite += 1
+            return
+        s.torque_packets += 1
+        self.tau_cmd, self.answered, self.commanded = cmd, state_seq, True
+        self.last_cmd_wall, self.last_cmd_tick = time.perf_counter(), self.k
+
+    def _tick(self, now: float) -> None:
+        """The tick t_{k+1}: watchdog, limits, one period of the plant, STATE k+1."""
+        s = self.session
+        assert s is not None
+        lateness = now - self.next_tick
+        s.tick_lateness_us.append(lateness * 1e6)
+        if lateness > self.T:  # the server itself fell behind: re-anchor, never a burst of catch-up ticks
+            s.overruns += 1
+            self.next_tick = now
+        silent = now - self.last_cmd_wall
+        limit = self.watchdog_s if self.commanded else max(self.start_grace_s, self.watchdog_s)
+        if silent > limit:
+            self.tau_cmd = np.zeros(self.m)
+            self.tau = np.zeros(self.m)
+            s.watchdog_tripped = True
+            s.watchdog = {
+                "last_command_t_s": self.last_cmd_tick * self.T if self.commanded else None,
+                "tripped_t_s": self.t,
+                "silent_ticks": self.k - self.last_cmd_tick,
+                "zeroed_after_ms": silent * 1e3,
+                "limit_ms": limit * 1e3,
+                "before_first_command": not self.commanded,
+                "torque_after_Nm": self.tau.tolist(),
+            }
+            what = f"last at t={self.last_cmd_tick * self.T:.4f} s" if self.commanded else "none since the HELLO"
+            self.say(
+                f"watchdog: no valid torque command for {silent * 1e3:.2f} ms ({what}); torque zeroed at "
+                f"t={self.t:.4f} s; session over"
+            )
+            self._send_state(self.k, wire.FLAG_WATCHDOG)
+            self._end("watchdog")
+            if self._once:
+                self._stop = True
+            return
+        if self.answered != self.k:
+            s.late += 1
+        self.tau, clipped = self.limits.apply(self.tau_cmd, self.tau)
+        s.clipped += clipped
+        self.q, self.v = self.stepper(self.q, self.v, self.tau, self.t)
+        self.k += 1
+        self.t = self.k * self.T
+        s.ticks = self.k
+        if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
+            self.say(f"plant state not finite at t={self.t:.4f} s; torque zeroed; session over")
+            self._send(wire.text(wire.ERROR, self.k, f"plant state not finite at t={self.t:.4f} s"), self.addr)
+            self._end("plant state not finite")
+            if self._once:
+                self._stop = True
+            return
+        self._send_state(self.k)
+        self.next_tick += self.T
+
+    def _session_report(self) -> dict[str, Any]:
+        assert self.session is not None
+        d = self.session.to_dict()
+        d["sim_time_s"] = self.t
+        return d
+
+    def _end(self, why: str) -> None:
+        session = self.session
+        if session is None:
+            return
+        session.ended = why
+        session.sim_time_s = self.t
+        self.session, self.addr, self.next_tick = None, None, math.inf
+        self.say(
+            f"session {session.client} ended ({why}): {session.ticks} ticks, {session.late} late, "
+            f"{session.refused_nonfinite} non-finite torque packets refused, {session.clipped} clipped, "
+            f"{session.overruns} server overruns"
+        )
+
+    def _send(self, packet: bytes, addr: Any) -> None:
+        with contextlib.suppress(OSError):  # the client is gone (ICMP unreachable): the watchdog takes over
+            self.sock.sendto(packet, addr)
+
+    def _send_state(self, k: int, flags: int = 0) -> None:
+        s = self.session
+        assert s is not None
+        counters = (max(self.answered, 0), s.late, s.refused_nonfinite, s.clipped, flags | wire.FLAG_SESSION)
+        self._send(wire.state(k, self.t, self.q, self.v, self.tau, counters), self.addr)
+
+
+def write_summary(summary: dict[str, Any], out: TextIO) -> None:
+    """The server's summary as one JSON document."""
+    out.write(json.dumps(summary, indent=2, default=str) + "\n")
+    out.flush()
