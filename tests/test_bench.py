@@ -14,7 +14,8 @@ from pinadapt import paper_constants, paper_trajectory
 from pinadapt.cli import main
 from pinadapt.studies import bench_peers
 
-TINY = ["--steps", "20", "--repeats", "1", "--bounds-samples", "2000", "--t-final", "0.05", "--robots", "two_link"]
+TINY = ["--steps", "20", "--step-samples", "20", "--repeats", "1", "--bounds-samples", "2000", "--t-final", "0.05"]
+TINY += ["--robots", "two_link"]
 
 
 def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypatch):
@@ -29,12 +30,18 @@ def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypat
     assert not list(tmp_path.glob("sub/*.part"))
     assert {"machine", "load_before", "load_after", "controller_step", "simulation", "bounds", "peers"} <= set(report)
     assert report["machine"]["cores"] >= 1 and report["machine"]["blas"]
-    assert set(report["load_at_start_of"]) == {"controller_step", "simulation", "bounds", "peers"}
-    assert text.count("; load ") == 1 + 4  # the header, and every table carries its load
+    assert set(report["load_at_start_of"]) == {"controller_step", "simulation", "contract", "bounds", "peers"}
+    assert text.count("; load ") == 1 + 5  # the header, and every table carries its load
     kinds = {(r["robot"], r["kernel"]) for r in report["controller_step"]}
     assert kinds == {("two_link", "compiled"), ("two_link", "numpy")}
     for row in report["controller_step"]:
-        assert row["steps"] == 20 and 0 < row["median_us"] <= row["p99_us"]
+        assert row["steps"] == 20 and 0 < row["median_us"] <= row["p99_us"] <= row["p999_us"] <= row["max_us"]
+    assert all(r["compiled_while_timed"] == 0 for r in report["controller_step"] if r["kernel"] == "compiled")
+    c = report["contract"]
+    assert c["allocations"]["net_bytes"] < 4096  # nothing kept per step (a leak would grow with 10k steps)
+    assert c["simulate_over_bare"] > 0 and c["run"]["wall_time_s"] > 0 and c["import"]["wall_s"] > 0
+    for phrase in ("step-time contract", "bare loop", "wall_time_s", "import pinadapt"):
+        assert phrase in text
     modes = [(r["mode"], r["kernel"]) for r in report["simulation"]]
     assert ("sampled", "compiled") in modes and ("continuous", "numpy") in modes
     for row in report["simulation"]:

@@ -40,6 +40,18 @@ def add_parser(sub: Any) -> None:
         help="robots for the step time (default %(default)s)",
     )
     p.add_argument("--steps", type=whole_number, default=2000, metavar="N", help="samples per step run (default 2000)")
+    p.add_argument(
+        "--step-samples",
+        type=whole_number,
+        default=100_000,
+        metavar="N",
+        help="compiled step times over at least N steps per arm (default 100000)",
+    )
+    p.add_argument(
+        "--no-contract",
+        action="store_true",
+        help="skip the step-time contract's extra figures (allocations, bare loop, run wall time, import time)",
+    )
     p.add_argument("--repeats", type=whole_number, default=3, metavar="K", help="runs per figure, median (default 3)")
     p.add_argument(
         "--peers", nargs="*", choices=PEERS, default=list(PEERS), help="peers to run (default both; none: --peers)"
@@ -68,6 +80,8 @@ def bench_command(args: argparse.Namespace) -> int:
         bounds_samples=args.bounds_samples,
         reference=not args.no_reference,
         t_final=args.t_final,
+        step_samples=args.step_samples,
+        contract=not args.no_contract,
         progress=None if args.json else lambda line: print(f"  ... {line}", file=sys.stderr),
     )
     report["options"] = {k: v for k, v in vars(args).items() if k not in ("handler", "command")}
@@ -108,19 +122,26 @@ def print_report(r: dict[str, Any]) -> None:
     print(f"  numba {mc['numba'] or 'not available'}, pinocchio {mc['pinocchio']}; OpenBLAS environment: {env}")
     print(f"  kernel loaded in {r['kernel_warm_up_s']:.2f} s (compiled once after install, then from numba's cache)")
     print(
-        f"\ncontroller step: DigitalController.step in a closed loop at 1 kHz, {st['repeats']} x {st['steps']} "
-        f"steps{_load(r, 'controller_step')}"
+        f"\ncontroller step: DigitalController.step in a closed loop at 1 kHz, after warm-up, garbage collector off; "
+        f"compiled over {st['step_samples']:,}+ steps, numpy {st['repeats']} x {st['steps']}"
+        f"{_load(r, 'controller_step')}"
     )
     print(
-        f"  {'robot':<9} {'dof':>3} {'weights':>7} {'kernel':<9} {'median µs':>9} {'p99 µs':>8} {'mean µs':>8} "
-        f"{'CPU µs':>7}  target"
+        f"  {'robot':<9} {'dof':>3} {'weights':>7} {'kernel':<9} {'steps':>7} {'median µs':>9} {'p99 µs':>8} "
+        f"{'p99.9 µs':>8} {'max µs':>8} {'mean µs':>8} {'CPU µs':>7}  target"
     )
     for s in r["controller_step"]:
         target = {"two_link": tg["step_us_two_link"], "panda": tg["step_us_panda"]}.get(s["robot"])
-        verdict = f"<= {target:g} µs: {_met(s['median_us'] <= target)}" if target and s["kernel"] == "compiled" else ""
+        verdict = []
+        if s["kernel"] == "compiled":
+            if target:
+                verdict.append(f"median <= {target:g} µs: {_met(s['median_us'] <= target)}")
+            if s["robot"] in ("ur5", "panda"):
+                verdict.append(f"max <= {tg['step_max_us']:g} µs: {_met(s['max_us'] <= tg['step_max_us'])}")
         print(
-            f"  {s['robot']:<9} {s['dof']:>3} {s['weights']:>7} {s['kernel']:<9} {s['median_us']:>9.1f} "
-            f"{s['p99_us']:>8.1f} {s['mean_us']:>8.1f} {s['cpu_median_us']:>7.1f}  {verdict}".rstrip()
+            f"  {s['robot']:<9} {s['dof']:>3} {s['weights']:>7} {s['kernel']:<9} {s['steps']:>7} "
+            f"{s['median_us']:>9.1f} {s['p99_us']:>8.1f} {s['p999_us']:>8.1f} {s['max_us']:>8.1f} {s['mean_us']:>8.1f} "
+            f"{s['cpu_median_us']:>7.1f}  {'; '.join(verdict)}".rstrip()
         )
     print(
         f"\nclosed-loop simulation: the paper's case 1 on the two-link arm, {st['t_final_s']:g} s "
@@ -149,11 +170,44 @@ def print_report(r: dict[str, Any]) -> None:
                 f"  {'':<14} target: <= {tg['sampled_1khz_wall_s'] * scale:g} s wall: "
                 f"{_met(s['wall_s'] <= tg['sampled_1khz_wall_s'] * scale)}"
             )
+    _print_contract(r.get("contract") or {}, tg, _load(r, "contract"))
     print(f"\nbounds sampling stage (estimate_b_bounds, no refinement, best of {st['repeats']}){_load(r, 'bounds')}")
     for b in r["bounds"]:
         print(f"  {b['robot']:<9} {b['dof']:>3} joints  {b['configurations_per_s']:>12,.0f} configurations/s")
     _print_peers(r["peers"], _load(r, "peers"))
     _print_same_work(r["same_work"])
+
+
+def _print_contract(c: dict[str, Any], tg: dict[str, Any], load: str) -> None:
+    if not c or "skipped" in c:
+        return
+    print(f"\nstep-time contract{load}")
+    a = c["allocations"]
+    if "skipped" not in a:
+        nrt = a["nrt_allocations_per_step"]
+        print(
+            f"  memory of the compiled step over {a['steps']:,} steps (tracemalloc): net {a['net_bytes']} bytes, "
+            f"transient peak {a['peak_transient_bytes']} bytes; numba allocations per step: "
+            + ("n/a (set NUMBA_NRT_STATS=1)" if nrt is None else f"{nrt:g}")
+        )
+    ratio = c["simulate_over_bare"]
+    print(
+        f"  sampled 1 kHz, paper's case: simulate() {c['simulate_wall_s']:.3f} s, bare loop (step + hold, nothing "
+        f"recorded) {c['bare_loop_wall_s']:.3f} s: {ratio:.2f}x; target <= {tg['simulate_over_bare']:g}x: "
+        f"{_met(ratio <= tg['simulate_over_bare'])}"
+    )
+    run = c["run"]
+    print(
+        f"  {run['command']}: wall_time_s {run['wall_time_s']:.3f} s (median of {len(run['all'])}); target <= "
+        f"{tg['run_sampled_wall_s']:g} s: {_met(run['wall_time_s'] <= tg['run_sampled_wall_s'])}"
+    )
+    imp = c["import"]
+    heavy = ", ".join(f"{h['module']} {h['s']:.3f} s" for h in imp["largest_cumulative"][:3])
+    print(
+        f"  import pinadapt: {imp['wall_s']:.3f} s wall (best of {len(imp['all_s'])}), -X importtime total "
+        f"{imp['importtime_total_s']:.3f} s (largest: {heavy}); target <= {tg['import_s']:g} s: "
+        f"{_met(imp['wall_s'] <= tg['import_s'])}"
+    )
 
 
 def _load(r: dict[str, Any], name: str) -> str:

@@ -144,6 +144,7 @@ def simulate(
     limit = None if torque_limit is None else as_array(torque_limit, (m,), "torque_limit")
     loop = loop_conditions(mode=mode, noise=noise, delay_samples=delay_samples, seed=seed)
     u_stop = None if input_limit is None else positive(input_limit, "input_limit")
+    warm = _warm_kernels(controller) if mode == "sampled" else 0.0  # not part of the run's wall time
     started = time.perf_counter()
     if mode == "continuous":
         out = _continuous(
@@ -185,6 +186,7 @@ def simulate(
             guard,
         )
     out.info["wall_time_s"] = time.perf_counter() - started
+    out.info["kernel_warm_up_s"] = warm
     out.info["sim_time_s"] = float(out.t[-1]) if out.t.size else 0.0
     out.info["t_final_s"] = t_final
     out.info["q0_rad"] = q_init.tolist()
@@ -194,6 +196,19 @@ def simulate(
     out.info["input_limit_Nm"] = u_stop
     out.info["guard"] = None if guard is None else guard.describe()
     return out
+
+
+def _warm_kernels(controller: Controller) -> float:
+    """Load the compiled kernels before the clock starts (a first call in a process loads them from
+    numba's cache: tens of ms, once); the seconds it took."""
+    if getattr(controller, "kernel", "auto") == "numpy":
+        return 0.0
+    from pinadapt.control import warmup
+
+    t0 = time.perf_counter()
+    if warmup.warm_up():
+        HoldIntegrator(lambda q, v, tau: -v, 1, 1e-3, 1)(np.zeros(1), np.zeros(1), np.zeros(1), 0.0)
+    return time.perf_counter() - t0
 
 
 def _apply(u: FloatArray, limit: FloatArray | None) -> FloatArray:
@@ -333,8 +348,9 @@ def _assemble(
     terms: list[ControlTerms],
     w_final: FloatArray,
     limit: FloatArray | None,
+    applied: FloatArray | None = None,
 ) -> SimulationResult:
-    u = np.stack([_apply(tm.u, limit) for tm in terms])
+    u = np.stack([_apply(tm.u, limit) for tm in terms]) if applied is None else applied
     return SimulationResult(
         t=np.asarray(ts, dtype=np.float64),
         q=qs,
@@ -423,12 +439,12 @@ def _sampled(
         if k == n - 1:
             break
         q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.sim.zoh)
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        if not math.isfinite(q.sum() + v.sum()):  # one test for NaN/inf in either (a sum propagates them)
             failure = f"state not finite after t={t + T:.6g} s"
             n = k + 1
             break
-    result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit)
-    result.u = applied[:n]  # the torque the plant received (delayed, clipped)
+    # u: the torque the plant received (delayed, clipped)
+    result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit, applied[:n])
     limited = [tm.mu_law != tm.mu_hat for tm in terms[:n]] if isinstance(digital, DigitalController) else []
     result.info.update(
         {

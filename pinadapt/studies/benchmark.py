@@ -3,9 +3,12 @@
 :func:`run_benchmark` measures, with BLAS limited to one thread (one core):
 
 1. **Controller step** (``DigitalController.step``, the public call with its
-   checks) in a closed loop at 1 kHz: median, p99 and mean in µs over every
-   step of ``repeats`` runs of ``steps`` samples, for the compiled kernel and
-   the numpy reference (:mod:`pinadapt.control.kernels`). Robots: the two-link arm
+   checks) in a closed loop at 1 kHz: median, p99, p99.9, max and mean in µs
+   over every step, for the compiled kernel (at least ``step_samples`` =
+   100k steps, in runs of ``steps`` samples from rest) and the numpy reference
+   (``repeats`` runs of ``steps``) (:mod:`pinadapt.control.kernels`). Each
+   controller is warmed up first and the garbage collector is off while
+   timing, as in the real-time loop. Robots: the two-link arm
    with the paper's case 1 (its trajectory (87), from rest at q = 0); UR5
    (6 joints) and Panda (7, fingers locked) with gravity, following
    :func:`home_sinusoid` from rest at q_d(0). UR5 and Panda use the paper's
@@ -23,6 +26,12 @@
    Drake and in Robotics Toolbox for Python, with the ratio of their wall time
    to pinadapt's.
 
+5. **The step-time contract**: the compiled step's memory (tracemalloc: net
+   growth and transient peak; numba's own allocations when its statistics are
+   on), the bare sampled loop (step and hold, nothing recorded) against
+   ``simulate(mode="sampled")``, ``pinadapt run --mode sampled --rate 1000``'s
+   recorded ``wall_time_s``, and ``import pinadapt`` in a fresh interpreter.
+
 Every table carries the machine (CPU model, cores, numpy's BLAS and its
 threads) and ``os.getloadavg()`` before and after: on a shared machine the
 load is part of the figure.
@@ -30,6 +39,8 @@ load is part of the figure.
 
 from __future__ import annotations
 
+import gc
+import math
 import os
 import platform
 import time
@@ -62,6 +73,10 @@ TARGETS: dict[str, float] = {
     "step_us_two_link": 30.0,
     "step_us_panda": 80.0,
     "sampled_1khz_wall_s": 0.1,
+    "step_max_us": 200.0,
+    "simulate_over_bare": 1.2,
+    "run_sampled_wall_s": 0.12,
+    "import_s": 0.3,
     "drake_ratio": 1.5,
     "rtb_ratio": 10.0,
 }
@@ -118,15 +133,24 @@ def _setup(name: str) -> tuple[RobotModel, Trajectory, FloatArray]:
 
 
 def _percentiles(samples_us: FloatArray) -> dict[str, float]:
+    p50, p99, p999 = np.percentile(samples_us, [50.0, 99.0, 99.9])
     return {
-        "median_us": float(np.median(samples_us)),
-        "p99_us": float(np.percentile(samples_us, 99)),
+        "median_us": float(p50),
+        "p99_us": float(p99),
+        "p999_us": float(p999),
+        "max_us": float(np.max(samples_us)),
         "mean_us": float(np.mean(samples_us)),
     }
 
 
 def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str, Any]:
-    """Time ``DigitalController.step`` in a closed loop at 1 kHz (see the module docstring, item 1)."""
+    """Time ``DigitalController.step`` in a closed loop at 1 kHz (see the module docstring, item 1).
+
+    ``repeats`` runs of ``steps`` samples from rest, each controller warmed up first
+    (:func:`~pinadapt.control.warmup.warm_up` with it: no step compiles or loads a kernel);
+    Python's garbage collector is off while the steps are timed, as in
+    :func:`~pinadapt.realtime.loop.run_loop`.
+    """
     plant, traj, q0 = _setup(robot)
     ctl = RobustAdaptiveController(
         paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(plant.m), kernel=kernel
@@ -135,18 +159,28 @@ def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str
     hold = HoldIntegrator(acceleration_function(plant), plant.m, T / 4, 4)
     times, cpu_times = np.empty((repeats, steps)), np.empty((repeats, steps))
     adapting = 0
+    signatures = warmup.compiled_signatures()
+    gc_was_enabled = gc.isenabled()
     for r in range(repeats):
         digital = DigitalController(ctl, T, kernel=kernel)
+        warmup.warm_up(digital)
+        if r == 0:
+            signatures = warmup.compiled_signatures()
         q, v = q0.copy(), np.zeros(plant.m)
-        for k in range(steps):
-            t = k * T
-            x, d = manipulator_state(q, v), traj.sample(t)
-            started, cpu = time.perf_counter_ns(), time.thread_time_ns()
-            u = digital.step(t, x, d)
-            times[r, k] = time.perf_counter_ns() - started
-            cpu_times[r, k] = time.thread_time_ns() - cpu
-            adapting += digital.last is not None and digital.last.s_phi > 0.0
-            q, v = hold(q, v, u, t)
+        gc.disable()
+        try:
+            for k in range(steps):
+                t = k * T
+                x, d = manipulator_state(q, v), traj.sample(t)
+                started, cpu = time.perf_counter_ns(), time.thread_time_ns()
+                u = digital.step(t, x, d)
+                times[r, k] = time.perf_counter_ns() - started
+                cpu_times[r, k] = time.thread_time_ns() - cpu
+                adapting += digital.last is not None and digital.last.s_phi > 0.0
+                q, v = hold(q, v, u, t)
+        finally:
+            if gc_was_enabled:
+                gc.enable()
     return {
         "robot": robot,
         "dof": plant.m,
@@ -156,6 +190,138 @@ def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str
         "adapting_fraction": adapting / (steps * repeats),
         **_percentiles(times.ravel() / 1e3),
         "cpu_median_us": float(np.median(cpu_times) / 1e3),
+        "cpu_max_us": float(np.max(cpu_times) / 1e3),
+        "compiled_while_timed": warmup.compiled_signatures() - signatures,
+        "gc_disabled": True,
+    }
+
+
+def step_allocations(*, robot: str = "two_link", steps: int = 10_000) -> dict[str, Any]:
+    """Memory of ``DigitalController.step`` (compiled) over ``steps`` steps after warm-up, by tracemalloc.
+
+    ``net_bytes``: traced memory after the steps minus before (0: nothing kept, no leak);
+    ``peak_transient_bytes``: the largest traced memory above the start during the steps
+    (the step's short-lived output arrays); ``blocks_per_step``: Python memory blocks allocated
+    per step (tracemalloc's count, released by the next step). The compiled kernel's own
+    scratch arrays come from numba's allocator, which tracemalloc does not see:
+    ``nrt_allocations_per_step`` counts them when numba's statistics are on
+    (``NUMBA_NRT_STATS=1``), else None.
+    """
+    import tracemalloc
+
+    _, traj, _ = _setup(robot)
+    m = traj.m
+    ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(m))
+    digital = DigitalController(ctl, 1.0 / RATE_HZ)
+    if not warmup.warm_up(digital):
+        return {"robot": robot, "skipped": "numba not available"}
+    x, d = manipulator_state(traj.sample(0.1)[:, 0] + 0.01, np.zeros(m)), traj.sample(0.1)
+    for _ in range(100):
+        digital.step(0.0, x, d)
+    nrt = _nrt_allocations(lambda: [digital.step(0.0, x, d) for _ in range(1000)])
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    tracemalloc.start()
+    try:
+        base, _ = tracemalloc.get_traced_memory()
+        snap0 = tracemalloc.take_snapshot()
+        tracemalloc.reset_peak()
+        for _ in range(steps):
+            digital.step(0.0, x, d)
+        _, peak = tracemalloc.get_traced_memory()
+        snap1 = tracemalloc.take_snapshot()
+    finally:
+        tracemalloc.stop()
+        if gc_was_enabled:
+            gc.enable()
+    here = {tracemalloc.__file__}
+    stats = [st for st in snap1.compare_to(snap0, "filename") if st.traceback[0].filename not in here]
+    return {
+        "robot": robot,
+        "steps": steps,
+        "net_bytes": int(sum(st.size_diff for st in stats)),
+        "peak_transient_bytes": int(peak - base),
+        "nrt_allocations_per_step": nrt,
+        "measured_with": "tracemalloc (Python and numpy allocations); numba NRT statistics for the kernel",
+    }
+
+
+def _nrt_allocations(work: Callable[[], Any]) -> float | None:
+    """numba runtime allocations per step of ``work`` (1000 steps); None when numba's statistics are off."""
+    try:
+        from numba.core.runtime import rtsys
+
+        before = rtsys.get_allocation_stats()
+        work()
+        after = rtsys.get_allocation_stats()
+    except (ImportError, RuntimeError):
+        return None
+    return (after.alloc - before.alloc) / 1000.0
+
+
+def bare_loop_time(*, t_final: float = 2.0) -> float:
+    """Wall time [s] of the paper's sampled case at 1 kHz as a bare loop: step, hold, nothing recorded.
+
+    The same work as ``simulate(mode="sampled")`` (:func:`simulation_times`) without the
+    library's entry: its checks, records and result; the ratio of the two is its overhead.
+    """
+    plant = RobotModel.load("two_link")
+    traj = paper_trajectory()
+    ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
+    T = 1.0 / RATE_HZ
+    n = math.floor(t_final * RATE_HZ + 1e-9) + 1
+    warmup.warm_up()
+    started = time.perf_counter()
+    digital = DigitalController(ctl, T)
+    hold = HoldIntegrator(acceleration_function(plant), 2, T / RUN_DEFAULTS["substeps"], RUN_DEFAULTS["substeps"])
+    q, v = np.zeros(2), np.zeros(2)
+    for k in range(n):
+        t = k * T
+        u = digital.step(t, manipulator_state(q, v), traj.sample(t))
+        if k < n - 1:
+            q, v = hold(q, v, u, t)
+    return time.perf_counter() - started
+
+
+def run_command_wall(*, repeats: int) -> dict[str, Any]:
+    """``pinadapt run --mode sampled --rate 1000``'s recorded ``wall_time_s`` (fresh processes, median)."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+
+    walls = []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as out:
+            cmd = [sys.executable, "-m", "pinadapt", "run", "--mode", "sampled", "--rate", "1000"]
+            proc = subprocess.run(
+                [*cmd, "--no-figures", "--json", "--out", out], capture_output=True, text=True, timeout=600
+            )
+            walls.append(float(json.loads(proc.stdout)["wall_time_s"]))
+    return {"command": "pinadapt run --mode sampled --rate 1000", "wall_time_s": float(np.median(walls)), "all": walls}
+
+
+def import_time(*, repeats: int) -> dict[str, Any]:
+    """``import pinadapt`` in fresh interpreters: wall time (best of ``repeats``) and ``-X importtime``'s total."""
+    import subprocess
+    import sys
+
+    code = "import time; t = time.perf_counter(); import pinadapt; print(time.perf_counter() - t)"
+    walls = [
+        float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout)
+        for _ in range(repeats)
+    ]
+    proc = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", "import pinadapt"], capture_output=True, text=True, timeout=120
+    )
+    rows = [ln.split("|") for ln in proc.stderr.splitlines() if ln.startswith("import time:") and "|" in ln]
+    total = next((int(r[1]) for r in rows if r[2].strip() == "pinadapt"), None)
+    heavy = sorted(((int(r[1]), r[2].strip()) for r in rows[:-1] if r[1].strip().isdigit()), reverse=True)[:5]
+    return {
+        "wall_s": min(walls),
+        "all_s": walls,
+        "importtime_total_s": None if total is None else total / 1e6,
+        "largest_cumulative": [{"module": name, "s": us / 1e6} for us, name in heavy],
     }
 
 
@@ -365,6 +531,8 @@ def run_benchmark(
     reference: bool = True,
     t_final: float = 2.0,
     progress: Callable[[str], None] | None = None,
+    step_samples: int = 100_000,
+    contract: bool = True,
 ) -> dict[str, Any]:
     """Run every measurement of the module docstring; returns plain data (JSON-ready).
 
@@ -376,8 +544,16 @@ def run_benchmark(
         reference: also time the numpy reference kernel.
         t_final: simulated time of the simulation cases and the peers [s] (the paper's 2 s).
         progress: called with a short line before each measurement.
+        step_samples: steps per compiled step-time row (in runs of ``steps``), >= 100k for the contract.
+        contract: also measure the step-time contract's other figures: allocations, the bare
+            loop, ``pinadapt run``'s wall time and ``import pinadapt`` (fresh processes).
     """
-    for name, value in (("steps", steps), ("repeats", repeats), ("bounds_samples", bounds_samples)):
+    for name, value in (
+        ("steps", steps),
+        ("repeats", repeats),
+        ("bounds_samples", bounds_samples),
+        ("step_samples", step_samples),
+    ):
         if int(value) < 1:
             raise DesignConstantError(name, value, ">= 1")
     t_final = positive(t_final, "t_final")
@@ -401,8 +577,14 @@ def run_benchmark(
             say(name)
 
         section("controller_step")
+        compiled_runs = max(1, -(-int(step_samples) // int(steps)))  # ceil: at least step_samples steps
         step_rows = [
-            step_times(robot=robot, kernel=kind, steps=int(steps), repeats=int(repeats))
+            step_times(
+                robot=robot,
+                kernel=kind,
+                steps=int(steps),
+                repeats=compiled_runs if kind == "compiled" else int(repeats),
+            )
             for robot in robots
             for kind in kinds
         ]
@@ -412,6 +594,21 @@ def run_benchmark(
             for mode in ("continuous", "sampled")
             for kind in kinds
         ]
+        if contract and compiled:
+            section("contract")
+            bare = [bare_loop_time(t_final=t_final) for _ in range(int(repeats))]
+            sampled = next(r for r in sim_rows if r["mode"] == "sampled" and r["kernel"] == "compiled")
+            contract_rows: dict[str, Any] = {
+                "allocations": step_allocations(),
+                "bare_loop_wall_s": float(np.median(bare)),
+                "bare_loop_all_s": bare,
+                "simulate_wall_s": sampled["wall_s"],
+                "simulate_over_bare": sampled["wall_s"] / float(np.median(bare)),
+                "run": run_command_wall(repeats=int(repeats)),
+                "import": import_time(repeats=max(3, int(repeats))),
+            }
+        else:
+            contract_rows = {"skipped": "numba not available" if contract else "not asked for"}
         section("bounds")
         bounds_rows = [
             bounds_rate(robot=r, samples=int(bounds_samples), repeats=int(repeats)) for r in ("two_link", "panda")
@@ -429,6 +626,7 @@ def run_benchmark(
             "t_final_s": t_final,
             "steps": steps,
             "repeats": repeats,
+            "step_samples": step_samples,
             "rate_hz": RATE_HZ,
             "bounds_samples": bounds_samples,
             "substeps": RUN_DEFAULTS["substeps"],
@@ -436,6 +634,7 @@ def run_benchmark(
         },
         "targets": TARGETS,
         "controller_step": step_rows,
+        "contract": contract_rows,
         "simulation": sim_rows,
         "bounds": bounds_rows,
         "peers": peer_rows,
