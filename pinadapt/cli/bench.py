@@ -48,6 +48,14 @@ def add_parser(sub: Any) -> None:
         help="compiled step times over at least N steps per arm (default 100000)",
     )
     p.add_argument(
+        "--rt-priority",
+        type=lambda text: whole_number(text, 0),
+        default=0,
+        metavar="N",
+        help="time the controller step under SCHED_FIFO priority N, as a real-time loop runs (needs the privilege; "
+        "holds one core while timing; default 0: ordinary scheduler)",
+    )
+    p.add_argument(
         "--no-contract",
         action="store_true",
         help="skip the step-time contract's extra figures (allocations, bare loop, run wall time, import time)",
@@ -82,6 +90,7 @@ def bench_command(args: argparse.Namespace) -> int:
         t_final=args.t_final,
         step_samples=args.step_samples,
         contract=not args.no_contract,
+        rt_priority=args.rt_priority,
         progress=None if args.json else lambda line: print(f"  ... {line}", file=sys.stderr),
     )
     report["options"] = {k: v for k, v in vars(args).items() if k not in ("handler", "command")}
@@ -123,12 +132,12 @@ def print_report(r: dict[str, Any]) -> None:
     print(f"  kernel loaded in {r['kernel_warm_up_s']:.2f} s (compiled once after install, then from numba's cache)")
     print(
         f"\ncontroller step: DigitalController.step in a closed loop at 1 kHz, after warm-up, garbage collector off; "
-        f"compiled over {st['step_samples']:,}+ steps, numpy {st['repeats']} x {st['steps']}"
-        f"{_load(r, 'controller_step')}"
+        f"compiled over {st['step_samples']:,}+ steps, numpy {st['repeats']} x {st['steps']}; "
+        f"{st.get('step_scheduler', 'ordinary scheduler')}{_load(r, 'controller_step')}"
     )
     print(
         f"  {'robot':<9} {'dof':>3} {'weights':>7} {'kernel':<9} {'steps':>7} {'median µs':>9} {'p99 µs':>8} "
-        f"{'p99.9 µs':>8} {'max µs':>8} {'mean µs':>8} {'CPU µs':>7}  target"
+        f"{'p99.9 µs':>8} {'max µs':>8} {'mean µs':>8} {'CPU µs':>7} {'CPU max':>8}  target"
     )
     for s in r["controller_step"]:
         target = {"two_link": tg["step_us_two_link"], "panda": tg["step_us_panda"]}.get(s["robot"])
@@ -141,7 +150,7 @@ def print_report(r: dict[str, Any]) -> None:
         print(
             f"  {s['robot']:<9} {s['dof']:>3} {s['weights']:>7} {s['kernel']:<9} {s['steps']:>7} "
             f"{s['median_us']:>9.1f} {s['p99_us']:>8.1f} {s['p999_us']:>8.1f} {s['max_us']:>8.1f} {s['mean_us']:>8.1f} "
-            f"{s['cpu_median_us']:>7.1f}  {'; '.join(verdict)}".rstrip()
+            f"{s['cpu_median_us']:>7.1f} {s['cpu_max_us']:>8.1f}  {'; '.join(verdict)}".rstrip()
         )
     print(
         f"\nclosed-loop simulation: the paper's case 1 on the two-link arm, {st['t_final_s']:g} s "

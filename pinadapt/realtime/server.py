@@ -59,6 +59,9 @@ from pinadapt.realtime.interface import loopback_address
 FloatArray = NDArray[np.float64]
 Stepper = Callable[[FloatArray, FloatArray, FloatArray, float], tuple[FloatArray, FloatArray]]
 
+#: Ticks whose lateness a session keeps for its percentiles (the maximum is over all).
+LATENESS_WINDOW = 1 << 17
+
 #: Defaults of ``pinadapt robot-server`` (printed at start).
 SERVER_DEFAULTS: dict[str, Any] = {
     "rate_hz": 1000.0,
@@ -123,10 +126,16 @@ class Session:
     watchdog: dict[str, Any] | None = None
     ended: str | None = None
     sim_time_s: float | None = None
-    tick_lateness_us: list[float] = field(default_factory=list)
+    lateness_max_us: float = 0.0
+    #: the last :data:`LATENESS_WINDOW` ticks' lateness [µs] (a ring: a long session uses bounded memory)
+    lateness_us: FloatArray = field(default_factory=lambda: np.zeros(LATENESS_WINDOW))
+
+    def record_lateness(self, us: float) -> None:
+        self.lateness_us[self.ticks % LATENESS_WINDOW] = us
+        self.lateness_max_us = max(self.lateness_max_us, us)
 
     def to_dict(self) -> dict[str, Any]:
-        lat = np.asarray(self.tick_lateness_us)
+        lat = self.lateness_us[: min(self.ticks, LATENESS_WINDOW)]
         return {
             "client": self.client,
             "ticks": self.ticks,
@@ -139,7 +148,12 @@ class Session:
             "server_overruns": self.overruns,
             "server_tick_lateness_us": None
             if lat.size == 0
-            else {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "max": float(lat.max())},
+            else {
+                "median": float(np.median(lat)),
+                "p99": float(np.percentile(lat, 99)),
+                "max": self.lateness_max_us,
+                "over_last_ticks": int(lat.size),
+            },
             "watchdog_tripped": self.watchdog_tripped,
             "watchdog": self.watchdog,
             "ended": self.ended,
@@ -371,7 +385,7 @@ class RobotServer:
         s = self.session
         assert s is not None
         lateness = now - self.next_tick
-        s.tick_lateness_us.append(lateness * 1e6)
+        s.record_lateness(lateness * 1e6)
         if lateness > self.T:  # the server itself fell behind: re-anchor, never a burst of catch-up ticks
             s.overruns += 1
             self.next_tick = now

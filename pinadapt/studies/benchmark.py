@@ -143,13 +143,15 @@ def _percentiles(samples_us: FloatArray) -> dict[str, float]:
     }
 
 
-def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str, Any]:
+def step_times(*, robot: str, kernel: str, steps: int, repeats: int, pause_s: float = 0.0) -> dict[str, Any]:
     """Time ``DigitalController.step`` in a closed loop at 1 kHz (see the module docstring, item 1).
 
     ``repeats`` runs of ``steps`` samples from rest, each controller warmed up first
     (:func:`~pinadapt.control.warmup.warm_up` with it: no step compiles or loads a kernel);
     Python's garbage collector is off while the steps are timed, as in
-    :func:`~pinadapt.realtime.loop.run_loop`.
+    :func:`~pinadapt.realtime.loop.run_loop`. ``pause_s``: sleep between runs (under SCHED_FIFO,
+    so that Linux's real-time throttling, 50 ms in every second of real-time use, never lands
+    inside a timed run).
     """
     plant, traj, q0 = _setup(robot)
     ctl = RobustAdaptiveController(
@@ -163,6 +165,8 @@ def step_times(*, robot: str, kernel: str, steps: int, repeats: int) -> dict[str
     gc_was_enabled = gc.isenabled()
     for r in range(repeats):
         digital = DigitalController(ctl, T, kernel=kernel)
+        if pause_s > 0.0:
+            time.sleep(pause_s)
         warmup.warm_up(digital)
         if r == 0:
             signatures = warmup.compiled_signatures()
@@ -533,6 +537,7 @@ def run_benchmark(
     progress: Callable[[str], None] | None = None,
     step_samples: int = 100_000,
     contract: bool = True,
+    rt_priority: int = 0,
 ) -> dict[str, Any]:
     """Run every measurement of the module docstring; returns plain data (JSON-ready).
 
@@ -547,6 +552,9 @@ def run_benchmark(
         step_samples: steps per compiled step-time row (in runs of ``steps``), >= 100k for the contract.
         contract: also measure the step-time contract's other figures: allocations, the bare
             loop, ``pinadapt run``'s wall time and ``import pinadapt`` (fresh processes).
+        rt_priority: time the controller step under SCHED_FIFO at this priority, as a real-time
+            loop runs (:mod:`pinadapt.realtime.sched`; 0, the default: the ordinary scheduler).
+            The timing loop does not block, so it holds one core for its duration.
     """
     for name, value in (
         ("steps", steps),
@@ -577,6 +585,11 @@ def run_benchmark(
             say(name)
 
         section("controller_step")
+        step_scheduler, restore = "ordinary scheduler", None
+        if int(rt_priority) > 0:
+            from pinadapt.realtime.sched import realtime_priority
+
+            step_scheduler, restore = realtime_priority(int(rt_priority))
         compiled_runs = max(1, -(-int(step_samples) // int(steps)))  # ceil: at least step_samples steps
         step_rows = [
             step_times(
@@ -584,10 +597,13 @@ def run_benchmark(
                 kernel=kind,
                 steps=int(steps),
                 repeats=compiled_runs if kind == "compiled" else int(repeats),
+                pause_s=0.1 if restore is not None else 0.0,
             )
             for robot in robots
             for kind in kinds
         ]
+        if restore is not None:
+            restore()
         section("simulation")
         sim_rows = [
             simulation_times(mode=mode, kernel=kind, repeats=int(repeats), t_final=t_final)
@@ -627,6 +643,7 @@ def run_benchmark(
             "steps": steps,
             "repeats": repeats,
             "step_samples": step_samples,
+            "step_scheduler": step_scheduler,
             "rate_hz": RATE_HZ,
             "bounds_samples": bounds_samples,
             "substeps": RUN_DEFAULTS["substeps"],
