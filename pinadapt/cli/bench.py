@@ -207,7 +207,8 @@ def _print_contract(c: dict[str, Any], tg: dict[str, Any], load: str) -> None:
     )
     run = c["run"]
     print(
-        f"  {run['command']}: wall_time_s {run['wall_time_s']:.3f} s (median of {len(run['all'])}); target <= "
+        f"  {run['command']}: wall_time_s {run['wall_time_s']:.3f} s (CPU {run['cpu_time_s']:.3f} s; median of "
+        f"{len(run['all'])}); target <= "
         f"{tg['run_sampled_wall_s']:g} s: {_met(run['wall_time_s'] <= tg['run_sampled_wall_s'])}"
     )
     imp = c["import"]

@@ -145,7 +145,7 @@ def simulate(
     loop = loop_conditions(mode=mode, noise=noise, delay_samples=delay_samples, seed=seed)
     u_stop = None if input_limit is None else positive(input_limit, "input_limit")
     warm = _warm_kernels(controller) if mode == "sampled" else 0.0  # not part of the run's wall time
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     if mode == "continuous":
         out = _continuous(
             plant,
@@ -186,6 +186,7 @@ def simulate(
             guard,
         )
     out.info["wall_time_s"] = time.perf_counter() - started
+    out.info["cpu_time_s"] = time.process_time() - cpu_started  # wall minus what other load took
     out.info["kernel_warm_up_s"] = warm
     out.info["sim_time_s"] = float(out.t[-1]) if out.t.size else 0.0
     out.info["t_final_s"] = t_final

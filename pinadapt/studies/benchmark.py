@@ -294,15 +294,22 @@ def run_command_wall(*, repeats: int) -> dict[str, Any]:
     import sys
     import tempfile
 
-    walls = []
+    walls, cpus = [], []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as out:
             cmd = [sys.executable, "-m", "pinadapt", "run", "--mode", "sampled", "--rate", "1000"]
             proc = subprocess.run(
                 [*cmd, "--no-figures", "--json", "--out", out], capture_output=True, text=True, timeout=600
             )
-            walls.append(float(json.loads(proc.stdout)["wall_time_s"]))
-    return {"command": "pinadapt run --mode sampled --rate 1000", "wall_time_s": float(np.median(walls)), "all": walls}
+            summary = json.loads(proc.stdout)
+            walls.append(float(summary["wall_time_s"]))
+            cpus.append(float(summary["params"]["simulation"].get("cpu_time_s", float("nan"))))
+    return {
+        "command": "pinadapt run --mode sampled --rate 1000",
+        "wall_time_s": float(np.median(walls)),
+        "cpu_time_s": float(np.median(cpus)),
+        "all": walls,
+    }
 
 
 def import_time(*, repeats: int) -> dict[str, Any]:
