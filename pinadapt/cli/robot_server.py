@@ -60,6 +60,14 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(handler=robot_server_command)
 
 
+def port_number(text: str) -> int:
+    """argparse type: a UDP port, 0-65535 (0: the OS picks a free one)."""
+    value = whole_number(text, 0)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"expected a port 0-65535, got {text!r}")
+    return value
+
+
 def robot_server_command(args: argparse.Namespace) -> int:
     import numpy as np
 
