@@ -28,9 +28,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--plant", choices=["pinocchio", "mujoco"], default="pinocchio", help="the simulator (default %(default)s)"
     )
-    p.add_argument(
-        "--port", type=lambda s: whole_number(s, 0), required=True, metavar="P", help="UDP port (0: any free)"
-    )
+    p.add_argument("--port", type=port_number, required=True, metavar="P", help="UDP port on 127.0.0.1 (0: any free)")
     p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
     p.add_argument(
         "--rate", type=positive_float, default=SERVER_DEFAULTS["rate_hz"], metavar="HZ", help="tick rate (default 1000)"
