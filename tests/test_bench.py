@@ -39,6 +39,7 @@ def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypat
     assert all(r["compiled_while_timed"] == 0 for r in report["controller_step"] if r["kernel"] == "compiled")
     c = report["contract"]
     assert c["allocations"]["net_bytes"] < 4096  # nothing kept per step (a leak would grow with 10k steps)
+    assert c["allocations"]["kernel"]["in_kernel_body"] == 0  # the kernel's arithmetic allocates nothing
     assert c["simulate_over_bare"] > 0 and c["run"]["wall_time_s"] > 0 and c["import"]["wall_s"] > 0
     for phrase in ("step-time contract", "bare loop", "wall_time_s", "import pinadapt"):
         assert phrase in text

@@ -193,11 +193,16 @@ def _print_contract(c: dict[str, Any], tg: dict[str, Any], load: str) -> None:
     print(f"\nstep-time contract{load}")
     a = c["allocations"]
     if "skipped" not in a:
-        nrt = a["nrt_allocations_per_step"]
+        k = a.get("kernel") or {}
+        kernel = (
+            f"{k['allocations_per_step']:g} per step = {k['array_arguments']} argument wrappers of numba's dispatcher "
+            f"+ {k['in_kernel_body']:g} in the kernel"
+            if "allocations_per_step" in k
+            else str(k.get("skipped"))
+        )
         print(
             f"  memory of the compiled step over {a['steps']:,} steps (tracemalloc): net {a['net_bytes']} bytes, "
-            f"transient peak {a['peak_transient_bytes']} bytes; numba allocations per step: "
-            + ("n/a (set NUMBA_NRT_STATS=1)" if nrt is None else f"{nrt:g}")
+            f"transient peak {a['peak_transient_bytes']} bytes; numba's allocations (NUMBA_NRT_STATS=1): {kernel}"
         )
     ratio = c["simulate_over_bare"]
     print(

@@ -108,11 +108,14 @@ def implicit_mu_step(mu0, ubar, h, sigma_mu, sign, delta_mu, b_lower, psi_mu, De
 
 
 @njit(cache=True)
-def _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0):
-    """ControlTerms of :meth:`RobustAdaptiveController._evaluate` into out; ζ_f, ζ_μ (structured) and ζ_0."""
+def _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0, scratch):
+    """ControlTerms of :meth:`RobustAdaptiveController._evaluate` into out; ζ_f, ζ_μ (structured) and ζ_0.
+
+    ``scratch``: at least 3r floats (e, and X = [x, y_d] of a direct μ̂), so that nothing is allocated.
+    """
     A_S, A_v, state_idx, top_idx, f_a, f_idx, f_sc, mu_a, mu_idx, mu_sc, pairs, pc, default_dir, prm, _k_f = law
     m, r = A_S.shape
-    e = np.empty(r)
+    e = scratch[:r]
     for k in range(r):
         e[k] = x[k] - desired[state_idx[k]]
     o_u, o_S, o_v, o_f = 0, m, 2 * m, 3 * m
@@ -152,7 +155,7 @@ def _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0):
             for j in range(l):
                 zeta_0[p * l + j] = wp * zeta_mu[j]
     else:  # direct (47b) on X = [x, y_d]
-        X = np.empty(2 * r)
+        X = scratch[r : 3 * r]
         for k in range(r):
             X[k] = x[k]
             X[r + k] = desired[state_idx[k]]
@@ -199,7 +202,7 @@ def weight_rate(x, desired, weights, law, out, rate):
     zeta_mu = np.empty(mu_sc.shape[0])
     n_0 = rate.size - m * l_f
     zeta_0 = np.empty(n_0)
-    _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0)
+    _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0, np.empty(3 * law[0].shape[1]))
     o_s = 4 * m
     sphi = out[o_s + 1]
     rate[:] = 0.0

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from pinadapt.control._numba_law import (
@@ -46,21 +45,24 @@ from pinadapt.control._numba_law import (
 )
 from pinadapt.control.kernels import ST_NLMS, ST_NONFINITE_INPUT, ST_U_NONFINITE
 
-__all__ = ["digital_step", "rk4_finish", "rk4_stage", "weight_rate"]
+__all__ = ["digital_step", "rk4_finish", "rk4_stage", "weight_rate", "work_size"]
 
 
 @njit(cache=True)
-def _nlms(theta, pairs, da, du, zeta, step, du_ref):
-    """:meth:`IncrementalGainEstimator._nlms`; returns True if θ was updated."""
+def _nlms(theta, pairs, da, du, zeta, step, du_ref, scratch):
+    """:meth:`IncrementalGainEstimator._nlms`; returns True if θ was updated. ``scratch``: m P + 2P + m floats."""
     m = da.size
     P, l = theta.shape
-    C = np.zeros((m, P))
+    C = scratch[: m * P].reshape((m, P))
+    for i in range(m):
+        for p in range(P):
+            C[i, p] = 0.0
     for p in range(P):
         a, b = pairs[p, 0], pairs[p, 1]
         C[a, p] += du[b]
         if a != b:
             C[b, p] += du[a]
-    bz = np.empty(P)
+    bz = scratch[m * P : m * P + P]
     zz = 0.0
     for j in range(l):
         zz += zeta[j] * zeta[j]
@@ -69,7 +71,7 @@ def _nlms(theta, pairs, da, du, zeta, step, du_ref):
         for j in range(l):
             acc += theta[p, j] * zeta[j]
         bz[p] = acc
-    eps = np.empty(m)
+    eps = scratch[m * P + P : m * P + P + m]
     cc = 0.0
     for i in range(m):
         acc = 0.0
@@ -78,7 +80,7 @@ def _nlms(theta, pairs, da, du, zeta, step, du_ref):
             cc += C[i, p] * C[i, p]
         eps[i] = da[i] - acc
     scale = step / (du_ref * du_ref + cc * zz)
-    g = np.empty(P)
+    g = scratch[m * P + P + m : m * P + 2 * P + m]
     for p in range(P):
         acc = 0.0
         for i in range(m):
@@ -95,13 +97,20 @@ def _nlms(theta, pairs, da, du, zeta, step, du_ref):
 
 
 @njit(cache=True)
-def digital_step(x, desired, weights, law, est, state, out):
+def work_size(m, r, l_f, l_mu, n_0, l_b, n_p):
+    """Floats of scratch :func:`digital_step` needs: ζ_f, ζ_μ, ζ_0, the law's (3r), ζ_b, four m-vectors, NLMS's."""
+    return l_f + l_mu + n_0 + 3 * r + l_b + 4 * m + m * n_p + 2 * n_p + m
+
+
+@njit(cache=True)
+def digital_step(x, desired, weights, law, est, state, out, work):
     """One :meth:`DigitalController._step`: u and the terms into out, θ and the estimator updated in place.
 
     ``law``: the law's arrays (:mod:`pinadapt.control._numba_law`). ``est`` = (b_a, b_idx,
     b_sc, b_top): the estimator's layer and the indices of y^(r-1) in x (m,);
     ``state`` = (theta_b (P, l_b), hist (4, m), zeta_prev (l_b,), flags (4,) int):
-    its weights, sample history and the set-flags of the history rows. Returns status bits ``ST_*``; with
+    its weights, sample history and the set-flags of the history rows; ``work``: scratch of at least
+    :func:`work_size` floats, so that the step allocates nothing. Returns status bits ``ST_*``; with
     ``ST_NONFINITE_INPUT`` nothing was changed, with ``ST_U_NONFINITE`` the law's terms and the gain
     estimator's update are done, the weights and the applied-torque record are not.
     """
@@ -114,39 +123,51 @@ def digital_step(x, desired, weights, law, est, state, out):
     f_sc, mu_sc, pairs, pc, default_dir, prm, k_f = law[6], law[9], law[10], law[11], law[12], law[13], law[14]
     b_a, b_idx, b_sc, b_top = est
     theta_b, hist, zeta_prev, flags = state
-    m = law[0].shape[0]
+    m, r = law[0].shape
     l_f = f_sc.shape[0]
     n_f = m * l_f
-    zeta_f = np.empty(l_f)
-    zeta_mu = np.empty(mu_sc.shape[0])
-    zeta_0 = np.empty(weights.size - n_f)
-    _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0)
+    l_mu, n_0, l_b, n_p = mu_sc.shape[0], weights.size - n_f, b_sc.shape[0], theta_b.shape[0]
+    if work.size < work_size(m, r, l_f, l_mu, n_0, l_b, n_p):
+        raise ValueError("digital_step: work array too small")
+    o = 0
+    zeta_f = work[o : o + l_f]
+    o += l_f
+    zeta_mu = work[o : o + l_mu]
+    o += l_mu
+    zeta_0 = work[o : o + n_0]
+    o += n_0
+    law_scratch = work[o : o + 3 * r]
+    o += 3 * r
+    zeta_b_own = work[o : o + l_b]
+    o += l_b
+    top = work[o : o + m]
+    a = work[o + m : o + 2 * m]
+    da = work[o + 2 * m : o + 3 * m]
+    du = work[o + 3 * m : o + 4 * m]
+    o += 4 * m
+    nlms_scratch = work[o : o + m * n_p + 2 * n_p + m]
+    _law_terms(x, desired, weights, law, out, zeta_f, zeta_mu, zeta_0, law_scratch)
     o_s = 4 * m
     norm_S, sphi, mu_hat, ubar = out[o_s], out[o_s + 1], out[o_s + 2], out[o_s + 3]
     Phi, T, dmu, sign = prm[P_PHI], prm[P_T], prm[P_DMU], prm[P_SIGN]
     status = 0
     if prm[P_HASEST] != 0.0:
         # IncrementalGainEstimator.update(x)
-        l_b = b_sc.shape[0]
         if prm[P_BSAME] != 0.0:  # the estimator shares μ̂'s layer: ζ(x) is already known
             zeta_b = zeta_mu
         else:
-            zeta_b = np.empty(l_b)
+            zeta_b = zeta_b_own
             features(x, b_a, b_idx, b_sc, zeta_b)
-        top = np.empty(m)
         for i in range(m):
             top[i] = x[b_top[i]]
         if flags[H_TOP] != 0 and flags[H_U] != 0:
-            a = np.empty(m)
             for i in range(m):
                 a[i] = (top[i] - hist[H_TOP, i]) / T  # a_{k-1}
             if flags[H_A] != 0 and flags[H_U2] != 0:
-                da = np.empty(m)
-                du = np.empty(m)
                 for i in range(m):
                     da[i] = a[i] - hist[H_A, i]
                     du[i] = hist[H_U, i] - hist[H_U2, i]
-                if _nlms(theta_b, pairs, da, du, zeta_prev, prm[P_ESTEP], prm[P_DUREF]):
+                if _nlms(theta_b, pairs, da, du, zeta_prev, prm[P_ESTEP], prm[P_DUREF], nlms_scratch):
                     status |= ST_NLMS
             for i in range(m):
                 hist[H_A, i] = a[i]

@@ -181,6 +181,10 @@ class DigitalController:
             self._kernel_args = (pack.law, kernels.estimator_layer_arrays(estimator, pack.m))
             self._no_estimator = kernels.estimator_state(None, pack.m)
             self._out_size = pack.out_size
+            state = self._no_estimator if estimator is None else kernels.estimator_state(estimator, pack.m)
+            self._work = np.zeros(
+                kernels.work_size(self._kernel_module, pack, self._kernel_args[1], state, controller.n_weights)
+            )
 
     @property
     def compiled(self) -> bool:
@@ -246,7 +250,7 @@ class DigitalController:
         x_c, d_c = np.ascontiguousarray(x), np.ascontiguousarray(desired).ravel()
         if not (x_c.flags.writeable and d_c.flags.writeable):  # a read-only array is another numba type
             x_c, d_c = x_c.copy(), d_c.copy()
-        status = mod.digital_step(x_c, d_c, self.weights, *args, state, out)
+        status = mod.digital_step(x_c, d_c, self.weights, *args, state, out, self._work)
         if status & kernels.ST_NONFINITE_INPUT:  # nothing changed; step() applies on_nonfinite
             return None
         if status & kernels.ST_NLMS and est is not None:

@@ -270,6 +270,15 @@ def estimator_state(estimator: IncrementalGainEstimator | None, m: int) -> tuple
     return (estimator.theta, estimator._hist, estimator._zeta_prev, estimator._set)
 
 
+def work_size(module: ModuleType, pack: LawArrays, est: tuple[Any, ...], state: tuple[Any, ...], n_weights: int) -> int:
+    """Floats of scratch the compiled sampled-data step needs (its ``work`` argument), so it allocates nothing."""
+    law = pack.law
+    m, r = law[0].shape
+    l_f, l_mu = law[6].shape[0], law[9].shape[0]
+    n_0 = int(n_weights) - m * l_f
+    return int(module.work_size(m, r, l_f, l_mu, n_0, est[2].shape[0], state[0].shape[0]))
+
+
 def terms_from_out(out: FloatArray, m: int) -> tuple[Any, ...]:
     """The fields of :class:`~pinadapt.control.controller.ControlTerms`, in order, from a kernel output (views)."""
     s = out[4 * m :].tolist()

@@ -206,10 +206,10 @@ def step_allocations(*, robot: str = "two_link", steps: int = 10_000) -> dict[st
     ``net_bytes``: traced memory after the steps minus before (0: nothing kept, no leak);
     ``peak_transient_bytes``: the largest traced memory above the start during the steps
     (the step's short-lived output arrays); ``blocks_per_step``: Python memory blocks allocated
-    per step (tracemalloc's count, released by the next step). The compiled kernel's own
-    scratch arrays come from numba's allocator, which tracemalloc does not see:
-    ``nrt_allocations_per_step`` counts them when numba's statistics are on
-    (``NUMBA_NRT_STATS=1``), else None.
+    per step (tracemalloc's count, released by the next step). numba's own allocations are not
+    seen by tracemalloc: ``kernel`` has them from a fresh interpreter with numba's statistics on
+    (:func:`kernel_allocations`); ``nrt_allocations_per_step`` is the same in this process when
+    ``NUMBA_NRT_STATS=1`` is set, else None.
     """
     import tracemalloc
 
@@ -223,6 +223,7 @@ def step_allocations(*, robot: str = "two_link", steps: int = 10_000) -> dict[st
     for _ in range(100):
         digital.step(0.0, x, d)
     nrt = _nrt_allocations(lambda: [digital.step(0.0, x, d) for _ in range(1000)])
+    kernel = kernel_allocations()
     gc_was_enabled = gc.isenabled()
     gc.disable()
     tracemalloc.start()
@@ -246,6 +247,7 @@ def step_allocations(*, robot: str = "two_link", steps: int = 10_000) -> dict[st
         "net_bytes": int(sum(st.size_diff for st in stats)),
         "peak_transient_bytes": int(peak - base),
         "nrt_allocations_per_step": nrt,
+        "kernel": kernel,
         "measured_with": "tracemalloc (Python and numpy allocations); numba NRT statistics for the kernel",
     }
 
@@ -261,6 +263,56 @@ def _nrt_allocations(work: Callable[[], Any]) -> float | None:
     except (ImportError, RuntimeError):
         return None
     return (after.alloc - before.alloc) / 1000.0
+
+
+def kernel_allocations() -> dict[str, Any]:
+    """numba's allocations per compiled step, measured in a fresh interpreter with ``NUMBA_NRT_STATS=1``.
+
+    numba's dispatcher wraps every array argument of a call in a fresh reference-counted
+    structure (one allocation each, freed on return); ``in_kernel_body`` is what the step
+    allocates beyond those: 0 means its arithmetic allocates nothing (every scratch array
+    is the controller's ``work``, allocated once).
+    """
+    import json
+    import subprocess
+    import sys
+
+    code = "from pinadapt.studies.benchmark import _nrt_probe; _nrt_probe()"
+    env = {**os.environ, "NUMBA_NRT_STATS": "1"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env)
+    try:
+        out: dict[str, Any] = json.loads(proc.stdout.strip().splitlines()[-1])
+    except (IndexError, ValueError):
+        return {"skipped": f"probe failed: {proc.stderr.strip()[-300:]}"}
+    return out
+
+
+def _nrt_probe() -> None:
+    """Print (JSON) numba's allocations per ``DigitalController.step`` and its array arguments (see above)."""
+    import json
+
+    from numba.core.runtime import rtsys
+
+    _, traj, _ = _setup("two_link")
+    ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
+    digital = DigitalController(ctl, 1.0 / RATE_HZ)
+    warmup.warm_up(digital)
+    x, d = manipulator_state(np.array([0.1, 0.2]), np.array([0.0, 0.1])), traj.sample(0.1)
+    for _ in range(100):
+        digital.step(0.0, x, d)
+    before = rtsys.get_allocation_stats()
+    for _ in range(1000):
+        digital.step(0.0, x, d)
+    after = rtsys.get_allocation_stats()
+    per_step = (after.alloc - before.alloc) / 1000.0
+    assert digital._kernel_args is not None
+    law, est = digital._kernel_args
+    state = kernels.estimator_state(digital.estimator, 2)
+    arrays = sum(
+        isinstance(a, np.ndarray) for a in (x, d, digital.weights, *law, *est, *state, np.empty(1), digital._work)
+    )
+    row = {"allocations_per_step": per_step, "array_arguments": arrays, "in_kernel_body": per_step - arrays}
+    print(json.dumps(row))
 
 
 def bare_loop_time(*, t_final: float = 2.0) -> float:
