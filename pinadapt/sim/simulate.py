@@ -440,7 +440,8 @@ def _sampled(
         if k == n - 1:
             break
         q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.sim.zoh)
-        if not math.isfinite(q.sum() + v.sum()):  # one test for NaN/inf in either (a sum propagates them)
+        # one test for NaN/inf in either (a sum propagates them; a finite state near 1e308 has blown up anyway)
+        if not math.isfinite(q.sum() + v.sum()):
             failure = f"state not finite after t={t + T:.6g} s"
             n = k + 1
             break
