@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import NoReturn
+from typing import Any, NoReturn
 
 PROG = "pinadapt"
 
@@ -57,3 +57,73 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
     return value
+
+
+def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
+    """--plant and MuJoCo's realism knobs (:class:`~pinadapt.plant.engines.PlantChoice`): run, rates, sweep, compare."""
+    g = parser.add_argument_group("physics engine (the plant; the design always uses the robot's own model)")
+    g.add_argument(
+        "--plant",
+        choices=["pinocchio", "mujoco"],
+        default="pinocchio",
+        help="engine that simulates the arm (default pinocchio; mujoco needs pip install 'pinadapt[mujoco]')",
+    )
+    for flag, unit, what in (
+        ("--armature", "KGM2", "rotor inertia added to M's diagonal [kg·m²]"),
+        ("--damping", "NMS_RAD", "viscous joint damping [N·m·s/rad]"),
+        ("--friction-loss", "NM", "Coulomb joint friction (MuJoCo frictionloss) [N·m]"),
+    ):
+        g.add_argument(
+            flag,
+            type=nonnegative_float,
+            nargs="+",
+            metavar=unit,
+            help=f"MuJoCo only: {what}, one value or one per joint (default 0: a model-mismatch experiment when set)",
+        )
+    g.add_argument(
+        "--integrator",
+        choices=["rk4", "implicitfast", "implicit", "euler"],
+        default="rk4",
+        help="MuJoCo's integrator (default rk4, the Pinocchio plant's; step = the hold interval / --substeps)",
+    )
+    g.add_argument(
+        "--mjcf-actuators",
+        choices=["refuse", "replace"],
+        default="refuse",
+        help="an MJCF's position/velocity servos: refuse them (default) or replace every actuator by a torque motor",
+    )
+
+
+def plant_choice(args: argparse.Namespace) -> Any:
+    """The :class:`~pinadapt.plant.engines.PlantChoice` of :func:`add_plant_arguments`' options."""
+    from pinadapt.plant.engines import PlantChoice, knob_values
+
+    return PlantChoice(
+        kind=args.plant,
+        armature=knob_values(args.armature),
+        damping=knob_values(args.damping),
+        friction_loss=knob_values(args.friction_loss),
+        integrator=args.integrator,
+        mjcf_actuators=args.mjcf_actuators,
+    )
+
+
+def plant_lines(s: dict[str, Any]) -> list[str]:
+    """Report lines: which engine ran the plant, with every setting, and the model-mismatch label."""
+    e = s.get("plant_engine") or {}
+    if e.get("plant") != "mujoco":
+        return [f"  plant: {e.get('engine', 'Pinocchio (ABA)')} {e.get('version') or ''}".rstrip()]
+    r = e["realism"]
+    lines = [
+        f"  plant: MuJoCo {e['version']}, integrator {e['integrator']}, timestep {e['timestep_s']:g} s "
+        f"({e['substeps']} steps per hold interval); armature {_short(r['armature_kgm2'])} kg·m², damping "
+        f"{_short(r['damping_Nms_rad'])} N·m·s/rad, friction loss {_short(r['friction_loss_Nm'])} N·m; "
+        f"removed URDF/MJCF force clips on {len(e['removed_force_clips_Nm'])} joints (pinadapt applies limits)"
+    ]
+    if s.get("model_mismatch"):
+        lines.append(f"  {s['model_mismatch']}")
+    return lines
+
+
+def _short(values: list[float]) -> str:
+    return f"{values[0]:g}" if len(set(values)) == 1 else "[" + ", ".join(f"{v:g}" for v in values) + "]"

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float
+from pinadapt.cli._common import add_plant_arguments, finite_float, plant_choice, plant_lines, positive_float
 from pinadapt.studies.experiment import RUN_DEFAULTS
 from pinadapt.studies.run_report import joint_lines, network_line, region_line, trajectory_lines
 
@@ -35,7 +35,11 @@ CONSTANT_OPTIONS = {
 def add_parser(sub: Any) -> None:
     """Register ``run`` on the subparsers ``sub``."""
     run = sub.add_parser("run", help="simulate the controller on an arm and check the error bound")
-    run.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
+    run.add_argument(
+        "--robot",
+        default="two_link",
+        help="two_link (default), an example-robot-data name, or PATH.urdf, or PATH.xml (MJCF; needs --plant mujoco)",
+    )
     run.add_argument(
         "--bound",
         type=positive_float,
@@ -127,6 +131,7 @@ def add_parser(sub: Any) -> None:
         action="store_true",
         help="sampled mode: run the constants as given, without adapting Φ, λ, k_s to --rate by (R1)-(R2)",
     )
+    add_plant_arguments(run)
     grp = run.add_argument_group("design constants (override the paper's values)")
     grp.add_argument("--b-lower", type=positive_float, metavar="B")
     grp.add_argument("--psi-f", type=finite_float, metavar="F")
@@ -145,7 +150,7 @@ def add_parser(sub: Any) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from pinadapt.plant.robot import RobotModel
+    from pinadapt.plant.engines import load_robot
     from pinadapt.studies.experiment import run_tracking, write_outputs
     from pinadapt.trajectories.robot_defaults import default_setup
 
@@ -156,7 +161,8 @@ def run_command(args: argparse.Namespace) -> int:
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     bound = float(args.bound)
-    robot = RobotModel.load(args.robot, lock=args.lock)
+    choice = plant_choice(args)
+    robot = load_robot(args.robot, lock=args.lock, choice=choice)
     custom = args.home is not None or args.amplitude is not None or args.frequency is not None
     setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args)) if custom else default_setup(robot)
     base, design = None, None
@@ -181,6 +187,7 @@ def run_command(args: argparse.Namespace) -> int:
         rate_hz=args.rate,
         saturate=args.saturate,
         acceleration_limit=args.accel_limit,
+        plant=choice,
     )
     write_outputs(run, args.out, figures=not args.no_figures)
     s = run.summary
@@ -322,6 +329,8 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         )
     for line in trajectory_lines(s):
         print(line)
+    for line in plant_lines(s):
+        print(line)
     if sim["mode"] == "continuous":
         solver = sim["solver"]
         print(
@@ -369,7 +378,7 @@ def sampled_settings(sim: dict[str, Any]) -> str:
     )
     seed = sim.get("seed")
     return (
-        f"sampled at {sim['rate_hz']:g} Hz (zero-order hold), plant RK4 with "
+        f"sampled at {sim['rate_hz']:g} Hz (zero-order hold), plant {sim['plant_integrator']['method']} with "
         f"{sim['plant_integrator']['substeps']} substeps; {limit}; {noise_txt}; delay {sim.get('delay_samples', 0)} "
         f"samples; seed: {'none (deterministic)' if seed is None else seed}"
     )

@@ -94,8 +94,15 @@ def robot_workspace(robot: RobotModel, *, ranges: Mapping[str, tuple[float, floa
     if unknown:
         joints = ", ".join(robot.joint_names)
         raise RobotModelError(f"range for unknown joint(s) {', '.join(unknown)}; joints: {joints}")
-    model = robot.model
     lower, upper = robot.lower_limit.copy(), robot.upper_limit.copy()
+    if not hasattr(robot, "pin_configuration"):  # an engine's own model (an MJCF arm in MuJoCo)
+        own = list(getattr(robot, "limit_sources", lambda: ["model limits"] * robot.m)())
+        for k, name in enumerate(robot.joint_names):
+            if name in ranges:
+                lower[k], upper[k] = (float(v) for v in ranges[name])
+                own[k] = "user range"
+        return Workspace(robot.joint_names, lower, upper, tuple(own))
+    model = robot.model
     sources = []
     for k, name in enumerate(robot.joint_names):
         joint = model.joints[model.getJointId(name)]
@@ -120,6 +127,8 @@ def robot_input_matrices(robot: RobotModel) -> BatchInputMatrix:
     ``computeMinverse`` fills the upper triangle; the lower one is mirrored
     for the whole batch at once.
     """
+    if not hasattr(robot, "pin_configuration"):  # an engine's own model (an MJCF arm in MuJoCo): one at a time
+        return per_sample(robot.B)
     import pinocchio as pin
 
     model, data = robot.model, robot.data

@@ -40,6 +40,7 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -51,7 +52,7 @@ from pinadapt.control.digital import DigitalController
 from pinadapt.control.interface import Controller, ForwardEulerLoop
 from pinadapt.control.layout import manipulator_state
 from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptError
-from pinadapt.plant.base import Plant
+from pinadapt.plant.base import Plant, plant_engine
 from pinadapt.sim.guard import GuardTrippedError, RunGuard
 from pinadapt.sim.loop_conditions import LoopConditions, loop_conditions
 from pinadapt.sim.result import SimulationResult
@@ -193,6 +194,7 @@ def simulate(
     out.info["disturbance"] = None if disturbance is None else getattr(disturbance, "__name__", repr(disturbance))
     out.info["input_limit_Nm"] = u_stop
     out.info["guard"] = None if guard is None else guard.describe()
+    out.info["plant"] = plant_engine(plant)
     return out
 
 
@@ -388,7 +390,20 @@ def _sampled(
     terms: list[ControlTerms] = []
     failure: str | None = None
     kernel = getattr(ctl, "kernel", "auto")
-    hold = HoldIntegrator(acceleration_function(plant), plant.m, h, substeps, disturbance, kernel=kernel)
+    own_hold = callable(getattr(plant, "hold", None)) and callable(getattr(plant, "set_hold", None))
+    hold: Callable[[FloatArray, FloatArray, FloatArray, float], tuple[FloatArray, FloatArray]]
+    if own_hold:  # the plant integrates itself (e.g. MuJoCo: substeps of its own integrator, step T/substeps)
+        plant.set_hold(T, substeps)  # type: ignore[attr-defined]
+        step = plant.hold  # type: ignore[attr-defined]
+        h = float(getattr(plant, "timestep", h))
+        method = f"{plant_engine(plant).get('engine')} {getattr(plant, 'integrator', '')}".strip()
+        integrator: dict[str, Any] = {"method": method, "substeps": substeps, "step_s": h}
+
+        def hold(q: FloatArray, v: FloatArray, tau: FloatArray, t: float) -> tuple[FloatArray, FloatArray]:
+            return step(q, v, tau, t, disturbance)
+    else:
+        hold = HoldIntegrator(acceleration_function(plant), plant.m, h, substeps, disturbance, kernel=kernel)
+        integrator = {"method": "RK4, zero-order-hold torque", "substeps": substeps, "step_s": h}
     t_hit: float | None = None
     t_nonfinite: float | None = None
     started = time.perf_counter()
@@ -422,7 +437,7 @@ def _sampled(
             break
         if k == n - 1:
             break
-        q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.sim.zoh)
+        q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.sim.zoh), or the plant's own step
         if not (np.isfinite(q).all() and np.isfinite(v).all()):
             failure = f"state not finite after t={t + T:.6g} s"
             n = k + 1
@@ -435,7 +450,7 @@ def _sampled(
             "mode": "sampled",
             "rate_hz": rate_hz,
             "sample_time_s": T,
-            "plant_integrator": {"method": "RK4, zero-order-hold torque", "substeps": substeps, "step_s": h},
+            "plant_integrator": integrator,
             "digital": digital.describe(),
             "gain_limit_active_fraction": float(np.mean(limited)) if limited else 0.0,
             "input_limit_hit_s": t_hit,

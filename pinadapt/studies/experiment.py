@@ -25,6 +25,7 @@ from pinadapt.design.auto import choose_design
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks, resolved_defaults
 from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.plant.engines import PlantChoice, load_robot
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.arm_report import STATE_LAYOUT, joint_table, region_report, torque_report
 from pinadapt.sim.result import SimulationResult
@@ -108,6 +109,7 @@ def run_tracking(
     saturate: bool = False,
     acceleration_limit: ArrayLike | None = None,
     setup: RobotSetup | None = None,
+    plant: str | PlantChoice | None = None,
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
 
@@ -157,6 +159,11 @@ def run_tracking(
             checked against the effort limits instead).
         setup: the set-up whose trajectory, start, duration, window and design
             are the defaults; default :func:`~pinadapt.trajectories.robot_defaults.default_setup`.
+        plant: the engine that simulates the arm: ``"pinocchio"`` (default), ``"mujoco"`` or a
+            :class:`~pinadapt.plant.engines.PlantChoice` (MuJoCo with armature, damping, friction
+            loss, integrator). The design always uses ``robot``'s model (for an MJCF file, MuJoCo's
+            own model without knobs), so knobs make a model-mismatch experiment; the summary
+            records ``"plant"`` and every engine setting in ``"plant_engine"``.
 
     Raises:
         RobotModelError: the robot cannot be loaded, or ``saturate`` without effort limits.
@@ -164,34 +171,35 @@ def run_tracking(
         DesignConstantError: a constant or setting is out of range.
         InfeasibleDesignError: the default design's procedure cannot be met.
     """
-    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
-    setup = setup or default_setup(plant)
+    choice = PlantChoice.of(plant)
+    arm: RobotModel = load_robot(robot, lock=lock, choice=choice)  # or MuJoCo's model of an MJCF arm
+    setup = setup or default_setup(arm)
     if trajectory is None:
         trajectory = setup.trajectory
         start = setup.q0 if q0 is None else q0
     else:
         start = q0 if q0 is not None else trajectory.sample(0.0)[:, 0]
-    if trajectory.m != plant.m:
-        raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {plant.m}")
-    start = as_array(start, (plant.m,), "q0")
+    if trajectory.m != arm.m:
+        raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {arm.m}")
+    start = as_array(start, (arm.m,), "q0")
     if t_final is None:
         t_final = setup.t_final
         window = setup.window if window is None else window
     t_final = positive(t_final, "t_final")
     if window is None:
         window = (t_final / 2.0, t_final)
-    limits = JointLimits.from_robot(plant, acceleration=acceleration_limit)
-    check = check_trajectory(trajectory, limits, t_final=t_final, inverse_dynamics=plant.inverse_dynamics)
+    limits = JointLimits.from_robot(arm, acceleration=acceleration_limit)
+    check = check_trajectory(trajectory, limits, t_final=t_final, inverse_dynamics=arm.inverse_dynamics)
     torque_limit = None
     if saturate:
-        missing = [n for n, lim in zip(plant.joint_names, limits.effort, strict=True) if not np.isfinite(lim)]
+        missing = [n for n, lim in zip(arm.joint_names, limits.effort, strict=True) if not np.isfinite(lim)]
         if missing:
             raise RobotModelError(f"saturate: joint(s) {', '.join(missing)} have no effort limit in the URDF")
         torque_limit = limits.effort
     base_source = "given by the caller"
     if constants is None:  # the robot's default design; overrides enter the procedure (auto) or replace (paper)
         chosen = choose_design(
-            robot=plant,
+            robot=arm,
             trajectory=trajectory,
             kind=design_kind or setup.design,
             bound_deg=bound_deg,
@@ -207,9 +215,19 @@ def run_tracking(
             raise DesignConstantError("overrides", unknown, f"names of design constants {sorted(constants.to_dict())}")
         constants = constants.replace(**overrides)
     nets = networks or default_networks(trajectory, mu_kind=mu_kind)
-    controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(plant.m))
+    controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(arm.m))
     guaranteed = controller.metric.error_bound(constants.Phi)
-    sim_plant: Any = plant if perturbation is None else perturbation.plant(plant)
+    sim_plant: Any = choice.build(arm)
+    if perturbation is not None:
+        if choice.kind != "pinocchio" and (perturbation.payload is not None or perturbation.friction_Nms_rad):
+            raise DesignConstantError(
+                "perturbation",
+                perturbation.describe(),
+                "a step torque only on --plant mujoco (payload and "
+                "friction are Pinocchio-plant perturbations; use --damping/--friction-loss on MuJoCo)",
+            )
+        if choice.kind == "pinocchio":
+            sim_plant = perturbation.plant(arm)
     result = simulate(
         plant=sim_plant,
         controller=controller,
@@ -217,7 +235,7 @@ def run_tracking(
         t_final=t_final,
         q0=start,
         qdot0=qdot0,
-        disturbance=None if perturbation is None else perturbation.disturbance(plant.m),
+        disturbance=None if perturbation is None else perturbation.disturbance(arm.m),
         guard=guard,
         mode=mode,
         rate_hz=rate_hz,
@@ -239,7 +257,7 @@ def run_tracking(
         "trajectory": trajectory.describe(),
         "trajectory_check": check.to_dict(),
         "setup": setup.describe() if trajectory is setup.trajectory else "trajectory given by the caller",
-        "network_defaults": resolved_defaults(plant.m) if networks is None else "user networks",
+        "network_defaults": resolved_defaults(arm.m) if networks is None else "user networks",
         "seed": result.info.get("seed"),
         "constants_source": {
             name: {
@@ -253,14 +271,17 @@ def run_tracking(
         params["design"] = design
     if perturbation is not None:
         params["perturbation"] = perturbation.describe()
-    described = plant.describe()
+    described = arm.describe()
     summary = summarize(result, bound_deg=bound_deg, window=window, robot=described, params=params, Phi=constants.Phi)
-    summary["robot"] = plant.name
+    summary["robot"] = arm.name
+    summary["plant"] = result.info["plant"]["plant"]
+    summary["plant_engine"] = result.info["plant"]
+    summary["model_mismatch"] = choice.mismatch_note(sim_plant)
     summary["state_layout"] = STATE_LAYOUT
     summary["joints"] = joint_table(described)
-    summary["torque"] = torque_report(result, plant.effort_limit, saturated=saturate)
+    summary["torque"] = torque_report(result, arm.effort_limit, saturated=saturate)
     summary["operating_region"] = region_report(result, nets.tube_radius)
-    return TrackingRun(plant, controller, trajectory, result, summary)
+    return TrackingRun(arm, controller, trajectory, result, summary)
 
 
 def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True) -> list[Path]:

@@ -1,0 +1,156 @@
+"""Which physics engine simulates the arm: pinadapt's Pinocchio plant or MuJoCo, and its realism knobs.
+
+:class:`PlantChoice` is what ``--plant pinocchio|mujoco``, ``--armature``,
+``--damping``, ``--friction-loss``, ``--integrator`` and ``--mjcf-actuators``
+(and the library's ``plant=``) describe. :func:`load_robot` gives the offline
+model a design is made on: the Pinocchio model of a URDF, or, for a robot
+given only as MJCF (``.xml``), MuJoCo's own model of it with no knob
+(mass matrix and bias forces from the engine). :meth:`PlantChoice.build`
+gives the plant that is simulated. The design never sees the knobs: a MuJoCo
+run with a knob set is a model-mismatch experiment, and
+:meth:`PlantChoice.mismatch_note` says so in the output.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from numpy.typing import ArrayLike
+
+from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.plant.mujoco_plant import ACTUATOR_POLICIES, INTEGRATORS, MUJOCO_DEFAULTS, MujocoPlant, Realism
+
+#: The engines ``--plant`` takes.
+PLANTS = ("pinocchio", "mujoco")
+
+
+def is_mjcf(spec: str | Path) -> bool:
+    """True for a robot given as an MJCF file (``.xml``)."""
+    return str(spec).lower().endswith(".xml")
+
+
+@dataclass(frozen=True)
+class PlantChoice:
+    """The engine that simulates the arm and its settings.
+
+    Attributes:
+        kind: ``"pinocchio"`` (default) or ``"mujoco"``.
+        armature: rotor inertia [kg·m²], one value or one per joint (MuJoCo only).
+        damping: viscous damping [N·m·s/rad], one value or one per joint (MuJoCo only).
+        friction_loss: Coulomb friction [N·m], one value or one per joint (MuJoCo only).
+        integrator: MuJoCo's integrator (:data:`~pinadapt.plant.mujoco_plant.INTEGRATORS`).
+        mjcf_actuators: ``"refuse"`` or ``"replace"`` an MJCF's servos.
+    """
+
+    kind: str = "pinocchio"
+    armature: float | tuple[float, ...] | None = None
+    damping: float | tuple[float, ...] | None = None
+    friction_loss: float | tuple[float, ...] | None = None
+    integrator: str = MUJOCO_DEFAULTS["integrator"]
+    mjcf_actuators: str = MUJOCO_DEFAULTS["actuators"]
+
+    def __post_init__(self) -> None:
+        if self.kind not in PLANTS:
+            raise DesignConstantError("plant", self.kind, f"one of {PLANTS}")
+        if self.integrator not in INTEGRATORS:
+            raise DesignConstantError("integrator", self.integrator, f"one of {INTEGRATORS}")
+        if self.mjcf_actuators not in ACTUATOR_POLICIES:
+            raise DesignConstantError("mjcf actuators", self.mjcf_actuators, f"one of {ACTUATOR_POLICIES}")
+        if self.kind == "pinocchio" and self.knobs_set:
+            raise DesignConstantError(
+                "plant", "pinocchio", "mujoco when armature, damping or friction loss is set (use --plant mujoco)"
+            )
+
+    @classmethod
+    def of(cls, plant: str | PlantChoice | None) -> PlantChoice:
+        """A choice from a name, a choice, or None (Pinocchio)."""
+        if isinstance(plant, PlantChoice):
+            return plant
+        return cls(kind="pinocchio" if plant is None else str(plant))
+
+    @property
+    def knobs_set(self) -> bool:
+        """True if some realism knob was given (even zero)."""
+        return any(v is not None for v in (self.armature, self.damping, self.friction_loss))
+
+    def build(self, robot: Any) -> Any:
+        """The plant to simulate for the offline model ``robot`` (from :func:`load_robot`)."""
+        if self.kind == "pinocchio":
+            if isinstance(robot, MujocoPlant):
+                raise RobotModelError(f"robot {robot.name!r} is an MJCF model: it runs on --plant mujoco only")
+            return robot
+        knobs: dict[str, Any] = {
+            "armature": self.armature,
+            "damping": self.damping,
+            "friction_loss": self.friction_loss,
+        }
+        if isinstance(robot, MujocoPlant):
+            return robot.with_settings(integrator=self.integrator, **knobs)
+        return MujocoPlant.from_robot(robot, integrator=self.integrator, **knobs)
+
+    def mismatch_note(self, sim_plant: Any) -> str | None:
+        """The line that labels a model-mismatch run (None when the plant is the design's model)."""
+        if self.kind != "mujoco":
+            return None
+        realism: Realism = sim_plant.realism
+        if not realism.any:
+            return None
+        base = "MuJoCo's model of the MJCF" if sim_plant.nominal is None else "the Pinocchio model of the URDF"
+        return (
+            f"model-mismatch experiment: the design uses {base} without armature/damping/friction; the MuJoCo "
+            f"plant has armature {list(realism.armature)} kg·m², damping {list(realism.damping)} N·m·s/rad, "
+            f"friction loss {list(realism.friction_loss)} N·m"
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """Plain data (the knobs as given; the per-joint values are in the plant's engine record)."""
+        return {
+            "plant": self.kind,
+            "armature": self.armature,
+            "damping": self.damping,
+            "friction_loss": self.friction_loss,
+            "integrator": self.integrator if self.kind == "mujoco" else None,
+            "mjcf_actuators": self.mjcf_actuators if self.kind == "mujoco" else None,
+        }
+
+
+def load_robot(
+    spec: str | Path | Any,
+    *,
+    lock: Sequence[str] | None = None,
+    choice: PlantChoice | None = None,
+    gravity: bool = True,
+) -> Any:
+    """The offline model of a robot: a :class:`~pinadapt.plant.robot.RobotModel` for a name or URDF,
+    MuJoCo's own model (:class:`MujocoPlant`, no knob) for an MJCF file (which needs ``--plant mujoco``)."""
+    if not isinstance(spec, (str, Path)):
+        return spec
+    if is_mjcf(spec):
+        c = choice or PlantChoice()
+        if c.kind != "mujoco":
+            raise RobotModelError(f"robot {spec} is an MJCF file: run it with --plant mujoco (library: plant='mujoco')")
+        return MujocoPlant.from_mjcf(spec, actuators=c.mjcf_actuators, lock=lock or (), gravity=gravity)
+    from pinadapt.plant.robot import RobotModel
+
+    return RobotModel.load(spec, lock=lock, gravity=gravity)
+
+
+def knob_values(text: Sequence[float] | None) -> float | tuple[float, ...] | None:
+    """A CLI knob (``nargs="+"``) as one value or a tuple."""
+    if text is None:
+        return None
+    values = tuple(float(v) for v in text)
+    return values[0] if len(values) == 1 else values
+
+
+def realism_of(m: int, choice: PlantChoice) -> Realism:
+    """The knobs of ``choice`` per joint for an m-joint arm (validated)."""
+    knobs: dict[str, ArrayLike | None] = {
+        "armature": choice.armature,
+        "damping": choice.damping,
+        "friction_loss": choice.friction_loss,
+    }
+    return Realism.of(m, **knobs)

@@ -1,0 +1,743 @@
+"""MuJoCo as the plant: the same arm in a second physics engine, with armature, damping and friction loss.
+
+:class:`MujocoPlant` keeps the :class:`~pinadapt.plant.base.Plant` protocol
+(``forward_dynamics(q, q̇, τ)``, ``m``) and the hold-interval protocol
+:class:`~pinadapt.plant.base.HoldPlant`: in a sampled loop the simulator hands
+it the torque held over one sample period T and MuJoCo integrates it with its
+own integrator, ``substeps`` steps of ``timestep = T/substeps``.
+
+Loading (:meth:`MujocoPlant.from_robot`, :meth:`MujocoPlant.from_mjcf`):
+
+* a URDF (the one a :class:`~pinadapt.plant.robot.RobotModel` was built from:
+  example-robot-data's or the user's): its ``<visual>`` and ``<collision>``
+  elements are stripped before MuJoCo sees it (no mesh is read, nothing is
+  fetched); the dynamics come from the ``<inertial>`` elements, as in Pinocchio.
+  Joints locked in pinadapt (Panda's fingers) are removed from the MuJoCo
+  model at the same position, so both engines hold the same reduced arm.
+* an MJCF file: its 1-dof joints, in MuJoCo's order; its actuators are
+  classified (see below).
+
+What pinadapt changes in the MuJoCo model, always recorded in :meth:`describe`:
+
+* **no silent actuator clip**: MuJoCo's URDF importer turns ``effort="87"``
+  into a joint ``actuatorfrcrange`` of ±87 N·m, which clips every actuator
+  force without a word. It is removed; pinadapt applies torque limits itself
+  (``simulate(torque_limit=...)``, before the plant) so the summary reports them.
+* every actuator is replaced by one torque motor per controlled joint
+  (gear 1, no ctrl or force range): τ [N·m] reaches the joint unchanged. An
+  MJCF's position/velocity servos (or tendon/site actuators) are refused
+  (``actuators="refuse"``, the default) or replaced (``"replace"``).
+* the URDF's ``<dynamics damping friction>`` (which MuJoCo imports and
+  Pinocchio's ABA ignores) is set to the realism knobs (default 0), joint
+  range limits and contacts are disabled, as in the Pinocchio plant; gravity
+  is pinadapt's.
+
+With no realism knob set, M(q) and C(q, q̇)q̇ + g(q) equal Pinocchio's to
+rounding (``tests/test_mujoco.py``). Realism knobs (:class:`Realism`):
+armature (rotor inertia added to M's diagonal) [kg·m²], viscous damping
+[N·m·s/rad] and friction loss (Coulomb, MuJoCo's soft constraint) [N·m], one
+value or one per joint.
+
+``import mujoco`` happens inside these functions only; without the optional
+extra, :func:`require_mujoco` raises one line with the install command.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pinadapt._validate import as_array
+from pinadapt.errors import DesignConstantError, RobotModelError
+
+FloatArray = NDArray[np.float64]
+Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
+
+#: MuJoCo integrators by pinadapt's name.
+INTEGRATORS = ("rk4", "implicitfast", "implicit", "euler")
+
+#: Defaults of the MuJoCo plant. RK4 is the integrator of pinadapt's Pinocchio plant
+#: (:mod:`pinadapt.sim.zoh`), so with no knob both engines discretize the same ODE the same way
+#: and any difference is the model's. Its step is the hold interval over ``substeps`` (4 by
+#: default, as the Pinocchio plant's RK4 substeps): 0.25 ms at 1 kHz, far below the time
+#: constants the knobs add (armature/damping ~ 0.1 s).
+MUJOCO_DEFAULTS: dict[str, Any] = {"integrator": "rk4", "substeps": 4, "actuators": "refuse"}
+
+ACTUATOR_POLICIES = ("refuse", "replace")
+
+_INSTALL_HINT = 'pip install "pinadapt[mujoco]"  (or: pip install "mujoco>=4.0,<4.1")'
+
+
+def require_mujoco() -> Any:
+    """The ``mujoco`` module, or a one-line :class:`RobotModelError` with the install command."""
+    try:
+        import mujoco
+    except ImportError:
+        raise RobotModelError(f"the MuJoCo plant needs the mujoco package: {_INSTALL_HINT}") from None
+    return mujoco
+
+
+def mujoco_version() -> str | None:
+    """MuJoCo's version, or None when it is not installed."""
+    try:
+        import mujoco
+    except ImportError:
+        return None
+    return str(mujoco.__version__)
+
+
+@dataclass(frozen=True)
+class Realism:
+    """What the MuJoCo arm has that pinadapt's rigid-body model does not, per joint (order of q).
+
+    Attributes:
+        armature: rotor inertia reflected at the joint, added to M(q)'s diagonal, shape (m,) [kg·m²].
+        damping: viscous damping τ = -d q̇, shape (m,) [N·m·s/rad].
+        friction_loss: Coulomb friction magnitude, shape (m,) [N·m] (MuJoCo's frictionloss).
+    """
+
+    armature: tuple[float, ...]
+    damping: tuple[float, ...]
+    friction_loss: tuple[float, ...]
+
+    @classmethod
+    def of(
+        cls,
+        m: int,
+        *,
+        armature: float | ArrayLike | None = None,
+        damping: float | ArrayLike | None = None,
+        friction_loss: float | ArrayLike | None = None,
+    ) -> Realism:
+        """Each knob as one value (every joint) or m values; None = 0. Values must be finite and >= 0."""
+        return cls(
+            _per_joint(armature, m, "armature"),
+            _per_joint(damping, m, "damping"),
+            _per_joint(friction_loss, m, "friction_loss"),
+        )
+
+    @property
+    def any(self) -> bool:
+        """True if some knob is non-zero (the plant then differs from pinadapt's model)."""
+        return any(v != 0.0 for v in (*self.armature, *self.damping, *self.friction_loss))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data with units."""
+        return {
+            "armature_kgm2": list(self.armature),
+            "damping_Nms_rad": list(self.damping),
+            "friction_loss_Nm": list(self.friction_loss),
+        }
+
+
+def _per_joint(value: float | ArrayLike | None, m: int, name: str) -> tuple[float, ...]:
+    if value is None:
+        return (0.0,) * m
+    arr = np.atleast_1d(np.asarray(value, dtype=np.float64))
+    if arr.ndim != 1 or arr.size not in (1, m):
+        raise DesignConstantError(name, arr.tolist(), f"one value or {m} values (one per joint)")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise DesignConstantError(name, arr.tolist(), "finite and >= 0")
+    return tuple(float(v) for v in np.broadcast_to(arr, (m,)))
+
+
+@dataclass
+class _Changes:
+    """What loading changed in the MuJoCo model (recorded in the summary)."""
+
+    removed_force_clips: dict[str, list[float]] = field(default_factory=dict)
+    removed_actuators: list[str] = field(default_factory=list)
+    replaced_servos: list[str] = field(default_factory=list)
+    overridden_urdf_dynamics: dict[str, dict[str, float]] = field(default_factory=dict)
+    removed_joints: list[str] = field(default_factory=list)
+    removed_equalities: int = 0
+
+
+class MujocoPlant:
+    """A fixed-base arm simulated by MuJoCo, in pinadapt's joint order.
+
+    Build with :meth:`from_robot` (same URDF and locks as a
+    :class:`~pinadapt.plant.robot.RobotModel`) or :meth:`from_mjcf`.
+    It offers the offline model of a robot too (:meth:`mass_matrix`,
+    :meth:`bias`, :meth:`B`, :meth:`f`, :meth:`inverse_dynamics`, limits,
+    :meth:`describe`), so an MJCF-only arm can be designed for from MuJoCo.
+
+    Attributes:
+        name, source: the robot's name and where it came from.
+        realism: the knobs (:class:`Realism`).
+        integrator: MuJoCo integrator (one of :data:`INTEGRATORS`).
+        substeps: MuJoCo steps per hold interval (timestep = T/substeps).
+        nominal: the Pinocchio model it mirrors (:meth:`from_robot`) or None (MJCF-only).
+    """
+
+    def __init__(
+        self,
+        spec: Any,
+        *,
+        joint_names: Sequence[str],
+        name: str,
+        source: str,
+        realism: Realism,
+        integrator: str,
+        substeps: int,
+        gravity: bool,
+        changes: _Changes,
+        locked: Sequence[str] = (),
+        nominal: Any = None,
+        reference_q: FloatArray | None = None,
+        limits: tuple[FloatArray, FloatArray] | None = None,
+    ) -> None:
+        mujoco = require_mujoco()
+        if integrator not in INTEGRATORS:
+            raise DesignConstantError("integrator", integrator, f"one of {INTEGRATORS}")
+        if int(substeps) < 1:
+            raise DesignConstantError("substeps", substeps, ">= 1")
+        self.name, self.source = name, source
+        self.realism, self.integrator, self.substeps = realism, integrator, int(substeps)
+        self.nominal = nominal
+        self.locked = tuple(locked)
+        self.urdf_path = None if nominal is None else nominal.urdf_path
+        self.visual_model = None if nominal is None else nominal.visual_model
+        self.collision_model = None if nominal is None else nominal.collision_model
+        self._changes = changes
+        self._mjcf: dict[str, Any] | None = None
+        names = tuple(joint_names)
+        one_dof = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+        joints = {j.name: j for j in spec.joints}
+        bad = [f"{j.name or '(unnamed)'} ({j.type.name})" for j in spec.joints if j.type not in one_dof]
+        if bad:
+            raise RobotModelError(
+                f"robot {name!r}: joint(s) {', '.join(bad)} are not hinge/slide: pinadapt controls fixed-base arms "
+                "whose joints each have one degree of freedom"
+            )
+        missing = [n for n in names if n not in joints]
+        extra = [n for n in joints if n not in names]
+        if missing or extra:
+            raise RobotModelError(
+                f"robot {name!r}: MuJoCo's joints do not match pinadapt's by name: missing in MuJoCo "
+                f"{missing or 'none'}, only in MuJoCo {extra or 'none'}"
+            )
+        for a in list(spec.actuators):
+            spec.delete(a)
+        for k, jn in enumerate(names):
+            j = joints[jn]
+            if j.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
+                j.actfrclimited == mujoco.mjtLimited.mjLIMITED_AUTO and j.actfrcrange[1] > j.actfrcrange[0]
+            ):
+                changes.removed_force_clips[jn] = [float(j.actfrcrange[0]), float(j.actfrcrange[1])]
+            j.armature = realism.armature[k]
+            j.damping[0] = realism.damping[k]
+            j.frictionloss = realism.friction_loss[k]
+            j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+            j.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
+            spec.add_actuator(
+                name=f"pinadapt_tau_{jn}",
+                target=jn,
+                trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                gear=[1, 0, 0, 0, 0, 0],
+                ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE,
+                forcelimited=mujoco.mjtLimited.mjLIMITED_FALSE,
+            )
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        if not gravity:
+            spec.option.gravity = [0.0, 0.0, 0.0]
+        spec.option.integrator = {
+            "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+            "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+            "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+            "euler": mujoco.mjtIntegrator.mjINT_EULER,
+        }[integrator]
+        try:
+            self.model = spec.compile()
+        except Exception as exc:  # mujoco raises ValueError with its compiler's message
+            raise RobotModelError(f"MuJoCo cannot compile {source}: {str(exc).strip().splitlines()[0]}") from None
+        self.data = mujoco.MjData(self.model)
+        self._mj = mujoco
+        mdl = self.model
+        jid = [mujoco.mj_name2id(mdl, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
+        self._qadr = np.array([mdl.jnt_qposadr[i] for i in jid])
+        self._vadr = np.array([mdl.jnt_dofadr[i] for i in jid])
+        self._aid = np.array([mujoco.mj_name2id(mdl, mujoco.mjtObj.mjOBJ_ACTUATOR, f"pinadapt_tau_{n}") for n in names])
+        self._identity = (
+            np.array_equal(self._qadr, np.arange(len(names)))
+            and np.array_equal(self._vadr, np.arange(len(names)))
+            and np.array_equal(self._aid, np.arange(len(names)))
+            and mdl.nq == mdl.nv == mdl.nu == len(names)
+        )
+        if not self._identity:  # pragma: no cover - MuJoCo orders 1-dof joints as its tree, like Pinocchio
+            raise RobotModelError(f"robot {name!r}: MuJoCo's coordinates are not one per joint in joint order")
+        self._joint_names = names
+        self.continuous = tuple(False for _ in names)
+        if nominal is not None:
+            self.continuous = tuple(nominal.continuous)
+            self.lower_limit: FloatArray = nominal.lower_limit.copy()
+            self.upper_limit: FloatArray = nominal.upper_limit.copy()
+            self.velocity_limit: FloatArray = nominal.velocity_limit.copy()
+            self.effort_limit: FloatArray = nominal.effort_limit.copy()
+            self.reference_q = None if nominal.reference_q is None else nominal.reference_q.copy()
+        else:
+            if limits is None:
+                raise RobotModelError(f"robot {name!r}: an MJCF plant needs its joint limits")
+            self.lower_limit, self.upper_limit = limits[0].copy(), limits[1].copy()
+            self.velocity_limit = np.full(len(names), np.inf)
+            self.effort_limit = np.array(
+                [self._changes.removed_force_clips.get(n, [-np.inf, np.inf])[1] for n in names], dtype=np.float64
+            )
+            self.reference_q = reference_q
+        self._zero = np.zeros(self.m)
+        self._M = np.zeros((self.m, self.m))
+        self.set_hold(1e-3)
+
+    # ------------------------------------------------------------ loading
+    @classmethod
+    def from_robot(
+        cls,
+        robot: Any,
+        *,
+        armature: float | ArrayLike | None = None,
+        damping: float | ArrayLike | None = None,
+        friction_loss: float | ArrayLike | None = None,
+        integrator: str = MUJOCO_DEFAULTS["integrator"],
+        substeps: int = MUJOCO_DEFAULTS["substeps"],
+    ) -> MujocoPlant:
+        """The arm of a :class:`~pinadapt.plant.robot.RobotModel` in MuJoCo, from the same URDF.
+
+        The URDF's visual and collision geometry is stripped (no mesh is read);
+        the joints pinadapt locked are removed at the position pinadapt locked
+        them; joints are matched by name. Gravity as the robot's (on or zero).
+
+        Raises:
+            RobotModelError: no URDF path, mujoco missing, joints that do not match.
+        """
+        mujoco = require_mujoco()
+        path = getattr(robot, "urdf_path", None)
+        if path is None or not Path(path).is_file():
+            raise RobotModelError(f"robot {robot.name!r} has no URDF file on disk for MuJoCo (source {robot.source})")
+        root = ET.parse(path).getroot()
+        for link in root.iter("link"):
+            for tag in ("visual", "collision"):
+                for el in link.findall(tag):
+                    link.remove(el)
+        changes = _Changes()
+        for joint in root.iter("joint"):
+            dyn = joint.find("dynamics")
+            if dyn is not None:
+                vals = {k: float(dyn.get(k, 0.0)) for k in ("damping", "friction") if float(dyn.get(k, 0.0)) != 0.0}
+                if vals and joint.get("name") not in robot.locked:
+                    changes.overridden_urdf_dynamics[str(joint.get("name"))] = vals
+        try:
+            spec = mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
+        except Exception as exc:
+            raise RobotModelError(f"MuJoCo cannot read {path}: {str(exc).strip().splitlines()[0]}") from None
+        lock_at = _lock_positions(robot)
+        _remove_joints(mujoco, spec, lock_at, changes)
+        realism = Realism.of(robot.m, armature=armature, damping=damping, friction_loss=friction_loss)
+        gravity = bool(np.any(robot.gravity != 0.0))
+        return cls(
+            spec,
+            joint_names=robot.joint_names,
+            name=robot.name,
+            source=f"{robot.source} (URDF {path}, visuals stripped)",
+            realism=realism,
+            integrator=integrator,
+            substeps=substeps,
+            gravity=gravity,
+            changes=changes,
+            locked=robot.locked,
+            nominal=robot,
+        )
+
+    @classmethod
+    def from_mjcf(
+        cls,
+        path: str | Path,
+        *,
+        actuators: str = MUJOCO_DEFAULTS["actuators"],
+        lock: Sequence[str] = (),
+        gravity: bool = True,
+        armature: float | ArrayLike | None = None,
+        damping: float | ArrayLike | None = None,
+        friction_loss: float | ArrayLike | None = None,
+        integrator: str = MUJOCO_DEFAULTS["integrator"],
+        substeps: int = MUJOCO_DEFAULTS["substeps"],
+    ) -> MujocoPlant:
+        """An arm from an MJCF file (``.xml``): its hinge/slide joints in MuJoCo's order.
+
+        Args:
+            path: the MJCF file; meshes are not loaded (collision and visual
+                geometry is not needed: contacts are off), inertias are the
+                bodies' (or from geoms, as MuJoCo computes them).
+            actuators: ``"refuse"``: an actuator that is not a plain joint
+                torque motor (a position or velocity servo, a tendon or site
+                actuator) is an error; ``"replace"``: every actuator becomes a
+                torque motor on its joint. Torque motors are always replaced by
+                gear-1 unclipped ones (their ctrl/force ranges are recorded).
+            lock: joints to remove, at their ``home`` keyframe's value (else 0).
+            gravity: keep the model's gravity or zero it.
+            armature, damping, friction_loss, integrator, substeps: as :meth:`from_robot`;
+                a knob replaces the MJCF's own value (0 by default: set them to keep the file's).
+
+        Raises:
+            RobotModelError: missing/malformed file, a servo with ``actuators="refuse"``,
+                unknown joint to lock, a joint that is not one-degree-of-freedom.
+        """
+        mujoco = require_mujoco()
+        if actuators not in ACTUATOR_POLICIES:
+            raise DesignConstantError("mjcf actuators", actuators, f"one of {ACTUATOR_POLICIES}")
+        p = Path(path)
+        if not p.is_file():
+            raise RobotModelError(f"MJCF file not found: {p}")
+        try:
+            root = ET.parse(p).getroot()
+        except ET.ParseError as exc:
+            raise RobotModelError(f"malformed MJCF {p}: {exc}") from None
+        if root.tag != "mujoco":
+            raise RobotModelError(f"malformed MJCF {p}: root element is <{root.tag}>, expected <mujoco>")
+        try:
+            spec = mujoco.MjSpec.from_file(str(p))
+        except Exception as exc:
+            raise RobotModelError(f"MuJoCo cannot read {p}: {str(exc).strip().splitlines()[0]}") from None
+        spec.compiler.discardvisual = True  # visual-only geoms and their meshes are not read
+        changes = _Changes()
+        servos = []
+        for a in spec.actuators:
+            if _is_joint_motor(mujoco, a):
+                clip = _actuator_clip(mujoco, a)
+                if clip is not None:
+                    changes.removed_force_clips[a.target] = clip
+                changes.removed_actuators.append(a.name or f"motor on {a.target}")
+            else:
+                servos.append(a)
+        if servos and actuators == "refuse":
+            listed = ", ".join(f"{a.name or '(unnamed)'} on {a.target} ({_actuator_kind(mujoco, a)})" for a in servos)
+            raise RobotModelError(
+                f"MJCF {p} has actuators that are not joint torque motors: {listed}; pinadapt's controller outputs "
+                "joint torques: use --mjcf-actuators replace (library: actuators='replace') to replace every "
+                "actuator by a torque motor on its joint"
+            )
+        changes.replaced_servos = [f"{a.name or '(unnamed)'} on {a.target}" for a in servos]
+        names_all = [j.name for j in spec.joints]
+        unknown = [j for j in lock if j not in names_all]
+        if unknown:
+            raise RobotModelError(f"cannot lock unknown joint(s) {', '.join(unknown)}; joints: {', '.join(names_all)}")
+        home = _home_keyframe(mujoco, spec)
+        tmp_model = spec.compile() if home is not None or lock else None
+        values: dict[str, float] = {}
+        if tmp_model is not None:
+            for jn in names_all:
+                if not jn:
+                    continue
+                i = mujoco.mj_name2id(tmp_model, mujoco.mjtObj.mjOBJ_JOINT, jn)
+                values[jn] = float(home[tmp_model.jnt_qposadr[i]]) if home is not None else 0.0
+        _remove_joints(mujoco, spec, {j: values.get(j, 0.0) for j in lock}, changes)
+        for k in list(spec.keys):
+            spec.delete(k)  # a keyframe sized for the full model no longer fits
+        names = [j.name for j in spec.joints]
+        if any(not n for n in names):
+            raise RobotModelError(f"MJCF {p}: every joint needs a name (pinadapt maps joints by name)")
+        lower = np.full(len(names), -np.pi)
+        upper = np.full(len(names), np.pi)
+        for k, j in enumerate(spec.joints):
+            lim = j.limited
+            if lim == mujoco.mjtLimited.mjLIMITED_TRUE or (
+                lim == mujoco.mjtLimited.mjLIMITED_AUTO and j.range[1] > j.range[0]
+            ):
+                lower[k], upper[k] = float(j.range[0]), float(j.range[1])
+        ref = None if home is None else np.array([values[n] for n in names])
+        realism = Realism.of(len(names), armature=armature, damping=damping, friction_loss=friction_loss)
+        plant = cls(
+            spec,
+            joint_names=names,
+            name=str(spec.modelname or p.stem),
+            source=f"MJCF {p}",
+            realism=realism,
+            integrator=integrator,
+            substeps=substeps,
+            gravity=gravity,
+            changes=changes,
+            locked=tuple(lock),
+            reference_q=ref,
+            limits=(lower, upper),
+        )
+        plant._mjcf = {"path": p, "actuators": actuators, "lock": tuple(lock), "gravity": gravity}
+        return plant
+
+    def with_settings(
+        self,
+        *,
+        armature: float | ArrayLike | None = None,
+        damping: float | ArrayLike | None = None,
+        friction_loss: float | ArrayLike | None = None,
+        integrator: str = MUJOCO_DEFAULTS["integrator"],
+    ) -> MujocoPlant:
+        """The same arm loaded again with these realism knobs and integrator (this one is not changed)."""
+        knobs: dict[str, Any] = {
+            "armature": armature,
+            "damping": damping,
+            "friction_loss": friction_loss,
+            "integrator": integrator,
+        }
+        if self._mjcf is not None:
+            return MujocoPlant.from_mjcf(**self._mjcf, **knobs, substeps=self.substeps)
+        return MujocoPlant.from_robot(self.nominal, **knobs, substeps=self.substeps)
+
+    # ------------------------------------------------------------ description
+    @property
+    def m(self) -> int:
+        """Number of controlled joints."""
+        return len(self._joint_names)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names in the order of q."""
+        return self._joint_names
+
+    @property
+    def gravity(self) -> FloatArray:
+        """Gravity vector of the model, m/s²."""
+        return np.asarray(self.model.opt.gravity, dtype=np.float64).copy()
+
+    @property
+    def timestep(self) -> float:
+        """MuJoCo's step [s] (the hold interval over ``substeps`` once :meth:`set_hold` has been called)."""
+        return float(self.model.opt.timestep)
+
+    def set_hold(self, T: float, substeps: int | None = None) -> None:
+        """Set the hold interval T [s]: MuJoCo then steps ``substeps`` times with timestep T/substeps."""
+        if substeps is not None:
+            if int(substeps) < 1:
+                raise DesignConstantError("substeps", substeps, ">= 1")
+            self.substeps = int(substeps)
+        self._T = float(T)
+        self.model.opt.timestep = self._T / self.substeps
+
+    def engine(self) -> dict[str, Any]:
+        """Every setting of the engine, for summaries: version, integrator, timestep, knobs, what loading changed."""
+        c = self._changes
+        return {
+            "plant": "mujoco",
+            "engine": "MuJoCo",
+            "version": mujoco_version(),
+            "integrator": self.integrator,
+            "substeps": self.substeps,
+            "timestep_s": self.timestep,
+            "realism": self.realism.to_dict(),
+            "model_mismatch": self.realism.any or self.nominal is None,
+            "joint_range_limits": "off (as the Pinocchio plant)",
+            "contacts": "off",
+            "torque_input": "one gear-1 motor per joint, no ctrl/force clip (limits are applied by pinadapt)",
+            "removed_force_clips_Nm": dict(c.removed_force_clips),
+            "removed_actuators": list(c.removed_actuators),
+            "replaced_servos": list(c.replaced_servos),
+            "urdf_dynamics_overridden": dict(c.overridden_urdf_dynamics),
+            "removed_joints": list(c.removed_joints),
+            "removed_equalities": c.removed_equalities,
+        }
+
+    def describe(self) -> dict[str, Any]:
+        """Plain-data description for summaries (as :meth:`RobotModel.describe`)."""
+        return {
+            "name": self.name,
+            "source": self.source,
+            "dof": self.m,
+            "joint_names": list(self.joint_names),
+            "locked_joints": list(self.locked),
+            "gravity_m_s2": self.gravity.tolist(),
+            "continuous": list(self.continuous),
+            "lower_limit_rad": self.lower_limit.tolist(),
+            "upper_limit_rad": self.upper_limit.tolist(),
+            "velocity_limit_rad_s": self.velocity_limit.tolist(),
+            "effort_limit_Nm": self.effort_limit.tolist(),
+        }
+
+    def limit_sources(self) -> list[str]:
+        """Where each joint's range comes from (for the workspace of :func:`~pinadapt.plant.bounds.robot_b_bounds`)."""
+        return [
+            "MJCF range" if hi > lo and not (lo == -np.pi and hi == np.pi) else "no MJCF range: [-pi, pi]"
+            for lo, hi in zip(self.lower_limit, self.upper_limit, strict=True)
+        ]
+
+    # ------------------------------------------------------------ dynamics
+    def _load(self, q: FloatArray, qdot: FloatArray) -> None:
+        d = self.data
+        d.qpos[:] = q
+        d.qvel[:] = qdot
+
+    def forward_dynamics(self, q: FloatArray, qdot: FloatArray, tau: FloatArray) -> FloatArray:
+        """q̈ from MuJoCo's forward dynamics (mj_forward: armature, damping, friction loss included), shape (m,)."""
+        self._load(q, qdot)
+        self.data.ctrl[:] = tau
+        self._mj.mj_forward(self.model, self.data)
+        return self.data.qacc.copy()
+
+    def hold(
+        self,
+        q: FloatArray,
+        qdot: FloatArray,
+        tau: FloatArray,
+        t: float,
+        disturbance: Disturbance | None = None,
+    ) -> tuple[FloatArray, FloatArray]:
+        """(q, q̇) one hold interval later: ``substeps`` MuJoCo steps with τ [N·m] held (zero-order hold).
+
+        ``disturbance(t, q, q̇)`` [N·m], if given, is added to τ at the start of each step.
+        """
+        mj, mdl, d = self._mj, self.model, self.data
+        self._load(q, qdot)
+        d.time = t
+        h = mdl.opt.timestep
+        for j in range(self.substeps):
+            d.ctrl[:] = tau if disturbance is None else tau + disturbance(t + j * h, d.qpos.copy(), d.qvel.copy())
+            mj.mj_step(mdl, d)
+        return d.qpos.copy(), d.qvel.copy()
+
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
+        """M(q) + armature from MuJoCo (mj_fullM of MjData.M; MuJoCo 4's name for qM), shape (m, m) [kg·m²]."""
+        qa = as_array(q, (self.m,), "q")
+        self._load(qa, self._zero)
+        self._mj.mj_kinematics(self.model, self.data)
+        self._mj.mj_comPos(self.model, self.data)
+        self._mj.mj_crb(self.model, self.data)
+        M = np.zeros((self.m, self.m))
+        self._mj.mj_fullM(self.model, self.data, M)
+        return M
+
+    def bias(self, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
+        """C(q, q̇)q̇ + g(q) from MuJoCo (qfrc_bias), shape (m,) [N·m]. Damping and friction are not in it."""
+        qa = as_array(q, (self.m,), "q")
+        va = as_array(qdot, (self.m,), "qdot")
+        self._load(qa, va)
+        self.data.ctrl[:] = 0.0
+        self._mj.mj_forward(self.model, self.data)
+        return self.data.qfrc_bias.copy()
+
+    def f(self, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
+        """f(x): q̈ with τ = 0, shape (m,) [rad/s²]."""
+        qa = as_array(q, (self.m,), "q")
+        va = as_array(qdot, (self.m,), "qdot")
+        return self.forward_dynamics(qa, va, self._zero)
+
+    def B(self, q: ArrayLike) -> FloatArray:
+        """B(x) = (M(q) + armature)⁻¹, shape (m, m) [1/(kg·m²)], symmetric."""
+        Minv = np.linalg.inv(self.mass_matrix(q))
+        return 0.5 * (Minv + Minv.T)
+
+    def inverse_dynamics(self, q: FloatArray, qdot: FloatArray, qddot: FloatArray) -> FloatArray:
+        """τ that gives q̈ (mj_inverse: with armature, damping, friction loss), shape (m,) [N·m]."""
+        self._load(q, qdot)
+        self.data.qacc[:] = qddot
+        self._mj.mj_inverse(self.model, self.data)
+        return self.data.qfrc_inverse.copy()
+
+
+# ---------------------------------------------------------------- helpers
+def _lock_positions(robot: Any) -> dict[str, float]:
+    """Locked joint -> the value pinadapt locked it at (the reference configuration), from the full URDF."""
+    if not robot.locked:
+        return {}
+    import pinocchio as pin
+
+    full = pin.buildModelFromUrdf(str(robot.urdf_path))
+    q_ref = pin.neutral(full)
+    if robot.source.startswith("example-robot-data:"):
+        import example_robot_data as erd
+
+        q0 = getattr(erd.load(robot.name), "q0", None)
+        if q0 is not None and len(q0) == full.nq:
+            q_ref = np.asarray(q0, dtype=np.float64)
+    out = {}
+    for jn in robot.locked:
+        j = full.joints[full.getJointId(jn)]
+        if j.nq == 2:
+            out[jn] = float(math.atan2(q_ref[j.idx_q + 1], q_ref[j.idx_q]))
+        else:
+            out[jn] = float(q_ref[j.idx_q])
+    return out
+
+
+def _remove_joints(mujoco: Any, spec: Any, lock_at: dict[str, float], changes: _Changes) -> None:
+    """Delete joints, fixing their bodies at the given joint values (the body moves as the joint would)."""
+    for jn, val in lock_at.items():
+        j = spec.joint(jn)
+        body = j.parent
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, np.asarray(body.quat, dtype=np.float64))
+        Rb = R.reshape(3, 3)
+        axis = np.asarray(j.axis, dtype=np.float64)
+        axis = axis / np.linalg.norm(axis)
+        val = val - float(j.ref)
+        if j.type == mujoco.mjtJoint.mjJNT_SLIDE:
+            body.pos = np.asarray(body.pos) + Rb @ (axis * val)
+        elif j.type == mujoco.mjtJoint.mjJNT_HINGE:
+            qrot = np.zeros(4)
+            mujoco.mju_axisAngle2Quat(qrot, axis, val)
+            Rj = np.zeros(9)
+            mujoco.mju_quat2Mat(Rj, qrot)
+            p = np.asarray(j.pos, dtype=np.float64)
+            body.pos = np.asarray(body.pos) + Rb @ (p - Rj.reshape(3, 3) @ p)
+            qnew = np.zeros(4)
+            mujoco.mju_mulQuat(qnew, np.asarray(body.quat, dtype=np.float64), qrot)
+            body.quat = qnew
+        else:
+            raise RobotModelError(f"cannot lock joint {jn!r} of type {j.type.name}: only hinge and slide joints")
+        spec.delete(j)
+        changes.removed_joints.append(jn)
+    if lock_at:
+        for e in list(spec.equalities):  # e.g. the URDF mimic coupling Panda's fingers
+            if e.type == mujoco.mjtEq.mjEQ_JOINT and (e.name1 in lock_at or e.name2 in lock_at):
+                spec.delete(e)
+                changes.removed_equalities += 1
+    for a in list(spec.actuators):
+        if a.target in lock_at:
+            spec.delete(a)
+
+
+def _is_joint_motor(mujoco: Any, a: Any) -> bool:
+    return bool(
+        a.trntype == mujoco.mjtTrn.mjTRN_JOINT
+        and a.gaintype == mujoco.mjtGain.mjGAIN_FIXED
+        and a.biastype == mujoco.mjtBias.mjBIAS_NONE
+        and a.dyntype == mujoco.mjtDyn.mjDYN_NONE
+    )
+
+
+def _actuator_kind(mujoco: Any, a: Any) -> str:
+    if a.trntype != mujoco.mjtTrn.mjTRN_JOINT:
+        return f"transmission {a.trntype.name}"
+    if a.biastype == mujoco.mjtBias.mjBIAS_AFFINE:
+        if a.biasprm[1] != 0:
+            return "position servo"
+        if a.biasprm[2] != 0:
+            return "velocity servo"
+    return f"gain {a.gaintype.name}, bias {a.biastype.name}, dynamics {a.dyntype.name}"
+
+
+def _actuator_clip(mujoco: Any, a: Any) -> list[float] | None:
+    """The force range [N·m] a joint motor clipped its output to (ctrl range × gear, or force range), or None."""
+    lo, hi = -math.inf, math.inf
+    gear = float(a.gear[0])
+    if a.ctrllimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
+        a.ctrllimited == mujoco.mjtLimited.mjLIMITED_AUTO and a.ctrlrange[1] > a.ctrlrange[0]
+    ):
+        c = sorted((float(a.ctrlrange[0]) * gear, float(a.ctrlrange[1]) * gear))
+        lo, hi = max(lo, c[0]), min(hi, c[1])
+    if a.forcelimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
+        a.forcelimited == mujoco.mjtLimited.mjLIMITED_AUTO and a.forcerange[1] > a.forcerange[0]
+    ):
+        lo, hi = max(lo, float(a.forcerange[0])), min(hi, float(a.forcerange[1]))
+    return None if math.isinf(lo) and math.isinf(hi) else [lo, hi]
+
+
+def _home_keyframe(mujoco: Any, spec: Any) -> FloatArray | None:
+    """qpos of the keyframe named ``home`` (MuJoCo Menagerie's convention), or None."""
+    for k in spec.keys:
+        if k.name == "home" and len(k.qpos):
+            return np.asarray(k.qpos, dtype=np.float64).copy()
+    return None
