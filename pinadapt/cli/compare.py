@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float
+from pinadapt.cli._common import add_plant_arguments, finite_float, plant_choice, positive_float
 from pinadapt.cli._common import nonnegative_float as _nonneg_float
 from pinadapt.studies.experiment import RUN_DEFAULTS
 
@@ -47,6 +47,7 @@ def add_parser(sub: Any) -> None:
         "--out", default="pinadapt-compare", metavar="DIR", help="output directory (default ./pinadapt-compare)"
     )
     p.add_argument("--json", action="store_true", help="print compare.json to stdout instead of the tables")
+    add_plant_arguments(p)
     p.set_defaults(handler=compare_command)
 
 
@@ -72,6 +73,7 @@ def compare_command(args: argparse.Namespace) -> int:
         input_limit=args.input_limit,
         demo=not args.no_demo,
         lock=args.lock,
+        plant=plant_choice(args),
     )
     data = to_json(cmp)
     text = markdown(cmp)

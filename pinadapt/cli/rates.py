@@ -7,7 +7,7 @@ import json
 import math
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float, whole_number
+from pinadapt.cli._common import add_plant_arguments, finite_float, plant_choice, positive_float, whole_number
 from pinadapt.cli._common import nonnegative_float as _nonneg_float
 from pinadapt.control.digital import DEFAULT_KAPPA
 from pinadapt.studies.experiment import RUN_DEFAULTS
@@ -55,6 +55,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--substeps", type=whole_number, default=steps, metavar="N", help="RK4 steps per sample")
     p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
     p.add_argument("--json", action="store_true", help="print the rows as a JSON list")
+    add_plant_arguments(p)
     p.set_defaults(handler=rates_command)
 
 
@@ -74,6 +75,7 @@ def rates_command(args: argparse.Namespace) -> int:
         window=tuple(args.window) if args.window else None,
         substeps=args.substeps,
         lock=args.lock,
+        plant=plant_choice(args),
     )
     if args.json:
         print(json.dumps(sweep.rows, indent=2, default=str))
@@ -93,11 +95,22 @@ def _print_table(sweep: Any) -> None:
         f"{'-'.join(f'{w:g}' for w in window) if window else '?'} s, {st['start']}"
     )
     print(
-        f"  loop: {st['mode']}, {st['substeps']} RK4 substeps; "
+        f"  loop: {st['mode']}, {st['substeps']} substeps; "
         + (f"ZOH gain limit on (kappa={DEFAULT_KAPPA})" if st["gain_limit"] else "no ZOH gain limit")
         + f"; noise {_noise(st['measurement_noise'])}; delay {st['delay_samples']} samples; "
         + f"seed {'none (deterministic)' if st['seed'] is None else st['seed']}"
     )
+    pl = st.get("plant") or {}
+    if pl.get("plant") == "mujoco":
+        knobs = ", ".join(f"{k.replace('_', ' ')} {pl[k]}" for k in ("armature", "damping", "friction_loss") if pl[k])
+        print(
+            f"  plant: MuJoCo, integrator {pl['integrator']}"
+            + (
+                f"; {knobs} (model-mismatch experiment: the design uses the robot's model without them)"
+                if knobs
+                else ""
+            )
+        )
     print(f"  tube bounds: b̲={b.b_lower:.4g}, b̄={b.b_upper:.4g} 1/(kg·m²), F̄={b.f_max:.4g}, Q̄={b.qdd_max:.4g} rad/s²")
     if sweep.design == "rule":
         print(

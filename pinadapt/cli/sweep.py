@@ -39,6 +39,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--rates", type=positive_float, nargs="+", metavar="HZ", help="control rates (overrides)")
     p.add_argument("--design", choices=["rule", "paper"], help="constants per rate (overrides the config)")
     p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    p.add_argument(
+        "--plant",
+        choices=["pinocchio", "mujoco"],
+        help="engine (overrides the config's plant; MuJoCo's armature/damping/friction-loss ranges are config keys)",
+    )
     p.add_argument("--show-config", action="store_true", help="print the configuration as TOML and exit")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(handler=sweep_command)
@@ -122,7 +127,7 @@ def _config(args: argparse.Namespace) -> Any:
     from pinadapt.studies.sweep_config import SweepConfig, load_config
 
     config = load_config(args.config) if args.config else SweepConfig()
-    changes = {"t_final_s": args.t_final, "rates_hz": args.rates, "design": args.design}
+    changes = {"t_final_s": args.t_final, "rates_hz": args.rates, "design": args.design, "plant": args.plant}
     return config.replace(**{k: v for k, v in changes.items() if v is not None})
 
 

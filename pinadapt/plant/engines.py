@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from pinadapt.errors import DesignConstantError, RobotModelError
@@ -76,20 +77,29 @@ class PlantChoice:
         """True if some realism knob was given (even zero)."""
         return any(v is not None for v in (self.armature, self.damping, self.friction_loss))
 
-    def build(self, robot: Any) -> Any:
-        """The plant to simulate for the offline model ``robot`` (from :func:`load_robot`)."""
+    def build(self, robot: Any, perturbation: Any = None) -> Any:
+        """The plant to simulate for the offline model ``robot`` (from :func:`load_robot`).
+
+        ``perturbation`` (:class:`~pinadapt.plant.perturbation.Perturbation`): on Pinocchio its
+        perturbed plant; on MuJoCo its payload becomes a body on the last link and its viscous
+        friction D adds to the damping knob (same τ = -D q̇). Its step torque is the simulator's.
+        """
         if self.kind == "pinocchio":
             if isinstance(robot, MujocoPlant):
                 raise RobotModelError(f"robot {robot.name!r} is an MJCF model: it runs on --plant mujoco only")
-            return robot
-        knobs: dict[str, Any] = {
-            "armature": self.armature,
-            "damping": self.damping,
-            "friction_loss": self.friction_loss,
-        }
+            return robot if perturbation is None else perturbation.plant(robot)
+        damping: Any = self.damping
+        payload = None if perturbation is None else perturbation.payload
+        friction = None if perturbation is None else perturbation.friction_Nms_rad
+        if friction is not None and any(friction):
+            base = np.broadcast_to(np.asarray(0.0 if damping is None else damping, dtype=np.float64), (robot.m,))
+            damping = tuple((base + np.asarray(friction, dtype=np.float64)).tolist())
+        knobs: dict[str, Any] = {"armature": self.armature, "damping": damping, "friction_loss": self.friction_loss}
         if isinstance(robot, MujocoPlant):
+            if payload is not None and payload.mass_kg > 0.0:
+                raise RobotModelError(f"robot {robot.name!r} is an MJCF model: a payload perturbation needs a URDF arm")
             return robot.with_settings(integrator=self.integrator, **knobs)
-        return MujocoPlant.from_robot(robot, integrator=self.integrator, **knobs)
+        return MujocoPlant.from_robot(robot, integrator=self.integrator, payload=payload, **knobs)
 
     def mismatch_note(self, sim_plant: Any) -> str | None:
         """The line that labels a model-mismatch run (None when the plant is the design's model)."""

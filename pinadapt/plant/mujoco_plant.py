@@ -193,6 +193,7 @@ class MujocoPlant:
         nominal: Any = None,
         reference_q: FloatArray | None = None,
         limits: tuple[FloatArray, FloatArray] | None = None,
+        payload: tuple[float, FloatArray, float] | None = None,
     ) -> None:
         mujoco = require_mujoco()
         if integrator not in INTEGRATORS:
@@ -245,6 +246,19 @@ class MujocoPlant:
                 ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE,
                 forcelimited=mujoco.mjtLimited.mjLIMITED_FALSE,
             )
+        self.payload = None
+        if payload is not None and payload[0] > 0.0:  # (mass [kg], position in the last joint's body [m], radius [m])
+            mass, pos, radius = float(payload[0]), np.asarray(payload[1], dtype=np.float64), float(payload[2])
+            inertia = max(0.4 * mass * radius**2, 1e-12 * mass)  # MuJoCo needs a positive inertia; a point ~ 0
+            joints[names[-1]].parent.add_body(
+                name="pinadapt_payload",
+                pos=pos,
+                ipos=[0.0, 0.0, 0.0],
+                mass=mass,
+                inertia=[inertia] * 3,
+                explicitinertial=True,
+            )
+            self.payload = {"mass_kg": mass, "position_m": pos.tolist(), "radius_m": radius}
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         if not gravity:
             spec.option.gravity = [0.0, 0.0, 0.0]
@@ -306,8 +320,12 @@ class MujocoPlant:
         friction_loss: float | ArrayLike | None = None,
         integrator: str = MUJOCO_DEFAULTS["integrator"],
         substeps: int = MUJOCO_DEFAULTS["substeps"],
+        payload: Any = None,
     ) -> MujocoPlant:
         """The arm of a :class:`~pinadapt.plant.robot.RobotModel` in MuJoCo, from the same URDF.
+
+        ``payload`` (a :class:`~pinadapt.plant.perturbation.Payload`) adds a body of that mass to the
+        last joint's body, at its position (default the tool point, as the Pinocchio plant's).
 
         The URDF's visual and collision geometry is stripped (no mesh is read);
         the joints pinadapt locked are removed at the position pinadapt locked
@@ -340,6 +358,12 @@ class MujocoPlant:
         _remove_joints(mujoco, spec, lock_at, changes)
         realism = Realism.of(robot.m, armature=armature, damping=damping, friction_loss=friction_loss)
         gravity = bool(np.any(robot.gravity != 0.0))
+        load = None
+        if payload is not None and payload.mass_kg > 0.0:
+            from pinadapt.plant.perturbation import tool_point
+
+            where = tool_point(robot) if payload.position_m is None else np.asarray(payload.position_m)
+            load = (payload.mass_kg, where, payload.radius_m)
         return cls(
             spec,
             joint_names=robot.joint_names,
@@ -352,6 +376,7 @@ class MujocoPlant:
             changes=changes,
             locked=robot.locked,
             nominal=robot,
+            payload=load,
         )
 
     @classmethod
@@ -539,6 +564,7 @@ class MujocoPlant:
             "urdf_dynamics_overridden": dict(c.overridden_urdf_dynamics),
             "removed_joints": list(c.removed_joints),
             "removed_equalities": c.removed_equalities,
+            "payload": self.payload,
         }
 
     def describe(self) -> dict[str, Any]:

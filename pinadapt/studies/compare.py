@@ -37,6 +37,8 @@ from pinadapt.control.interface import Controller
 from pinadapt.control.layout import OutputLayout
 from pinadapt.design.placement import default_networks
 from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.plant.base import plant_engine
+from pinadapt.plant.engines import PlantChoice, load_robot
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.result import SimulationResult
 from pinadapt.sim.summary import summarize
@@ -92,6 +94,7 @@ def compare_controllers(
     input_limit: float | None = None,
     demo: bool = True,
     lock: list[str] | None = None,
+    plant: str | PlantChoice | None = None,
 ) -> Comparison:
     """Run every controller nominal and perturbed, and tabulate the results.
 
@@ -110,6 +113,9 @@ def compare_controllers(
         input_limit: |u_i| [N·m] that ends a run as blown up; default 100 × max effort limit.
         demo: also run :func:`ce_demonstration`.
         lock: joints to lock when loading by name.
+        plant: the engine that simulates the arm, nominal and perturbed (``"pinocchio"``,
+            ``"mujoco"`` or a :class:`~pinadapt.plant.engines.PlantChoice`); the designs and the
+            model-based baselines use the robot's model (knobs make every run a model mismatch).
 
     Raises:
         RobotModelError: the robot has no default trajectory.
@@ -117,11 +123,12 @@ def compare_controllers(
     """
     if mode not in MODES:
         raise DesignConstantError("mode", mode, f"one of {MODES}")
-    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
-    traj = trajectory or default_trajectory(plant)
+    choice = PlantChoice.of(plant)
+    arm: RobotModel = load_robot(robot, lock=lock, choice=choice)
+    traj = trajectory or default_trajectory(arm)
     if traj is None:
         raise RobotModelError(
-            f"robot {plant.name!r} has {plant.m} joints and no default trajectory yet; "
+            f"robot {arm.name!r} has {arm.m} joints and no default trajectory yet; "
             "`pinadapt compare` runs the robots `pinadapt run` supports"
         )
     t_final = positive(t_final, "t_final")
@@ -132,39 +139,41 @@ def compare_controllers(
         from pinadapt.design.auto import choose_design  # the paper's on two_link, bounds → design elsewhere
         from pinadapt.trajectories.robot_defaults import default_setup
 
-        kind = default_setup(plant).design
-        constants = choose_design(robot=plant, trajectory=traj, kind=kind, bound_deg=bound_deg).constants
+        kind = default_setup(arm).design
+        constants = choose_design(robot=arm, trajectory=traj, kind=kind, bound_deg=bound_deg).constants
     sampled = None
     if mode == "sampled" and rate_rule:
         from pinadapt.design.sampled import sampled_design, tube_bounds
 
-        sd = sampled_design(constants, m=plant.m, rate_hz=rate_hz, bounds=tube_bounds(plant, traj))
+        sd = sampled_design(constants, m=arm.m, rate_hz=rate_hz, bounds=tube_bounds(arm, traj))
         constants, sampled = sd.constants, sd.to_dict()
-    limit = default_input_limit(plant) if input_limit is None else positive(input_limit, "input_limit")
+    limit = default_input_limit(arm) if input_limit is None else positive(input_limit, "input_limit")
     loop = LoopSettings(mode, positive(rate_hz, "rate_hz"), t_final, limit)
     pert, pert_info = default_perturbation(
-        plant, win, payload_fraction=payload_fraction, friction=friction, step_torque=step_torque, step_time=step_time
+        arm, win, payload_fraction=payload_fraction, friction=friction, step_torque=step_torque, step_time=step_time
     )
     networks = default_networks(traj)
     entries = build_entries(
-        robot=plant, trajectory=traj, constants=constants, networks=networks, keys=controllers, gamma=gamma
+        robot=arm, trajectory=traj, constants=constants, networks=networks, keys=controllers, gamma=gamma
     )
-    heavy, step = pert.plant(plant), pert.disturbance(plant.m)
-    cmp = Comparison(plant.name, {}, entries, [])
+    nominal, heavy, step = choice.build(arm), choice.build(arm, pert), pert.disturbance(arm.m)
+    cmp = Comparison(arm.name, {}, entries, [])
     for entry in entries:
         for condition in CONDITIONS:
             if condition == "nominal":
-                res = loop.run(plant, entry.controller, traj)
+                res = loop.run(nominal, entry.controller, traj)
             else:
                 res = loop.run(heavy, entry.controller, traj, disturbance=step)
             cmp.results[(entry.key, condition)] = res
             cmp.rows.append(_row(entry.key, entry.label, condition, res, bound_deg, win, limit, constants.mu_sign))
     if demo:
         cmp.demo, cmp.demo_results = ce_demonstration(
-            robot=plant, trajectory=traj, constants=constants, bound_deg=bound_deg, window=win, loop=loop
+            robot=nominal, trajectory=traj, constants=constants, bound_deg=bound_deg, window=win, loop=loop
         )
     cmp.settings = {
-        "robot": plant.describe(),
+        "robot": arm.describe(),
+        "plant": plant_engine(nominal),
+        "model_mismatch": choice.mismatch_note(nominal),
         "bound_deg": float(bound_deg),
         "window_s": list(win),
         "trajectory": traj.describe(),
@@ -182,7 +191,7 @@ def compare_controllers(
 
 def ce_demonstration(
     *,
-    robot: RobotModel,
+    robot: Any,
     trajectory: Trajectory,
     constants: DesignConstants,
     bound_deg: float,

@@ -91,6 +91,19 @@ def demo_table(cmp: Comparison) -> str:
     return "\n".join(lines)
 
 
+def _engine_line(e: dict[str, Any], mismatch: str | None) -> str:
+    """Which engine simulated the plant, with every setting (and the model-mismatch label)."""
+    if e.get("plant") != "mujoco":
+        return f"Plant engine: {e.get('engine', 'Pinocchio (ABA)')} {e.get('version') or ''}".rstrip() + "."
+    r = e["realism"]
+    text = (
+        f"Plant engine: MuJoCo {e['version']} ({e['integrator']}; timestep = the hold interval / {e['substeps']}), "
+        f"armature {r['armature_kgm2']} kg·m², damping {r['damping_Nms_rad']} N·m·s/rad, friction loss "
+        f"{r['friction_loss_Nm']} N·m (perturbed plant: its viscous friction D adds to the damping)."
+    )
+    return text + (f" {mismatch[0].upper()}{mismatch[1:]}." if mismatch else "")
+
+
 def markdown(cmp: Comparison) -> str:
     """compare.md: the settings, both tables, every controller's gains and the demonstration."""
     s = cmp.settings
@@ -103,6 +116,7 @@ def markdown(cmp: Comparison) -> str:
         f"Trajectory {s['trajectory'].get('kind', '?')}, from {s['initial_state']}; spec |e_i| <= "
         f"{s['bound_deg']:g} deg in the window {s['window_s'][0]:g}-{s['window_s'][1]:g} s.",
         "Loop: " + ", ".join(f"{k}={v}" for k, v in loop.items()) + ".",
+        _engine_line(s.get("plant") or {}, s.get("model_mismatch")),
         f"Perturbed plant (pinadapt.plant.perturbation): payload {p['payload']['mass_kg']:.4g} kg "
         f"({p['rule']['payload_fraction_of_last_link']:.0%} of the last link's {p['rule']['last_link_mass_kg']:.4g} kg)"
         f" at the {p['payload']['position_m']} point; viscous friction D = [{_vec(p['friction_Nms_rad'], 3)}] "

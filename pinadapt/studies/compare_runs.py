@@ -88,7 +88,7 @@ class LoopSettings:
             solver = {
                 "rate_hz": self.rate_hz,
                 "hold": "zero-order",
-                "plant": "RK4",
+                "plant": "RK4 (Pinocchio plant; a MuJoCo plant steps itself, see the plant engine)",
                 "substeps": RUN_DEFAULTS["substeps"],
             }
         return {"mode": self.mode, "t_final_s": self.t_final, "input_limit_Nm": self.input_limit, **solver}

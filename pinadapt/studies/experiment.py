@@ -217,17 +217,7 @@ def run_tracking(
     nets = networks or default_networks(trajectory, mu_kind=mu_kind)
     controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(arm.m))
     guaranteed = controller.metric.error_bound(constants.Phi)
-    sim_plant: Any = choice.build(arm)
-    if perturbation is not None:
-        if choice.kind != "pinocchio" and (perturbation.payload is not None or perturbation.friction_Nms_rad):
-            raise DesignConstantError(
-                "perturbation",
-                perturbation.describe(),
-                "a step torque only on --plant mujoco (payload and "
-                "friction are Pinocchio-plant perturbations; use --damping/--friction-loss on MuJoCo)",
-            )
-        if choice.kind == "pinocchio":
-            sim_plant = perturbation.plant(arm)
+    sim_plant: Any = choice.build(arm, perturbation)
     result = simulate(
         plant=sim_plant,
         controller=controller,

@@ -22,6 +22,7 @@ from pinadapt.control.constants import DesignConstants
 from pinadapt.design.auto import choose_design
 from pinadapt.design.sampled import TubeBounds, check_sampled, sampled_design, sdot_max, tube_bounds
 from pinadapt.errors import DesignConstantError, PinadaptError
+from pinadapt.plant.engines import PlantChoice, load_robot
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.loop_conditions import loop_conditions
 from pinadapt.studies.experiment import RUN_DEFAULTS, run_tracking
@@ -60,6 +61,7 @@ def rate_sweep(
     window: tuple[float, float] | None = None,
     substeps: int = RUN_DEFAULTS["substeps"],
     lock: list[str] | None = None,
+    plant: str | PlantChoice | None = None,
 ) -> RateSweep:
     """Run the sampled-data loop at each rate and report the steady-state error.
 
@@ -77,6 +79,8 @@ def rate_sweep(
             with noise and no seed one seed is drawn and used for every rate.
         t_final, window, substeps: duration [s] (default the robot's), steady-state window [s]
             (default the robot's, or the second half of a given t_final), RK4 steps per sample.
+        plant: the engine that simulates the arm (``"pinocchio"``, ``"mujoco"`` or a
+            :class:`~pinadapt.plant.engines.PlantChoice`); the design uses ``robot``'s model.
         lock: joints to lock when loading by name.
 
     Raises:
@@ -88,10 +92,11 @@ def rate_sweep(
         raise DesignConstantError("design", design, f"one of {DESIGNS}")
     if not rates:
         raise DesignConstantError("rates", rates, "at least one rate")
-    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
-    setup = default_setup(plant)
+    choice = PlantChoice.of(plant)
+    arm: RobotModel = load_robot(robot, lock=lock, choice=choice)  # the offline model (the design's)
+    setup = default_setup(arm)
     trajectory = setup.trajectory
-    base = choose_design(robot=plant, trajectory=trajectory, kind=setup.design, bound_deg=bound_deg).constants
+    base = choose_design(robot=arm, trajectory=trajectory, kind=setup.design, bound_deg=bound_deg).constants
     if t_final is None:
         t_final, window = setup.t_final, setup.window if window is None else window
     t_final = positive(t_final, "t_final")
@@ -99,21 +104,18 @@ def rate_sweep(
         t0, t1 = (float(w) for w in window)
         if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1 <= t_final):
             raise DesignConstantError("window", [t0, t1], f"0 <= t0 < t1 <= t_final = {t_final}")
-    bounds = tube_bounds(plant, trajectory)
+    bounds = tube_bounds(arm, trajectory)
     loop = loop_conditions(mode="sampled", noise=noise, delay_samples=delay_samples, seed=seed)
     rows = []
     min_rate = float("nan")
     for rate in rates:
-        sd = sampled_design(base, m=plant.m, rate_hz=rate, bounds=bounds)
+        sd = sampled_design(base, m=arm.m, rate_hz=rate, bounds=bounds)
         min_rate = sd.min_rate_hz
         constants = sd.constants if design == "rule" else base
-        if design == "rule":
-            warnings = list(sd.warnings)
-        else:
-            warnings = check_sampled(base, m=plant.m, rate_hz=rate, bounds=bounds)
+        warnings = list(sd.warnings) if design == "rule" else check_sampled(base, m=arm.m, rate_hz=rate, bounds=bounds)
         rows.append(
             _row(
-                plant,
+                arm,
                 setup,
                 constants,
                 bounds,
@@ -126,17 +128,21 @@ def rate_sweep(
                 window,
                 substeps,
                 design,
+                choice,
             )
         )
     settings = {
-        "mode": "sampled (zero-order-hold torque, plant RK4 between samples)",
+        "mode": "sampled (zero-order-hold torque, plant RK4 between samples)"
+        if choice.kind == "pinocchio"
+        else f"sampled (zero-order-hold torque, MuJoCo {choice.integrator} between samples)",
+        "plant": choice.describe(),
         "substeps": substeps,
         "t_final_s": t_final,
         "start": setup.notes.get("q0", "at rest"),
         "gain_limit": gain_limit,
         **loop.describe(),
     }
-    return RateSweep(plant.name, float(bound_deg), design, base, bounds, min_rate, settings, rows)
+    return RateSweep(arm.name, float(bound_deg), design, base, bounds, min_rate, settings, rows)
 
 
 def _row(
@@ -153,6 +159,7 @@ def _row(
     window: tuple[float, float] | None,
     substeps: int,
     design: str,
+    choice: PlantChoice | None = None,
 ) -> dict[str, Any]:
     c = constants
     row: dict[str, Any] = {
@@ -179,6 +186,7 @@ def _row(
                 delay_samples=loop.delay,
                 seed=loop.seed,
                 gain_limit=gain_limit,
+                plant=choice,
             )
     except PinadaptError as exc:
         failed = {"max_abs_error_deg": None, "peak_torque_Nm": None, "peak_torque_window_Nm": None}
@@ -202,6 +210,8 @@ def _row(
             "gain_limit_active_fraction": sim.get("gain_limit_active_fraction"),
             "seed": sim.get("seed"),
             "wall_time_s": s["wall_time_s"],
+            "plant": s["plant"],
+            "model_mismatch": s["model_mismatch"],
         }
     )
     return row

@@ -84,12 +84,13 @@ def prepare_sweep(*, robot: str, lock: list[str] | None, config: SweepConfig) ->
     from pinadapt.plant.perturbation import last_link_mass
 
     names = plant.joint_names
-    columns, kinds = row_columns(names)
+    columns, kinds = row_columns(names, realism=config.plant == "mujoco")
     return SweepSetup(plant.name, names, last_link_mass(plant), columns, kinds)
 
 
-def row_columns(joint_names: tuple[str, ...]) -> tuple[list[str], dict[str, str]]:
-    """The columns of a row and their types (``int``, ``float``, ``bool``, ``str``)."""
+def row_columns(joint_names: tuple[str, ...], *, realism: bool = False) -> tuple[list[str], dict[str, str]]:
+    """The columns of a row and their types (``int``, ``float``, ``bool``, ``str``); with ``realism``
+    (a MuJoCo campaign) the per-joint armature, damping and friction loss too."""
 
     def per_joint(stem: str) -> list[tuple[str, str]]:
         return [(f"{stem}_{j}", "float") for j in joint_names]
@@ -111,6 +112,11 @@ def row_columns(joint_names: tuple[str, ...]) -> tuple[list[str], dict[str, str]
         ("noise_q_rad", "float"),
         ("noise_qdot_rad_s", "float"),
         ("noise_seed", "int"),
+        *(
+            [*per_joint("armature_kgm2"), *per_joint("damping_Nms_rad"), *per_joint("friction_loss_Nm")]
+            if realism
+            else []
+        ),
         ("Phi", "float"),
         ("lambda", "float"),
         ("k_s", "float"),
@@ -133,6 +139,11 @@ def _setup(robot: str, lock: tuple[str, ...] | None) -> tuple[Any, Any, Any]:
         from pinadapt.plant.robot import RobotModel
         from pinadapt.studies.experiment import default_trajectory
 
+        if robot.lower().endswith(".xml"):
+            raise RobotModelError(
+                f"pinadapt sweep takes a robot name or a URDF, not the MJCF {robot} (its payload needs the URDF's "
+                "tool frame); an MJCF arm runs with pinadapt run and rates --plant mujoco"
+            )
         plant = RobotModel.load(robot, lock=None if lock is None else list(lock))
         trajectory = default_trajectory(plant)
         if trajectory is None:
@@ -179,7 +190,10 @@ def condition_cells(cond: RunConditions, joint_names: tuple[str, ...]) -> dict[s
         ("edot0_rad_s", cond.initial_error_rate_rad_s),
         ("friction_Nms_rad", cond.friction_Nms_rad),
         ("step_torque_Nm", cond.step_torque_Nm),
+        *((name, getattr(cond, name)) for name in ("armature_kgm2", "damping_Nms_rad", "friction_loss_Nm")),
     ):
+        if not values:  # a Pinocchio campaign has no realism cells
+            continue
         cells.update({f"{stem}_{j}": v for j, v in zip(joint_names, values, strict=True)})
     return cells
 
@@ -228,6 +242,7 @@ def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, con
             seed=cond.noise_seed,
             perturbation=perturbation,
             guard=config.guard.guard(),
+            plant=_plant_choice(config, cond),
         )
     s = run.summary
     lam = constants.lambda_vector(plant.m)
@@ -243,6 +258,21 @@ def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, con
         cells[f"max_abs_error_deg_{name}"] = s["max_abs_error_deg"][j]
         cells[f"peak_torque_Nm_{name}"] = s["peak_torque_Nm"][j]
     return cells
+
+
+def _plant_choice(config: SweepConfig, cond: RunConditions) -> Any:
+    """The engine of a run: Pinocchio, or MuJoCo with the run's armature, damping and friction loss."""
+    from pinadapt.plant.engines import PlantChoice
+
+    if config.plant == "pinocchio":
+        return None
+    return PlantChoice(
+        kind="mujoco",
+        armature=cond.armature_kgm2,
+        damping=cond.damping_Nms_rad,
+        friction_loss=cond.friction_loss_Nm,
+        integrator=config.integrator,
+    )
 
 
 # ---------------------------------------------------------------- summary

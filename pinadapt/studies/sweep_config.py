@@ -26,9 +26,18 @@ step_torque_Nm            [-20.0, 20.0]         step disturbance per joint [N·m
 step_time_fraction        [0.5, 0.75]           its time t0 as a fraction of t_final_s
 noise_q_rad               [0.0, 2e-4]           σ of white noise on q [rad]
 noise_qdot_rad_s          [0.0, 2e-3]           σ of white noise on q̇ [rad/s]
+plant                     "pinocchio"           the engine: "pinocchio" or "mujoco" (pinadapt.plant.engines)
+integrator                "rk4"                 MuJoCo's integrator (plant = "mujoco")
+armature_kgm2             [0.0, 0.0]            MuJoCo only: rotor inertia per joint [kg·m²]
+damping_Nms_rad           [0.0, 0.0]            MuJoCo only: joint damping per joint [N·m·s/rad]
+friction_loss_Nm          [0.0, 0.0]            MuJoCo only: Coulomb friction loss per joint [N·m]
 [guard]                   π/2 rad, 100 rad/s,   the run guard (:mod:`pinadapt.sim.guard`):
                           120 s                 max_error_rad, max_velocity_rad_s, max_wall_s
 ========================  ====================  ==========================================
+
+On MuJoCo the payload is a body on the last link and the viscous friction D adds
+to the damping; the three MuJoCo ranges are drawn after every other quantity, so
+a Pinocchio campaign's runs are the same with or without them.
 
 bound_deg 1 or 0.5 selects the paper's case 1 or 2 as the base design; any
 other bound uses case 1's constants (as ``pinadapt rates``).
@@ -50,7 +59,17 @@ from pinadapt.sim.guard import DEFAULT_MAX_VELOCITY_RAD_S, DEFAULT_MAX_WALL_S, R
 Pair = tuple[float, float]
 
 #: Ranges that must be >= 0 (a standard deviation, a mass, a friction).
-NONNEGATIVE = ("payload_fraction", "friction_Nms_rad", "noise_q_rad", "noise_qdot_rad_s")
+NONNEGATIVE = (
+    "payload_fraction",
+    "friction_Nms_rad",
+    "noise_q_rad",
+    "noise_qdot_rad_s",
+    "armature_kgm2",
+    "damping_Nms_rad",
+    "friction_loss_Nm",
+)
+#: Realism ranges of the MuJoCo plant (pinadapt.plant.mujoco_plant), per joint.
+REALISM = ("armature_kgm2", "damping_Nms_rad", "friction_loss_Nm")
 RANGES = (
     "initial_error_rad",
     "initial_error_rate_rad_s",
@@ -60,8 +79,10 @@ RANGES = (
     "step_time_fraction",
     "noise_q_rad",
     "noise_qdot_rad_s",
+    *REALISM,
 )
 DESIGNS = ("rule", "paper")
+PLANTS = ("pinocchio", "mujoco")
 
 
 @dataclass(frozen=True)
@@ -92,6 +113,11 @@ class SweepConfig:
     step_time_fraction: Pair = (0.5, 0.75)
     noise_q_rad: Pair = (0.0, 2e-4)
     noise_qdot_rad_s: Pair = (0.0, 2e-3)
+    plant: str = "pinocchio"
+    integrator: str = "rk4"
+    armature_kgm2: Pair = (0.0, 0.0)
+    damping_Nms_rad: Pair = (0.0, 0.0)
+    friction_loss_Nm: Pair = (0.0, 0.0)
     guard: GuardConfig = field(default_factory=GuardConfig)
 
     def __post_init__(self) -> None:
@@ -108,6 +134,18 @@ class SweepConfig:
         object.__setattr__(self, "rates_hz", rates)
         for name in RANGES:
             object.__setattr__(self, name, _pair(name, getattr(self, name)))
+        if self.plant not in PLANTS:
+            raise ConfigError(f"sweep config: plant = {self.plant!r} must be one of {', '.join(PLANTS)}")
+        integrators = ("rk4", "implicitfast", "implicit", "euler")
+        if self.integrator not in integrators:
+            raise ConfigError(f"sweep config: integrator = {self.integrator!r} must be one of {', '.join(integrators)}")
+        if self.plant == "pinocchio":
+            for name in REALISM:
+                if getattr(self, name) != (0.0, 0.0):
+                    raise ConfigError(
+                        f'sweep config: {name} = {list(getattr(self, name))} needs plant = "mujoco" '
+                        "(the Pinocchio plant has no armature, damping or friction loss)"
+                    )
         lo, hi = self.step_time_fraction
         if not (lo >= 0.0 and hi <= 1.0):
             raise ConfigError(f"sweep config: step_time_fraction = [{lo}, {hi}] must lie in [0, 1]")
@@ -187,6 +225,9 @@ class RunConditions:
     noise_q_rad: float
     noise_qdot_rad_s: float
     noise_seed: int
+    armature_kgm2: tuple[float, ...] = ()
+    damping_Nms_rad: tuple[float, ...] = ()
+    friction_loss_Nm: tuple[float, ...] = ()
 
 
 def run_seed(seed: int, index: int) -> np.random.SeedSequence:
@@ -209,6 +250,10 @@ def sample_conditions(config: SweepConfig, *, seed: int, index: int, m: int, las
     friction = tuple(draw("friction_Nms_rad", m).tolist())
     t_step = float(draw("step_time_fraction")) * config.t_final_s
     step = tuple(draw("step_torque_Nm", m).tolist())
+    noise = (float(draw("noise_q_rad")), float(draw("noise_qdot_rad_s")), int(rng.integers(2**62)))
+    realism: dict[str, tuple[float, ...]] = {}
+    if config.plant == "mujoco":  # drawn last: the draws above are those of a Pinocchio campaign
+        realism = {name: tuple(draw(name, m).tolist()) for name in REALISM}
     return RunConditions(
         index=index,
         rate_hz=rate,
@@ -219,9 +264,10 @@ def sample_conditions(config: SweepConfig, *, seed: int, index: int, m: int, las
         friction_Nms_rad=friction,
         step_time_s=t_step,
         step_torque_Nm=step,
-        noise_q_rad=float(draw("noise_q_rad")),
-        noise_qdot_rad_s=float(draw("noise_qdot_rad_s")),
-        noise_seed=int(rng.integers(2**62)),
+        noise_q_rad=noise[0],
+        noise_qdot_rad_s=noise[1],
+        noise_seed=noise[2],
+        **realism,
     )
 
 
@@ -239,6 +285,13 @@ def describe_ranges(config: SweepConfig) -> list[str]:
         f"torque disturbance: step τ_d,i ~ U{_rng(c.step_torque_Nm)} N·m at t0 ~ U{_rng(c.step_time_fraction)} "
         f"× {c.t_final_s:g} s",
         f"measurement noise: σ_q ~ U{_rng(c.noise_q_rad)} rad, σ_q̇ ~ U{_rng(c.noise_qdot_rad_s)} rad/s (white)",
+        f"plant: {c.plant}"
+        + (
+            f" ({c.integrator}): armature U{_rng(c.armature_kgm2)} kg·m², damping U{_rng(c.damping_Nms_rad)} "
+            f"N·m·s/rad, friction loss U{_rng(c.friction_loss_Nm)} N·m per joint (the design has none of them)"
+            if c.plant == "mujoco"
+            else ""
+        ),
         f"run: {c.t_final_s:g} s, spec |e_i| <= {c.bound_deg:g}° in [{c.window_s[0]:g}, {c.window_s[1]:g}] s; "
         f"guard: |e_i| <= {g.max_error_rad:.4g} rad, |q̇_i| <= {g.max_velocity_rad_s:g} rad/s, "
         f"{g.max_wall_s:g} s wall per run",
