@@ -25,7 +25,11 @@ def _starts(text: str) -> int:
 def add_parser(sub: Any) -> None:
     """Register ``bounds`` on the subparsers ``sub``."""
     p = sub.add_parser("bounds", help="estimate b̲, sgn(μ), ψ_f, ψ_μ for a robot (Assumptions 1 and 5)")
-    p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
+    p.add_argument(
+        "--robot",
+        default="two_link",
+        help="two_link (default), an example-robot-data name, PATH.urdf, or PATH.xml (MJCF: MuJoCo's model)",
+    )
     p.add_argument(
         "--samples",
         type=whole_number,
@@ -86,13 +90,15 @@ def add_parser(sub: Any) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from pinadapt.plant.robot import RobotModel
+    from pinadapt.plant.engines import PlantChoice, is_mjcf, load_robot
 
     ranges = {
         joint: (_number(lo, f"--range {joint} LO"), _number(hi, f"--range {joint} HI"))
         for joint, lo, hi in args.range or []
     }
-    robot = RobotModel.load(args.robot, lock=args.lock)
+    # an MJCF arm: MuJoCo's own M(q) and bias (its actuators play no part in the bounds)
+    mjcf = PlantChoice(kind="mujoco", mjcf_actuators="replace") if is_mjcf(args.robot) else None
+    robot = load_robot(args.robot, lock=args.lock, choice=mjcf)
     result = bounds_and_psi(args, robot, ranges)
     if args.json:
         print(json.dumps(result, indent=2))

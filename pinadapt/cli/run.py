@@ -155,8 +155,16 @@ def run_command(args: argparse.Namespace) -> int:
     from pinadapt.trajectories.robot_defaults import default_setup
 
     if args.record or args.view:  # fail before the run, not after it
+        from pinadapt.plant.engines import is_mjcf
         from pinadapt.viz.meshcat_server import require_meshcat
 
+        if is_mjcf(args.robot):
+            from pinadapt.errors import ViewerError
+
+            raise ViewerError(
+                f"--record/--view draw the arm from its URDF geometry (Pinocchio); {args.robot} is an MJCF-only "
+                "robot, which pinadapt does not draw: run without them (the joint-space motion is in timeseries.npz)"
+            )
         require_meshcat()
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}

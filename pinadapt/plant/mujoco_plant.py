@@ -203,6 +203,9 @@ class MujocoPlant:
         self.name, self.source = name, source
         self.realism, self.integrator, self.substeps = realism, integrator, int(substeps)
         self.nominal = nominal
+        self.reference_source = (
+            "example-robot-data's reference pose q0" if nominal is not None else "the MJCF's keyframe 'home'"
+        )
         self.locked = tuple(locked)
         self.urdf_path = None if nominal is None else nominal.urdf_path
         self.visual_model = None if nominal is None else nominal.visual_model

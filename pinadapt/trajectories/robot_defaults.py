@@ -77,7 +77,8 @@ def home_pose(robot: RobotModel) -> tuple[FloatArray, str]:
         return np.array(HOME_POSES[robot.name]), f"pinadapt's home pose for {robot.name}"
     ref = robot.reference_q
     if ref is not None and bool(np.all((ref > lower) & (ref < upper))):
-        return np.asarray(ref, dtype=np.float64).copy(), "example-robot-data's reference pose q0"
+        where = getattr(robot, "reference_source", "example-robot-data's reference pose q0")
+        return np.asarray(ref, dtype=np.float64).copy(), where
     bounded = np.isfinite(lower) & np.isfinite(upper)
     mid = np.where(bounded, 0.5 * (np.where(bounded, lower, 0.0) + np.where(bounded, upper, 0.0)), 0.0)
     return mid, "midpoint of the joint limits (0 for continuous joints)"
