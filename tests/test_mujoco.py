@@ -217,7 +217,8 @@ def test_mjcf_only_arm_bounds_and_auto_design(capsys):
     from pinadapt.studies.experiment import run_tracking
     from pinadapt.trajectories.robot_defaults import default_setup
 
-    assert main(["bounds", "--robot", str(MJCF), "--samples", "500", "--fit-samples", "400", "--held-out-samples", "400", "--json"]) == 0
+    small = ["--samples", "500", "--fit-samples", "400", "--held-out-samples", "400"]
+    assert main(["bounds", "--robot", str(MJCF), *small, "--json"]) == 0
     b = json.loads(capsys.readouterr().out)
     assert b["definite"] == "positive" and b["b_lower_refined"] > 0 and b["psi_f"] is not None
     choice = PlantChoice(kind="mujoco", mjcf_actuators="replace")
