@@ -385,8 +385,9 @@ def sampled_settings(sim: dict[str, Any]) -> str:
         "no noise" if not noise else f"noise σ_q={noise['q_std_rad']:g} rad, σ_q̇={noise['qdot_std_rad_s']:g} rad/s"
     )
     seed = sim.get("seed")
+    method = sim["plant_integrator"]["method"].split(",")[0]  # "RK4" (Pinocchio) or "MuJoCo rk4"
     return (
-        f"sampled at {sim['rate_hz']:g} Hz (zero-order hold), plant {sim['plant_integrator']['method']} with "
+        f"sampled at {sim['rate_hz']:g} Hz (zero-order hold), plant {method} with "
         f"{sim['plant_integrator']['substeps']} substeps; {limit}; {noise_txt}; delay {sim.get('delay_samples', 0)} "
         f"samples; seed: {'none (deterministic)' if seed is None else seed}"
     )
