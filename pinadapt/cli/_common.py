@@ -114,9 +114,13 @@ def plant_lines(s: dict[str, Any]) -> list[str]:
     if e.get("plant") != "mujoco":
         return [f"  plant: {e.get('engine', 'Pinocchio (ABA)')} {e.get('version') or ''}".rstrip()]
     r = e["realism"]
+    stepping = (
+        f"integrator {e['integrator']}, timestep {e['timestep_s']:g} s ({e['substeps']} steps per hold interval)"
+        if e.get("timestep_s") is not None
+        else str(e["integrator"])
+    )
     lines = [
-        f"  plant: MuJoCo {e['version']}, integrator {e['integrator']}, timestep {e['timestep_s']:g} s "
-        f"({e['substeps']} steps per hold interval); armature {_short(r['armature_kgm2'])} kg·m², damping "
+        f"  plant: MuJoCo {e['version']}, {stepping}; armature {_short(r['armature_kgm2'])} kg·m², damping "
         f"{_short(r['damping_Nms_rad'])} N·m·s/rad, friction loss {_short(r['friction_loss_Nm'])} N·m; "
         f"removed URDF/MJCF force clips on {len(e['removed_force_clips_Nm'])} joints (pinadapt applies limits)"
     ]

@@ -195,6 +195,11 @@ def simulate(
     out.info["input_limit_Nm"] = u_stop
     out.info["guard"] = None if guard is None else guard.describe()
     out.info["plant"] = plant_engine(plant)
+    if mode == "continuous" and "timestep_s" in out.info["plant"]:  # solve_ivp integrates the engine's q̈
+        out.info["plant"].update(
+            {"integrator": f"none (continuous mode: solve_ivp {method} on its forward dynamics)", "timestep_s": None}
+        )
+        out.info["plant"]["substeps"] = None
     return out
 
 

@@ -172,7 +172,7 @@ def compare_controllers(
         )
     cmp.settings = {
         "robot": arm.describe(),
-        "plant": plant_engine(nominal),
+        "plant": next(iter(cmp.results.values())).info["plant"] if cmp.results else plant_engine(nominal),
         "model_mismatch": choice.mismatch_note(nominal),
         "bound_deg": float(bound_deg),
         "window_s": list(win),

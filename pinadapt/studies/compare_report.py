@@ -96,8 +96,9 @@ def _engine_line(e: dict[str, Any], mismatch: str | None) -> str:
     if e.get("plant") != "mujoco":
         return f"Plant engine: {e.get('engine', 'Pinocchio (ABA)')} {e.get('version') or ''}".rstrip() + "."
     r = e["realism"]
+    stepping = f"; timestep = the hold interval / {e['substeps']}" if e.get("substeps") else ""
     text = (
-        f"Plant engine: MuJoCo {e['version']} ({e['integrator']}; timestep = the hold interval / {e['substeps']}), "
+        f"Plant engine: MuJoCo {e['version']} ({e['integrator']}{stepping}), "
         f"armature {r['armature_kgm2']} kg·m², damping {r['damping_Nms_rad']} N·m·s/rad, friction loss "
         f"{r['friction_loss_Nm']} N·m (perturbed plant: its viscous friction D adds to the damping)."
     )
