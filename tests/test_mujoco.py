@@ -266,3 +266,25 @@ def test_rates_on_mujoco():
     (row,) = sweep.rows
     assert row["plant"] == "mujoco" and "damping [0.5, 0.5]" in row["model_mismatch"]
     assert sweep.settings["plant"]["damping"] == 0.5
+
+
+def test_compare_on_mujoco():
+    from pinadapt.studies.compare import compare_controllers
+
+    cmp = compare_controllers(
+        plant=PlantChoice(kind="mujoco", damping=0.5), controllers=("pd",), t_final=0.2, demo=False
+    )
+    assert cmp.settings["plant"]["plant"] == "mujoco"
+    assert cmp.settings["plant"]["realism"]["damping_Nms_rad"] == [0.5, 0.5]
+    assert cmp.settings["model_mismatch"].startswith("model-mismatch experiment")
+    assert {row["condition"] for row in cmp.rows} == {"nominal", "perturbed"}
+
+
+def test_hold_adds_the_disturbance_at_each_step(arms):
+    """simulate's disturbance τ_ext(t, q, q̇) reaches MuJoCo's steps: a constant one equals a larger held τ."""
+    plant = MujocoPlant.from_robot(arms["two_link"])
+    plant.set_hold(1e-3, 4)
+    q, v, tau, extra = np.array([0.1, 0.2]), np.array([0.5, -0.3]), np.array([3.0, -2.0]), np.array([10.0, 5.0])
+    with_d = plant.hold(q, v, tau, 0.0, lambda t, qq, vv: extra)
+    np.testing.assert_allclose(with_d[1], plant.hold(q, v, tau + extra, 0.0)[1], atol=1e-12)
+    assert not np.allclose(with_d[1], plant.hold(q, v, tau, 0.0)[1])

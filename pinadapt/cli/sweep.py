@@ -257,6 +257,14 @@ def worst_conditions(w: dict[str, Any], joints: tuple[str, ...]) -> list[str]:
 
     if w.get("rate_hz") is None or (isinstance(w.get("rate_hz"), float) and math.isnan(w["rate_hz"])):
         return ["n/a"]
+    realism = (
+        [
+            f"MuJoCo armature {per('armature_kgm2')} kg·m², damping {per('damping_Nms_rad')} N·m·s/rad, "
+            f"friction loss {per('friction_loss_Nm')} N·m"
+        ]
+        if f"armature_kgm2_{joints[0]}" in w
+        else []
+    )
     return [
         f"rate {w['rate_hz']:g} Hz (Φ = {w['Phi']:.4g}, λ = {w['lambda']:.4g}, k_s = {w['k_s']:.4g}); "
         f"e(0) {per('e0_rad')} rad, ė(0) {per('edot0_rad_s')} rad/s",
@@ -264,6 +272,7 @@ def worst_conditions(w: dict[str, Any], joints: tuple[str, ...]) -> list[str]:
         f"friction D {per('friction_Nms_rad')} N·m·s/rad; "
         f"step {per('step_torque_Nm', 1)} N·m at t = {w['step_time_s']:.3g} s",
         f"noise σ_q = {w['noise_q_rad']:.3g} rad, σ_q̇ = {w['noise_qdot_rad_s']:.3g} rad/s (seed {w['noise_seed']})",
+        *realism,
     ]
 
 
