@@ -274,7 +274,14 @@ class MujocoPlant:
         try:
             self.model = spec.compile()
         except Exception as exc:  # mujoco raises ValueError with its compiler's message
-            raise RobotModelError(f"MuJoCo cannot compile {source}: {str(exc).strip().splitlines()[0]}") from None
+            text = str(exc).strip().splitlines()[0]
+            hint = (
+                " (an MJCF's collision meshes are read from its meshdir; they are needed for the inertia of a body "
+                "without <inertial>)"
+                if "opening file" in text
+                else ""
+            )
+            raise RobotModelError(f"MuJoCo cannot compile {source}: {text}{hint}") from None
         self.data = mujoco.MjData(self.model)
         self._mj = mujoco
         mdl = self.model
