@@ -288,3 +288,16 @@ def test_hold_adds_the_disturbance_at_each_step(arms):
     with_d = plant.hold(q, v, tau, 0.0, lambda t, qq, vv: extra)
     np.testing.assert_allclose(with_d[1], plant.hold(q, v, tau + extra, 0.0)[1], atol=1e-12)
     assert not np.allclose(with_d[1], plant.hold(q, v, tau, 0.0)[1])
+
+
+def test_record_a_mujoco_run_and_refuse_an_mjcf_only_one(tmp_path, capsys):
+    """The recording draws the URDF's geometry (Pinocchio) at the MuJoCo run's joint angles; an MJCF-only arm
+    has no URDF to draw: one line, exit 2, before the run."""
+    page = tmp_path / "run.html"
+    argv = ["run", "--plant", "mujoco", "--mode", "sampled", "--t-final", "0.2", "--window", "0.1", "0.2"]
+    main([*argv, "--no-figures", "--out", str(tmp_path / "o"), "--record", str(page)])
+    assert page.stat().st_size > 10_000 and "recorded" in capsys.readouterr().out
+    bad = ["run", "--plant", "mujoco", "--robot", str(MJCF), "--record", str(tmp_path / "x.html")]
+    assert main([*bad, "--out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "MJCF-only" in err[0] and not (tmp_path / "p").exists()
