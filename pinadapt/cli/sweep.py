@@ -170,6 +170,10 @@ def _out_path(text: str) -> Path:
 def _check_same_sweep(
     out: Path, old: dict[str, Any], new: dict[str, Any], old_cols: list[str], cols: list[str]
 ) -> None:
+    if isinstance(old.get("config"), dict):  # a file from before a config key existed has that key's default
+        from pinadapt.studies.sweep_config import SweepConfig
+
+        old = {**old, "config": {**SweepConfig().to_dict(), **old["config"]}}
     for key in ("robot", "lock", "seed", "config"):
         if old.get(key) != new[key]:
             raise ConfigError(
