@@ -39,6 +39,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--rates", type=positive_float, nargs="+", metavar="HZ", help="control rates (overrides)")
     p.add_argument("--design", choices=["rule", "paper"], help="constants per rate (overrides the config)")
     p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    p.add_argument(
+        "--plant",
+        choices=["pinocchio", "mujoco"],
+        help="engine (overrides the config's plant; MuJoCo's armature/damping/friction-loss ranges are config keys)",
+    )
     p.add_argument("--show-config", action="store_true", help="print the configuration as TOML and exit")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(handler=sweep_command)
@@ -122,7 +127,7 @@ def _config(args: argparse.Namespace) -> Any:
     from pinadapt.studies.sweep_config import SweepConfig, load_config
 
     config = load_config(args.config) if args.config else SweepConfig()
-    changes = {"t_final_s": args.t_final, "rates_hz": args.rates, "design": args.design}
+    changes = {"t_final_s": args.t_final, "rates_hz": args.rates, "design": args.design, "plant": args.plant}
     return config.replace(**{k: v for k, v in changes.items() if v is not None})
 
 
@@ -165,6 +170,10 @@ def _out_path(text: str) -> Path:
 def _check_same_sweep(
     out: Path, old: dict[str, Any], new: dict[str, Any], old_cols: list[str], cols: list[str]
 ) -> None:
+    if isinstance(old.get("config"), dict):  # a file from before a config key existed has that key's default
+        from pinadapt.studies.sweep_config import SweepConfig
+
+        old = {**old, "config": {**SweepConfig().to_dict(), **old["config"]}}
     for key in ("robot", "lock", "seed", "config"):
         if old.get(key) != new[key]:
             raise ConfigError(
@@ -252,6 +261,14 @@ def worst_conditions(w: dict[str, Any], joints: tuple[str, ...]) -> list[str]:
 
     if w.get("rate_hz") is None or (isinstance(w.get("rate_hz"), float) and math.isnan(w["rate_hz"])):
         return ["n/a"]
+    realism = (
+        [
+            f"MuJoCo armature {per('armature_kgm2')} kg·m², damping {per('damping_Nms_rad')} N·m·s/rad, "
+            f"friction loss {per('friction_loss_Nm')} N·m"
+        ]
+        if f"armature_kgm2_{joints[0]}" in w
+        else []
+    )
     return [
         f"rate {w['rate_hz']:g} Hz (Φ = {w['Phi']:.4g}, λ = {w['lambda']:.4g}, k_s = {w['k_s']:.4g}); "
         f"e(0) {per('e0_rad')} rad, ė(0) {per('edot0_rad_s')} rad/s",
@@ -259,6 +276,7 @@ def worst_conditions(w: dict[str, Any], joints: tuple[str, ...]) -> list[str]:
         f"friction D {per('friction_Nms_rad')} N·m·s/rad; "
         f"step {per('step_torque_Nm', 1)} N·m at t = {w['step_time_s']:.3g} s",
         f"noise σ_q = {w['noise_q_rad']:.3g} rad, σ_q̇ = {w['noise_qdot_rad_s']:.3g} rad/s (seed {w['noise_seed']})",
+        *realism,
     ]
 
 
