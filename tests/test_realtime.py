@@ -329,10 +329,23 @@ def test_udp_robot_refuses_a_server_at_another_rate():
         proc.communicate(timeout=10)
 
 
-def test_mujoco_plant_needs_pinadapts_mujoco_plant(capsys):
-    import importlib.util
-
-    if importlib.util.find_spec("pinadapt.plant.mujoco_plant") is not None:
-        pytest.skip("this pinadapt has the MuJoCo plant")
-    assert main(["robot-server", "--plant", "mujoco", "--port", "0", "--timeout", "1"]) == 2
-    assert "no MuJoCo plant" in capsys.readouterr().err
+def test_robot_server_steps_the_mujoco_plant():
+    """--plant mujoco: the same protocol over MuJoCo's arm; a constant torque moves it, BYE reports the ticks."""
+    pytest.importorskip("mujoco")
+    proc, port = _server("--once", "--json", "--plant", "mujoco", "--watchdog-ms", "500")
+    try:
+        sock = _udp(port)
+        sock.send(wire.hello(1, 2, np.zeros(2)))
+        assert wire.parse_welcome(_next(sock, wire.WELCOME)).m == 2
+        st = wire.parse_state(_next(sock, wire.STATE), 2)
+        for seq in range(2, 40):
+            sock.send(wire.torque(seq, st.seq, np.array([5.0, 0.0])))
+            st = wire.parse_state(_next(sock, wire.STATE), 2)
+        assert st.t > 0.03 and st.q[0] > 0.0 and st.qdot[0] > 0.0  # τ_1 > 0 turns joint 1 forward
+        sock.send(wire.header(wire.BYE, 99))
+        assert json.loads(wire.parse_text(_next(sock, wire.REPORT)))["ticks"] >= 38
+        sock.close()
+        server, _ = _finish(proc)
+    finally:
+        proc.kill()
+    assert "MuJoCo" in server["server"]["plant"]

@@ -163,11 +163,11 @@ class Session:
 def plant_stepper(robot: Any, plant: str, sample_time: float, substeps: int) -> tuple[Stepper, str]:
     """The function that advances (q, q̇) by one period with τ held, and a description of it.
 
-    ``plant``: ``"pinocchio"`` (RK4 on the robot's ABA) or ``"mujoco"`` (pinadapt's MuJoCo
-    plant, when this installation has it).
+    ``plant``: ``"pinocchio"`` (RK4 on the robot's ABA) or ``"mujoco"``
+    (:class:`~pinadapt.plant.mujoco_plant.MujocoPlant` from the same URDF, its own steps).
 
     Raises:
-        ConfigError: an unknown plant, or mujoco without pinadapt's MuJoCo plant.
+        ConfigError: an unknown plant. RobotModelError: mujoco is not installed.
     """
     if plant == "pinocchio":
         from pinadapt.sim.zoh import HoldIntegrator, acceleration_function
@@ -175,18 +175,11 @@ def plant_stepper(robot: Any, plant: str, sample_time: float, substeps: int) -> 
         hold = HoldIntegrator(acceleration_function(robot), robot.m, sample_time / substeps, substeps)
         return hold, f"pinocchio ABA, RK4 with {substeps} substeps of {sample_time / substeps * 1e3:g} ms"
     if plant == "mujoco":
-        import importlib
-        import importlib.util
+        from pinadapt.plant.mujoco_plant import MujocoPlant  # one-line error if mujoco is not installed
 
-        if importlib.util.find_spec("pinadapt.plant.mujoco_plant") is None:
-            raise ConfigError(
-                "--plant mujoco: this pinadapt has no MuJoCo plant (module pinadapt.plant.mujoco_plant); "
-                "use --plant pinocchio"
-            )
-        mod = importlib.import_module("pinadapt.plant.mujoco_plant")
-        mj = mod.MujocoPlant.from_robot(robot)
+        mj = robot if isinstance(robot, MujocoPlant) else MujocoPlant.from_robot(robot)
         mj.set_hold(sample_time, substeps)
-        return mj.hold, f"MuJoCo, {substeps} steps of {sample_time / substeps * 1e3:g} ms per period"
+        return mj.hold, f"MuJoCo {mj.engine().get('version')}, {substeps} steps of {sample_time / substeps * 1e3:g} ms"
     raise ConfigError(f"--plant {plant!r}: expected 'pinocchio' or 'mujoco'")
 
 
