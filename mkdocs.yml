@@ -70,6 +70,7 @@ nav:
   - Robustness campaigns: robustness.md
   - Baselines and comparison: baselines.md
   - Performance: performance.md
+  - Real time: realtime.md
   - Design decisions: design-decisions.md
   - Dependencies: dependencies.md
   - Layout: layout.md
@@ -82,6 +83,7 @@ nav:
       - design: api/design.md
       - sim: api/sim.md
       - baselines: api/baselines.md
+      - realtime: api/realtime.md
       - viz: api/viz.md
       - studies: api/studies.md
       - cli: api/cli.md
