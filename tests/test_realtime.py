@@ -331,7 +331,12 @@ def test_udp_robot_refuses_a_server_at_another_rate():
 
 def test_robot_server_steps_the_mujoco_plant():
     """--plant mujoco: the same protocol over MuJoCo's arm; a constant torque moves it, BYE reports the ticks."""
-    pytest.importorskip("mujoco")
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        if os.environ.get("PINADAPT_REQUIRE_MUJOCO") == "1":
+            pytest.fail("PINADAPT_REQUIRE_MUJOCO=1 but mujoco is not importable (pip install 'pinadapt[mujoco]')")
+        pytest.skip("mujoco not installed")
     proc, port = _server("--once", "--json", "--plant", "mujoco", "--watchdog-ms", "500")
     try:
         sock = _udp(port)
