@@ -618,10 +618,15 @@ def test_wrong_kinds_of_value_are_a_pinadapt_error(call):
 
 
 def test_extreme_values_print_no_numpy_warning(tmp_path, capsys):
+    import warnings
+
     argv = ["run", "--lambda", "1e300", "--t-final", "0.05", "--window", "0.02", "0.05", "--no-figures"]
-    code = main([*argv, "--out", str(tmp_path / "o")])
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        code = main([*argv, "--out", str(tmp_path / "o")])
     std = capsys.readouterr()
-    assert code == 1 and "RuntimeWarning" not in std.err and "overflow" not in std.err.lower(), std.err
+    assert code == 1 and "RuntimeWarning" not in std.err, std.err
+    assert [str(w.message) for w in seen if issubclass(w.category, RuntimeWarning)] == []
 
 
 @pytest.mark.parametrize(

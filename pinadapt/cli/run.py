@@ -13,11 +13,15 @@ from pinadapt._atomic import check_writable_dir, json_text
 from pinadapt.cli._common import (
     MAX_AMPLITUDE_DEG,
     MAX_FREQUENCY_HZ,
+    add_plant_arguments,
     bounded_float,
     finite_float,
+    plant_choice,
+    plant_lines,
     positive_float,
     rate_type,
     t_final_type,
+    whole_number,
 )
 from pinadapt.sim.guard import RunGuard
 from pinadapt.studies.experiment import RUN_DEFAULTS
@@ -51,7 +55,11 @@ CONSTANT_OPTIONS = {
 def add_parser(sub: Any) -> None:
     """Register ``run`` on the subparsers ``sub``."""
     run = sub.add_parser("run", help="simulate the controller on an arm and check the error bound")
-    run.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
+    run.add_argument(
+        "--robot",
+        default="two_link",
+        help="two_link (default), an example-robot-data name, or PATH.urdf, or PATH.xml (MJCF; needs --plant mujoco)",
+    )
     run.add_argument(
         "--bound",
         type=positive_float,
@@ -66,13 +74,33 @@ def add_parser(sub: Any) -> None:
         help="constants: the paper's Section 4 set (default for two_link), or auto: bounds -> design procedure "
         "for --bound (default for every other arm)",
     )
-    run.add_argument("--mode", choices=["continuous", "sampled"], default=RUN_DEFAULTS["mode"])
+    run.add_argument(
+        "--mode",
+        choices=["continuous", "sampled"],
+        default=None,
+        help=f"default {RUN_DEFAULTS['mode']}; sampled with --robot-server",
+    )
     run.add_argument(
         "--rate",
         type=rate_type,
-        default=RUN_DEFAULTS["rate_hz"],
+        default=None,
         metavar="HZ",
-        help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g})",
+        help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g}; with --robot-server the server's, "
+        "1000)",
+    )
+    run.add_argument(
+        "--robot-server",
+        metavar="HOST:PORT",
+        help="run the controller on the wall clock against `pinadapt robot-server` at HOST:PORT (loopback only) "
+        "instead of simulating; the summary gains deadline statistics (docs/realtime.md)",
+    )
+    run.add_argument(
+        "--max-misses",
+        type=whole_number,
+        default=None,
+        metavar="K",
+        help="with --robot-server: stop safely after K consecutive missed deadlines (default 10; the last torque "
+        "is held on each miss)",
     )
     run.add_argument(
         "--t-final",
@@ -165,6 +193,7 @@ def add_parser(sub: Any) -> None:
         action="store_true",
         help="sampled mode: run the constants as given, without adapting Φ, λ, k_s to --rate by (R1)-(R2)",
     )
+    add_plant_arguments(run)
     grp = run.add_argument_group("design constants (override the paper's values)")
     grp.add_argument("--b-lower", type=positive_float, metavar="B")
     grp.add_argument("--psi-f", type=finite_float, metavar="F")
@@ -183,24 +212,34 @@ def add_parser(sub: Any) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from pinadapt.plant.robot import RobotModel
+    from pinadapt.plant.engines import load_robot
     from pinadapt.sim.simulate import check_sample_count
     from pinadapt.studies.experiment import run_tracking, write_outputs
     from pinadapt.trajectories.robot_defaults import default_setup
 
     if args.record or args.view:  # fail before the run, not after it
+        from pinadapt.plant.engines import is_mjcf
         from pinadapt.viz.meshcat_server import require_meshcat
 
+        if is_mjcf(args.robot):
+            from pinadapt.errors import ViewerError
+
+            raise ViewerError(
+                f"--record/--view draw the arm from its URDF geometry (Pinocchio); {args.robot} is an MJCF-only "
+                "robot, which pinadapt does not draw: run without them (the joint-space motion is in timeseries.npz)"
+            )
         require_meshcat()
+    _resolve_robot_server(args)
     check_writable_dir(args.out, "--out directory")  # before the run, not after it
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     bound = float(args.bound)
-    robot = RobotModel.load(args.robot, lock=args.lock)
-    if (args.record or args.view) and robot.visual_model is None:  # before the run, with the reason
+    choice = plant_choice(args)
+    robot = load_robot(args.robot, lock=args.lock, choice=choice)
+    if (args.record or args.view) and getattr(robot, "visual_model", None) is None:  # before the run, with why
         from pinadapt.errors import ViewerError
 
-        why = robot.visual_error or "the model has none"
+        why = getattr(robot, "visual_error", None) or "the model has none"
         raise ViewerError(f"--record/--view: robot {robot.name!r} has no visual geometry to draw: {why}")
     custom = args.home is not None or args.amplitude is not None or args.frequency is not None
     setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args)) if custom else default_setup(robot)
@@ -212,7 +251,7 @@ def run_command(args: argparse.Namespace) -> int:
         base, sources, design = _apply_rate_rule(args, robot, setup, bound, overrides, sources)
         overrides = {}
     window = tuple(args.window) if args.window else None
-    guard = _ProgressGuard.for_run(args.max_wall, t_final)
+    guard = None if args.robot_server else _ProgressGuard.for_run(args.max_wall, t_final)  # the robot has its own
     run = run_tracking(
         robot=robot,
         bound_deg=bound,
@@ -231,8 +270,12 @@ def run_command(args: argparse.Namespace) -> int:
         saturate=args.saturate,
         acceleration_limit=args.accel_limit,
         guard=guard,
+        plant=choice,
+        robot_server=args.robot_server,
+        overrun_policy=_overrun_policy(args),
     )
-    guard.close()
+    if guard is not None:
+        guard.close()
     write_outputs(run, args.out, figures=not args.no_figures)
     s = run.summary
     if args.json:
@@ -243,6 +286,36 @@ def run_command(args: argparse.Namespace) -> int:
         report = sys.stderr if args.json else sys.stdout
         _view_and_record(run, record=args.record, view=args.view, report=report, view_timeout=args.view_timeout)
     return 0 if s["met"] else 1
+
+
+def _overrun_policy(args: argparse.Namespace) -> Any:
+    if args.robot_server is None or args.max_misses is None:
+        return None
+    from pinadapt.realtime.loop import OverrunPolicy
+
+    return OverrunPolicy(max_consecutive_misses=args.max_misses)
+
+
+def _resolve_robot_server(args: argparse.Namespace) -> None:
+    """--mode and --rate defaults (sampled at the server's rate with --robot-server); refuse what cannot apply."""
+    from pinadapt.errors import ConfigError
+
+    if args.robot_server is None:
+        if args.max_misses is not None:
+            raise ConfigError("--max-misses applies with --robot-server only")
+        args.mode = args.mode or RUN_DEFAULTS["mode"]
+        args.rate = args.rate or RUN_DEFAULTS["rate_hz"]
+        return
+    from pinadapt.realtime.interface import loopback_address
+
+    loopback_address(args.robot_server)  # a bad address fails before the design
+    if args.mode == "continuous":
+        raise ConfigError("--robot-server runs a digital loop: --mode continuous does not apply (use sampled)")
+    if args.saturate:
+        raise ConfigError("--robot-server: the robot server applies its own effort limits; drop --saturate")
+    if args.plant != "pinocchio" or any(getattr(args, k) is not None for k in ("armature", "damping", "friction_loss")):
+        raise ConfigError("--robot-server: the server runs its own plant (robot-server --plant); drop --plant, knobs")
+    args.mode, args.rate = "sampled", args.rate or 1000.0
 
 
 def _sinusoid_rule(args: argparse.Namespace) -> dict[str, float] | None:
@@ -375,12 +448,16 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         )
     for line in trajectory_lines(s):
         print(line)
+    for line in plant_lines(s):
+        print(line)
     if sim["mode"] == "continuous":
         solver = sim["solver"]
         print(
             f"  simulation: continuous, solve_ivp {solver['method']} rtol={solver['rtol']} atol={solver['atol']} "
             f"max_step={solver['max_step_s']} s, {sim['nfev']} evaluations; seed: none (deterministic)"
         )
+    elif sim["mode"] == "realtime":
+        print(f"  {realtime_settings(sim)}")
     else:
         print(f"  simulation: {sampled_settings(sim)}")
     print(f"  steady-state window: {s['window_s'][0]:g}-{s['window_s'][1]:g} s, bound ±{_fmt(s['bound_deg'])} deg")
@@ -403,8 +480,59 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         f"  adaptation (S_Φ > 0) last active at t = {last:.3g} s; ρ final {s['rho_final']:.3g}, "
         f"{s['rho_switches_in_window']} switches of ρ in the window ({where})"
     )
-    print(f"  simulated {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
+    if "deadline" in s:
+        for line in deadline_lines(s["deadline"]):
+            print(line)
+    print(f"  {'ran' if 'deadline' in s else 'simulated'} {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
     print(f"  wrote {out}/summary.json, timeseries.npz" + (" and figures" if figures else ""))
+
+
+def realtime_settings(sim: dict[str, Any]) -> str:
+    """One line with the settings of a run against a robot (interface, rate, the server's limits)."""
+    itf = sim.get("interface") or {}
+    dig = sim.get("digital") or {}
+    if not isinstance(itf, dict):
+        itf = {"interface": str(itf)}
+    limits = ""
+    if itf.get("server_effort_limit_Nm") is not None:
+        limits = (
+            f"; server: watchdog {itf['server_watchdog_s'] * 1e3:g} ms, effort limits {itf['server_effort_limit_Nm']} "
+            f"N*m, rate limits {itf['server_rate_limit_Nm_s']} N*m/s"
+        )
+    return (
+        f"real time: {itf.get('interface', '?')} at {itf.get('address', '?')}, {sim['rate_hz']:g} Hz on the "
+        "wall clock, "
+        f"{'ZOH gain limit on' if dig.get('gain_limit') else 'no ZOH gain limit'}, kernel {dig.get('kernel')}{limits}"
+    )
+
+
+def deadline_lines(d: dict[str, Any]) -> list[str]:
+    """The deadline statistics of a run against a robot (summary["deadline"])."""
+    c = d["cycle_us"]
+
+    def us(v: float | None) -> str:
+        return "n/a" if v is None else f"{v:.1f}"
+
+    lines = [
+        f"  deadline: {d['cycles']} cycles, {d['missed']} missed ({d['missed_late']} over the {d['budget_us']:g} µs "
+        f"budget, {d['missed_skipped']} robot ticks unanswered, {d['missed_timeout']} read timeouts); "
+        f"worst run {d['max_consecutive_missed']}",
+        f"  cycle time µs: median {us(c['median'])}, p99 {us(c['p99'])}, p99.9 {us(c['p99_9'])}, max {us(c['max'])}; "
+        f"jitter p99 {us(d['jitter_us'])} µs, max {us(d['jitter_max_us'])} µs; warm-up {d['warm_up_s']:.2f} s, "
+        f"{d['compiled_in_loop']} kernel compilations in the loop",
+        f"  overrun policy: hold the last torque; stop safely after "
+        f"{d['policy']['stop_after_consecutive_misses']} consecutive misses"
+        + (f"; STOPPED: {d['stopped']}" if d["stopped"] else ""),
+    ]
+    rep = d.get("robot_report") or {}
+    if rep:
+        lines.append(
+            f"  robot server: {rep.get('ticks')} ticks, {rep.get('late_ticks')} late (torque held), "
+            f"{rep.get('refused_nonfinite')} non-finite torques refused, {rep.get('clipped_ticks')} ticks clipped, "
+            f"{rep.get('server_overruns')} server overruns, "
+            f"watchdog {'TRIPPED' if rep.get('watchdog_tripped') else 'quiet'}"
+        )
+    return lines
 
 
 def sampled_settings(sim: dict[str, Any]) -> str:
@@ -421,8 +549,9 @@ def sampled_settings(sim: dict[str, Any]) -> str:
         "no noise" if not noise else f"noise σ_q={noise['q_std_rad']:g} rad, σ_q̇={noise['qdot_std_rad_s']:g} rad/s"
     )
     seed = sim.get("seed")
+    method = sim["plant_integrator"]["method"].split(",")[0]  # "RK4" (Pinocchio) or "MuJoCo rk4"
     return (
-        f"sampled at {sim['rate_hz']:g} Hz (zero-order hold), plant RK4 with "
+        f"sampled at {sim['rate_hz']:g} Hz (zero-order hold), plant {method} with "
         f"{sim['plant_integrator']['substeps']} substeps; {limit}; {noise_txt}; delay {sim.get('delay_samples', 0)} "
         f"samples; seed: {'none (deterministic)' if seed is None else seed}"
     )

@@ -46,6 +46,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--rates", type=rate_type, nargs="+", metavar="HZ", help="control rates (overrides)")
     p.add_argument("--design", choices=["rule", "paper"], help="constants per rate (overrides the config)")
     p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    p.add_argument(
+        "--plant",
+        choices=["pinocchio", "mujoco"],
+        help="engine (overrides the config's plant; MuJoCo's armature/damping/friction-loss ranges are config keys)",
+    )
     p.add_argument("--show-config", action="store_true", help="print the configuration as TOML and exit")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(handler=sweep_command)
@@ -126,7 +131,7 @@ def _config(args: argparse.Namespace) -> Any:
     from pinadapt.studies.sweep_config import SweepConfig, load_config
 
     config = load_config(args.config) if args.config else SweepConfig()
-    changes = {"t_final_s": args.t_final, "rates_hz": args.rates, "design": args.design}
+    changes = {"t_final_s": args.t_final, "rates_hz": args.rates, "design": args.design, "plant": args.plant}
     return config.replace(**{k: v for k, v in changes.items() if v is not None})
 
 
@@ -170,6 +175,10 @@ def _out_path(text: str) -> Path:
 def _check_same_sweep(
     out: Path, old: dict[str, Any], new: dict[str, Any], old_cols: list[str], cols: list[str]
 ) -> None:
+    if isinstance(old.get("config"), dict):  # a file from before a config key existed has that key's default
+        from pinadapt.studies.sweep_config import SweepConfig
+
+        old = {**old, "config": {**SweepConfig().to_dict(), **old["config"]}}
     for key in ("robot", "lock", "seed", "config"):
         if old.get(key) != new[key]:
             raise ConfigError(
@@ -265,6 +274,14 @@ def worst_conditions(w: dict[str, Any], joints: tuple[str, ...]) -> list[str]:
             return "n/a"
         return format(scale * value, spec)
 
+    realism = (
+        [
+            f"MuJoCo armature {per('armature_kgm2')} kg·m², damping {per('damping_Nms_rad')} N·m·s/rad, "
+            f"friction loss {per('friction_loss_Nm')} N·m"
+        ]
+        if f"armature_kgm2_{joints[0]}" in w
+        else []
+    )
     return [
         f"rate {num('rate_hz', 'g')} Hz (Φ = {num('Phi')}, λ = {num('lambda')}, k_s = {num('k_s')}); "
         f"e(0) {per('e0_rad')} rad, ė(0) {per('edot0_rad_s')} rad/s",
@@ -273,6 +290,7 @@ def worst_conditions(w: dict[str, Any], joints: tuple[str, ...]) -> list[str]:
         f"step {per('step_torque_Nm', 1)} N·m at t = {num('step_time_s', '.3g')} s",
         f"noise σ_q = {num('noise_q_rad', '.3g')} rad, σ_q̇ = {num('noise_qdot_rad_s', '.3g')} rad/s "
         f"(seed {w.get('noise_seed')})",
+        *realism,
     ]
 
 

@@ -40,6 +40,7 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -51,7 +52,7 @@ from pinadapt.control.digital import DigitalController
 from pinadapt.control.interface import Controller, ForwardEulerLoop
 from pinadapt.control.layout import manipulator_state
 from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptError
-from pinadapt.plant.base import Plant
+from pinadapt.plant.base import Plant, plant_engine
 from pinadapt.sim.guard import GuardTrippedError, RunGuard
 from pinadapt.sim.loop_conditions import LoopConditions, loop_conditions
 from pinadapt.sim.result import SimulationResult
@@ -150,7 +151,8 @@ def simulate(
     limit = None if torque_limit is None else as_array(torque_limit, (m,), "torque_limit")
     loop = loop_conditions(mode=mode, noise=noise, delay_samples=delay_samples, seed=seed)
     u_stop = None if input_limit is None else positive(input_limit, "input_limit")
-    started = time.perf_counter()
+    warm = _warm_kernels(controller) if mode == "sampled" else 0.0  # not part of the run's wall time
+    started, cpu_started = time.perf_counter(), time.process_time()
     if mode == "continuous":
         out = _continuous(
             plant,
@@ -191,6 +193,8 @@ def simulate(
             guard,
         )
     out.info["wall_time_s"] = time.perf_counter() - started
+    out.info["cpu_time_s"] = time.process_time() - cpu_started  # wall minus what other load took
+    out.info["kernel_warm_up_s"] = warm
     out.info["sim_time_s"] = float(out.t[-1]) if out.t.size else 0.0
     out.info["t_final_s"] = t_final
     out.info["q0_rad"] = q_init.tolist()
@@ -199,6 +203,12 @@ def simulate(
     out.info["disturbance"] = None if disturbance is None else getattr(disturbance, "__name__", repr(disturbance))
     out.info["input_limit_Nm"] = u_stop
     out.info["guard"] = None if guard is None else guard.describe()
+    out.info["plant"] = plant_engine(plant)
+    if mode == "continuous" and "timestep_s" in out.info["plant"]:  # solve_ivp integrates the engine's q̈
+        out.info["plant"].update(
+            {"integrator": f"none (continuous mode: solve_ivp {method} on its forward dynamics)", "timestep_s": None}
+        )
+        out.info["plant"]["substeps"] = None
     return out
 
 
@@ -223,6 +233,19 @@ def check_sample_count(*, t_final: float, mode: str, rate_hz: float, output_dt: 
             f"at most {MAX_SAMPLES:.0e} recorded samples: {t_final:g} s at a {step:g} s step is {n:.3g} samples "
             f"(about {gb:.3g} GB); shorten the run, or lower the rate (sampled) or raise output_dt (continuous)",
         )
+
+
+def _warm_kernels(controller: Controller) -> float:
+    """Load the compiled kernels before the clock starts (a first call in a process loads them from
+    numba's cache: tens of ms, once); the seconds it took."""
+    if getattr(controller, "kernel", "auto") == "numpy":
+        return 0.0
+    from pinadapt.control import warmup
+
+    t0 = time.perf_counter()
+    if warmup.warm_up():
+        HoldIntegrator(lambda q, v, tau: -v, 1, 1e-3, 1)(np.zeros(1), np.zeros(1), np.zeros(1), 0.0)
+    return time.perf_counter() - t0
 
 
 def _apply(u: FloatArray, limit: FloatArray | None) -> FloatArray:
@@ -364,8 +387,9 @@ def _assemble(
     terms: list[ControlTerms],
     w_final: FloatArray,
     limit: FloatArray | None,
+    applied: FloatArray | None = None,
 ) -> SimulationResult:
-    u = np.stack([_apply(tm.u, limit) for tm in terms])
+    u = np.stack([_apply(tm.u, limit) for tm in terms]) if applied is None else applied
     return SimulationResult(
         t=np.asarray(ts, dtype=np.float64),
         q=qs,
@@ -419,7 +443,20 @@ def _sampled(
     terms: list[ControlTerms] = []
     failure: str | None = None
     kernel = getattr(ctl, "kernel", "auto")
-    hold = HoldIntegrator(acceleration_function(plant), plant.m, h, substeps, disturbance, kernel=kernel)
+    own_hold = callable(getattr(plant, "hold", None)) and callable(getattr(plant, "set_hold", None))
+    hold: Callable[[FloatArray, FloatArray, FloatArray, float], tuple[FloatArray, FloatArray]]
+    if own_hold:  # the plant integrates itself (e.g. MuJoCo: substeps of its own integrator, step T/substeps)
+        plant.set_hold(T, substeps)  # type: ignore[attr-defined]
+        step = plant.hold  # type: ignore[attr-defined]
+        h = float(getattr(plant, "timestep", h))
+        method = f"{plant_engine(plant).get('engine')} {getattr(plant, 'integrator', '')}".strip()
+        integrator: dict[str, Any] = {"method": method, "substeps": substeps, "step_s": h}
+
+        def hold(q: FloatArray, v: FloatArray, tau: FloatArray, t: float) -> tuple[FloatArray, FloatArray]:
+            return step(q, v, tau, t, disturbance)
+    else:
+        hold = HoldIntegrator(acceleration_function(plant), plant.m, h, substeps, disturbance, kernel=kernel)
+        integrator = {"method": "RK4, zero-order-hold torque", "substeps": substeps, "step_s": h}
     t_hit: float | None = None
     t_nonfinite: float | None = None
     started = time.perf_counter()
@@ -453,20 +490,21 @@ def _sampled(
             break
         if k == n - 1:
             break
-        q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.sim.zoh)
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.sim.zoh), or the plant's own step
+        # one test for NaN/inf in either (a sum propagates them; a finite state near 1e308 has blown up anyway)
+        if not math.isfinite(q.sum() + v.sum()):
             failure = f"state not finite after t={t + T:.6g} s"
             n = k + 1
             break
-    result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit)
-    result.u = applied[:n]  # the torque the plant received (delayed, clipped)
+    # u: the torque the plant received (delayed, clipped)
+    result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit, applied[:n])
     limited = [tm.mu_law != tm.mu_hat for tm in terms[:n]] if isinstance(digital, DigitalController) else []
     result.info.update(
         {
             "mode": "sampled",
             "rate_hz": rate_hz,
             "sample_time_s": T,
-            "plant_integrator": {"method": "RK4, zero-order-hold torque", "substeps": substeps, "step_s": h},
+            "plant_integrator": integrator,
             "digital": digital.describe(),
             "gain_limit_active_fraction": float(np.mean(limited)) if limited else 0.0,
             "input_limit_hit_s": t_hit,

@@ -26,6 +26,7 @@ from pinadapt.design.auto import choose_design
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks, resolved_defaults
 from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.plant.engines import PlantChoice, load_robot
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.arm_report import STATE_LAYOUT, joint_table, region_report, torque_report
 from pinadapt.sim.result import SimulationResult
@@ -123,6 +124,9 @@ def run_tracking(
     saturate: bool = False,
     acceleration_limit: ArrayLike | None = None,
     setup: RobotSetup | None = None,
+    plant: str | PlantChoice | None = None,
+    robot_server: Any = None,
+    overrun_policy: Any = None,
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
 
@@ -172,6 +176,20 @@ def run_tracking(
             checked against the effort limits instead).
         setup: the set-up whose trajectory, start, duration, window and design
             are the defaults; default :func:`~pinadapt.trajectories.robot_defaults.default_setup`.
+        plant: the engine that simulates the arm: ``"pinocchio"`` (default), ``"mujoco"`` or a
+            :class:`~pinadapt.plant.engines.PlantChoice` (MuJoCo with armature, damping, friction
+            loss, integrator). The design always uses ``robot``'s model (for an MJCF file, MuJoCo's
+            own model without knobs), so knobs make a model-mismatch experiment; the summary
+            records ``"plant"`` and every engine setting in ``"plant_engine"``.
+        robot_server: run against a robot instead of simulating: ``"HOST:PORT"`` of
+            ``pinadapt robot-server`` (loopback only) or any
+            :class:`~pinadapt.realtime.interface.RobotInterface`; the loop is
+            :func:`~pinadapt.realtime.loop.run_loop` at ``rate_hz`` (``mode`` must be
+            ``"sampled"``; ``plant`` and ``perturbation`` must be left out: the robot is what it is),
+            and the summary gains ``deadline``.
+        overrun_policy: with ``robot_server``, the loop's
+            :class:`~pinadapt.realtime.loop.OverrunPolicy` (default: hold the last torque, stop
+            after 10 consecutive missed deadlines).
 
     Raises:
         RobotModelError: the robot cannot be loaded, or ``saturate`` without effort limits.
@@ -179,16 +197,17 @@ def run_tracking(
         DesignConstantError: a constant or setting is out of range.
         InfeasibleDesignError: the default design's procedure cannot be met.
     """
-    plant = robot if isinstance(robot, RobotModel) else RobotModel.load(robot, lock=lock)
-    setup = setup or default_setup(plant)
+    choice = PlantChoice.of(plant)
+    arm: RobotModel = load_robot(robot, lock=lock, choice=choice)  # or MuJoCo's model of an MJCF arm
+    setup = setup or default_setup(arm)
     if trajectory is None:
         trajectory = setup.trajectory
         start = setup.q0 if q0 is None else q0
     else:
         start = q0 if q0 is not None else trajectory.sample(0.0)[:, 0]
-    if trajectory.m != plant.m:
-        raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {plant.m}")
-    start = as_array(start, (plant.m,), "q0")
+    if trajectory.m != arm.m:
+        raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {arm.m}")
+    start = as_array(start, (arm.m,), "q0")
     if t_final is None:
         t_final = setup.t_final
         window = setup.window if window is None else window
@@ -196,19 +215,19 @@ def run_tracking(
     if window is None:
         window = (t_final / 2.0, t_final)
     check_window(window, t_final)
-    check_sample_count(t_final=t_final, mode=mode, rate_hz=rate_hz, output_dt=output_dt, m=plant.m)  # before work
-    limits = JointLimits.from_robot(plant, acceleration=acceleration_limit)
-    check = check_trajectory(trajectory, limits, t_final=t_final, inverse_dynamics=plant.inverse_dynamics)
+    check_sample_count(t_final=t_final, mode=mode, rate_hz=rate_hz, output_dt=output_dt, m=arm.m)  # before work
+    limits = JointLimits.from_robot(arm, acceleration=acceleration_limit)
+    check = check_trajectory(trajectory, limits, t_final=t_final, inverse_dynamics=arm.inverse_dynamics)
     torque_limit = None
     if saturate:
-        missing = [n for n, lim in zip(plant.joint_names, limits.effort, strict=True) if not np.isfinite(lim)]
+        missing = [n for n, lim in zip(arm.joint_names, limits.effort, strict=True) if not np.isfinite(lim)]
         if missing:
             raise RobotModelError(f"saturate: joint(s) {', '.join(missing)} have no effort limit in the URDF")
         torque_limit = limits.effort
     base_source = "given by the caller"
     if constants is None:  # the robot's default design; overrides enter the procedure (auto) or replace (paper)
         chosen = choose_design(
-            robot=plant,
+            robot=arm,
             trajectory=trajectory,
             kind=design_kind or setup.design,
             bound_deg=bound_deg,
@@ -224,17 +243,19 @@ def run_tracking(
             raise DesignConstantError("overrides", unknown, f"names of design constants {sorted(constants.to_dict())}")
         constants = constants.replace(**overrides)
     nets = networks or default_networks(trajectory, mu_kind=mu_kind)
-    controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(plant.m))
+    controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(arm.m))
     guaranteed = controller.metric.error_bound(constants.Phi)
-    sim_plant: Any = plant if perturbation is None else perturbation.plant(plant)
-    result = simulate(
+    if robot_server is not None and (perturbation is not None or choice.kind != "pinocchio" or choice.knobs_set):
+        raise DesignConstantError("plant/perturbation", "given", "none with a robot server (it runs its own plant)")
+    sim_plant: Any = choice.build(arm, perturbation)
+    result = (simulate if robot_server is None else _robot_loop(robot_server, arm, window, overrun_policy))(
         plant=sim_plant,
         controller=controller,
         trajectory=trajectory,
         t_final=t_final,
         q0=start,
         qdot0=qdot0,
-        disturbance=None if perturbation is None else perturbation.disturbance(plant.m),
+        disturbance=None if perturbation is None else perturbation.disturbance(arm.m),
         guard=guard,
         mode=mode,
         rate_hz=rate_hz,
@@ -256,7 +277,7 @@ def run_tracking(
         "trajectory": trajectory.describe(),
         "trajectory_check": check.to_dict(),
         "setup": setup.describe() if trajectory is setup.trajectory else "trajectory given by the caller",
-        "network_defaults": resolved_defaults(plant.m) if networks is None else "user networks",
+        "network_defaults": resolved_defaults(arm.m) if networks is None else "user networks",
         "seed": result.info.get("seed"),
         "constants_source": {
             name: {
@@ -270,14 +291,53 @@ def run_tracking(
         params["design"] = design
     if perturbation is not None:
         params["perturbation"] = perturbation.describe()
-    described = plant.describe()
+    described = arm.describe()
+    deadline = result.info.pop("deadline", None)
     summary = summarize(result, bound_deg=bound_deg, window=window, robot=described, params=params, Phi=constants.Phi)
-    summary["robot"] = plant.name
+    if deadline is not None:
+        summary["deadline"] = deadline
+    summary["robot"] = arm.name
+    summary["plant"] = result.info["plant"]["plant"]
+    summary["plant_engine"] = result.info["plant"]
+    summary["model_mismatch"] = choice.mismatch_note(sim_plant)
     summary["state_layout"] = STATE_LAYOUT
     summary["joints"] = joint_table(described)
-    summary["torque"] = torque_report(result, plant.effort_limit, saturated=saturate)
+    summary["torque"] = torque_report(result, arm.effort_limit, saturated=saturate)
     summary["operating_region"] = region_report(result, nets.tube_radius)
-    return TrackingRun(plant, controller, trajectory, result, summary)
+    return TrackingRun(arm, controller, trajectory, result, summary)
+
+
+def _robot_loop(robot_server: Any, plant: RobotModel, window: tuple[float, float], policy: Any) -> Any:
+    """A stand-in for :func:`simulate` that runs the controller against a robot by
+    :func:`~pinadapt.realtime.loop.run_loop` (``robot_server``: ``"HOST:PORT"`` or an interface)."""
+    from pinadapt.control.digital import DigitalController
+    from pinadapt.realtime.interface import UdpRobot
+    from pinadapt.realtime.loop import RealtimeSetup, run_loop
+
+    def on_robot(**kw: Any) -> SimulationResult:
+        if kw["mode"] != "sampled":
+            raise DesignConstantError("mode", kw["mode"], "'sampled' with a robot server (a digital loop)")
+        for name in ("noise", "disturbance", "guard", "torque_limit", "qdot0"):
+            if kw[name] is not None:
+                raise DesignConstantError(name, kw[name], "None with a robot server (the robot applies its own)")
+        if kw["plant"] is not plant:
+            raise DesignConstantError("perturbation", "given", "None with a robot server (the robot is what it is)")
+        if kw["delay_samples"]:
+            raise DesignConstantError("delay_samples", kw["delay_samples"], "0 with a robot server")
+        rate = positive(kw["rate_hz"], "rate_hz")
+        ctl, traj, q0 = kw["controller"], kw["trajectory"], kw["q0"]
+        digital = DigitalController(ctl, 1.0 / rate, gain_limit=kw["gain_limit"])
+        setup = RealtimeSetup(ctl, digital, traj, plant, q0, kw["t_final"], window)
+        interface = (
+            UdpRobot(robot_server, plant.m, q0=q0, rate_hz=rate) if isinstance(robot_server, str) else robot_server
+        )
+        result = run_loop(interface, setup, rate, policy=policy)
+        described: dict[str, Any] = interface.describe() if hasattr(interface, "describe") else {}
+        where = described.get("address", type(interface).__name__)
+        result.info["plant"] = {"plant": "robot-server", "engine": f"the robot at {where} (its own plant and limits)"}
+        return result
+
+    return on_robot
 
 
 def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True) -> list[Path]:
