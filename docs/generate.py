@@ -259,7 +259,7 @@ def section_run(ctx: Context) -> None:
     """The paper's Section 4 with `pinadapt run`: cases 1 and 2, continuous and sampled; the figures of case 1."""
     qr = quick_run(ctx)
     report, case1 = run_report(ctx, qr, "case1", "case1", figures=True)
-    ctx.write_txt("run-case1", "pinadapt run" + (" " + shlex.join(qr) if qr else ""), report)
+    ctx.write_txt("run-case1", "pinadapt " + shlex.join(["run", *qr, "--out", "case1"]), report)
     for png in ("tracking_error", "rho", "norm_S", "mu", "torque"):
         ctx.copy_png(f"case1/{png}.png", f"case1-{png.replace('_', '-')}.png")
     runs: list[tuple[str, str, list[str], dict]] = [("1", "continuous (RK45)", [], case1)]
