@@ -67,6 +67,7 @@ nav:
   - Bounds and design: bounds-and-design.md
   - Sampled-data control: sampled-data.md
   - Other arms: other-arms.md
+  - MuJoCo as the plant: mujoco.md
   - Robustness campaigns: robustness.md
   - Baselines and comparison: baselines.md
   - Performance: performance.md

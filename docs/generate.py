@@ -1300,6 +1300,56 @@ def section_decisions(ctx: Context) -> None:
     )
 
 
+ENGINE_SCRIPT = """
+import json, sys
+from pinadapt.studies.engine_table import engine_rows, loop_cost, markdown
+arms = tuple(sys.argv[1].split(","))
+rows, cost = engine_rows(arms), loop_cost(arms)
+print(json.dumps({"markdown": markdown(rows, cost), "rows": rows, "cost": cost}, default=str))
+"""
+
+
+def section_engines(ctx: Context) -> None:
+    """Each arm on Pinocchio and on MuJoCo (with and without armature, damping, friction loss); plant cost."""
+    try:
+        import importlib.util
+
+        have = importlib.util.find_spec("mujoco") is not None
+    except (ImportError, ValueError):
+        have = False
+    if not have:
+        print("  mujoco is not installed (pip install '.[mujoco]'): engines.md is left as it is", file=sys.stderr)
+        return
+    arms = ctx.q("two_link,ur5,panda", "two_link")
+    env = dict(os.environ, MPLBACKEND="Agg")
+    if not ctx.installed:
+        env["PYTHONPATH"] = os.pathsep.join([str(REPO), *filter(None, [env.get("PYTHONPATH")])])
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-c", ENGINE_SCRIPT, arms],
+        cwd=ctx.scratch,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"engine_table exited {proc.returncode}:\n{proc.stderr[-3000:]}")
+    shown = (
+        "pinadapt.studies.engine_table: engine_rows, loop_cost, markdown (as `python -m pinadapt.studies.engine_table`)"
+    )
+    if ctx.verbose:
+        print(f"  [{time.perf_counter() - t0:6.1f} s] {shown}", file=sys.stderr)
+    ctx.commands.append(shown)
+    data = json.loads(proc.stdout)
+    ctx.records.setdefault("results", {})["engines"] = slim({"rows": data["rows"], "cost": data["cost"]}, ctx.scratch)
+    lines = data["markdown"].rstrip("\n").split("\n")
+    if lines and lines[0].startswith("# "):  # the page gives the heading; its sub-headings go one level down
+        lines = lines[1:]
+    body = "\n".join("#" + line if line.startswith("## ") else line for line in lines).strip("\n")
+    ctx.write_md("engines", body)
+
+
 SECTIONS: dict[str, Callable[[Context], None]] = {
     "run": section_run,
     "design": section_design,
@@ -1311,6 +1361,7 @@ SECTIONS: dict[str, Callable[[Context], None]] = {
     "compare": section_compare,
     "bench": section_bench,
     "decisions": section_decisions,
+    "engines": section_engines,
 }
 
 
