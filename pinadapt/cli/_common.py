@@ -131,3 +131,27 @@ def plant_lines(s: dict[str, Any]) -> list[str]:
 
 def _short(values: list[float]) -> str:
     return f"{values[0]:g}" if len(set(values)) == 1 else "[" + ", ".join(f"{v:g}" for v in values) + "]"
+
+
+class _LockAction(argparse.Action):
+    """--lock JOINT ... ; ``--lock none`` keeps every joint (stored as [])."""
+
+    def __call__(self, parser: Any, namespace: Any, values: Any, option_string: Any = None) -> None:
+        names = list(values)
+        if [n.lower() for n in names] == ["none"]:
+            names = []
+        elif any(n.lower() == "none" for n in names):
+            parser.error(f"--lock: 'none' cannot be combined with joint names, got {' '.join(names)}")
+        setattr(namespace, self.dest, names)
+
+
+LOCK_HELP = (
+    "joints to lock at their reference position; default: every gripper/finger joint (a name containing "
+    "'gripper' or 'finger': Panda's panda_finger_joint1/2, Z1's jointGripper; UR5 and two_link have none); "
+    "'--lock none' keeps them all"
+)
+
+
+def add_lock_option(p: Any) -> None:
+    """Add the shared --lock option to the parser ``p``."""
+    p.add_argument("--lock", nargs="+", metavar="JOINT", action=_LockAction, help=LOCK_HELP)

@@ -11,7 +11,7 @@ import json
 import math
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float, whole_number
+from pinadapt.cli._common import add_lock_option, finite_float, positive_float, whole_number
 from pinadapt.design.approximation import PSI_DEFAULTS
 from pinadapt.design.procedure import DESIGN_DEFAULTS
 from pinadapt.errors import DesignConstantError
@@ -38,7 +38,7 @@ def add_parser(sub: Any) -> None:
         help=f"uniform workspace samples (default {BOUNDS_DEFAULTS['samples']})",
     )
     p.add_argument("--seed", type=int, default=BOUNDS_DEFAULTS["seed"], metavar="S", help="RNG seed (default 0)")
-    p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    add_lock_option(p)
     p.add_argument(
         "--range",
         nargs=3,

@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import add_plant_arguments, finite_float, plant_choice, positive_float
+from pinadapt.cli._common import add_lock_option, add_plant_arguments, finite_float, plant_choice, positive_float
 from pinadapt.cli._common import nonnegative_float as _nonneg_float
 from pinadapt.studies.experiment import RUN_DEFAULTS
 
@@ -42,7 +42,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--step-time", type=_nonneg_float, metavar="S", help="time of the step [s]")
     p.add_argument("--input-limit", type=positive_float, metavar="NM", help="|u| that counts as blown up")
     p.add_argument("--no-demo", action="store_true", help="skip the (50)-vs-(51) demonstration")
-    p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    add_lock_option(p)
     p.add_argument(
         "--out", default="pinadapt-compare", metavar="DIR", help="output directory (default ./pinadapt-compare)"
     )

@@ -7,7 +7,14 @@ import json
 import math
 from typing import Any
 
-from pinadapt.cli._common import add_plant_arguments, finite_float, plant_choice, positive_float, whole_number
+from pinadapt.cli._common import (
+    add_lock_option,
+    add_plant_arguments,
+    finite_float,
+    plant_choice,
+    positive_float,
+    whole_number,
+)
 from pinadapt.cli._common import nonnegative_float as _nonneg_float
 from pinadapt.control.digital import DEFAULT_KAPPA
 from pinadapt.studies.experiment import RUN_DEFAULTS
@@ -53,7 +60,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--window", type=finite_float, nargs=2, metavar=("T0", "T1"), help="default: second half")
     steps = RUN_DEFAULTS["substeps"]
     p.add_argument("--substeps", type=whole_number, default=steps, metavar="N", help="RK4 steps per sample")
-    p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    add_lock_option(p)
     p.add_argument("--json", action="store_true", help="print the rows as a JSON list")
     add_plant_arguments(p)
     p.set_defaults(handler=rates_command)

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import positive_float, whole_number
+from pinadapt.cli._common import add_lock_option, positive_float, whole_number
 from pinadapt.cli.rates import _vec as rates_vec
 from pinadapt.errors import ConfigError
 
@@ -38,7 +38,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--t-final", type=positive_float, metavar="S", help="run length [s] (overrides the config)")
     p.add_argument("--rates", type=positive_float, nargs="+", metavar="HZ", help="control rates (overrides)")
     p.add_argument("--design", choices=["rule", "paper"], help="constants per rate (overrides the config)")
-    p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    add_lock_option(p)
     p.add_argument(
         "--plant",
         choices=["pinocchio", "mujoco"],

@@ -37,10 +37,21 @@ FloatArray = NDArray[np.float64]
 #: Robots shipped with pinadapt (URDF files in the ``pinadapt.robots`` package).
 SHIPPED_ROBOTS = ("two_link",)
 
-#: Joints locked by default when a robot is loaded by name (grippers are not controlled).
+#: Joints locked by default (grippers are not controlled): every joint whose name contains one of these
+#: words, case-insensitive (example-robot-data: Panda's panda_finger_joint1/2, Z1's jointGripper,
+#: talos_arm's gripper_left_joint, Baxter's and PR2's *_gripper_*_finger_joint*; UR5 has none).
+GRIPPER_WORDS = ("gripper", "finger")
+
+#: The default locks of a few arms, as :func:`gripper_joints` finds them (for reference and tests).
 DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
     "panda": ("panda_finger_joint1", "panda_finger_joint2"),
+    "z1": ("jointGripper",),
 }
+
+
+def gripper_joints(model: pin.Model) -> tuple[str, ...]:
+    """Names of the joints of ``model`` that :data:`GRIPPER_WORDS` marks as gripper/finger joints."""
+    return tuple(n for n in list(model.names)[1:] if any(w in n.lower() for w in GRIPPER_WORDS))
 
 
 def shipped_urdf(name: str) -> Path:
@@ -135,7 +146,8 @@ class RobotModel:
             spec: ``"two_link"`` (shipped), an example-robot-data name such as
                 ``"ur5"`` or ``"panda"``, or a path to a ``.urdf`` file.
             lock: joint names to lock at their reference position; ``None``
-                uses the defaults (Panda: its two finger joints).
+                locks every gripper/finger joint (:func:`gripper_joints`: Panda's two
+                finger joints, Z1's jointGripper); ``()`` locks none.
             gravity: keep the model's gravity (True) or zero it.
 
         Raises:
@@ -144,23 +156,22 @@ class RobotModel:
         """
         text = str(spec)
         if text.endswith(".urdf") or os.sep in text or Path(text).is_file():
-            return cls.from_urdf(text, lock=lock or (), gravity=gravity)
+            return cls.from_urdf(text, lock=lock, gravity=gravity)
         if text in SHIPPED_ROBOTS:
-            return cls.from_urdf(shipped_urdf(text), lock=lock or (), gravity=gravity, name=text)
-        locks = DEFAULT_LOCKS.get(text, ()) if lock is None else tuple(lock)
-        return cls.from_example_robot_data(text, lock=locks, gravity=gravity)
+            return cls.from_urdf(shipped_urdf(text), lock=lock, gravity=gravity, name=text)
+        return cls.from_example_robot_data(text, lock=lock, gravity=gravity)
 
     @classmethod
     def from_urdf(
         cls,
         path: str | Path,
         *,
-        lock: Sequence[str] = (),
+        lock: Sequence[str] | None = (),
         gravity: bool = True,
         package_dirs: Sequence[str | Path] = (),
         name: str | None = None,
     ) -> RobotModel:
-        """Build from a URDF file (meshes resolved through ``package_dirs``)."""
+        """Build from a URDF file (meshes resolved through ``package_dirs``; ``lock=None``: its grippers)."""
         p = Path(path)
         if not p.is_file():
             raise RobotModelError(f"URDF file not found: {p}")
@@ -189,8 +200,8 @@ class RobotModel:
         return robot
 
     @classmethod
-    def from_example_robot_data(cls, name: str, *, lock: Sequence[str] = (), gravity: bool = True) -> RobotModel:
-        """Load ``name`` from example-robot-data (e.g. ``"ur5"``, ``"panda"``)."""
+    def from_example_robot_data(cls, name: str, *, lock: Sequence[str] | None = (), gravity: bool = True) -> RobotModel:
+        """Load ``name`` from example-robot-data (e.g. ``"ur5"``, ``"panda"``; ``lock=None``: its grippers)."""
         try:
             import example_robot_data as erd
         except ImportError:  # pragma: no cover - a dependency
@@ -229,11 +240,14 @@ class RobotModel:
         visual: Any,
         collision: Any,
         q_ref: FloatArray,
-        lock: Sequence[str],
+        lock: Sequence[str] | None,
         gravity: bool,
         name: str,
         source: str,
     ) -> RobotModel:
+        if lock is None:  # the grippers, unless nothing would be left to move
+            found = gripper_joints(model)
+            lock = found if len(found) < model.njoints - 1 else ()
         lock = tuple(lock)
         if lock:
             names = list(model.names)
