@@ -61,6 +61,15 @@ from pinadapt.trajectories.base import Trajectory, sample_many
 #: κ_Φ: one sample may carry S at most this many layer radii Φ.
 DEFAULT_KAPPA_LAYER = 1.0
 
+#: The rules of this module; :func:`sampled_design` and :func:`check_sampled` check those asked for.
+RULES = ("R1", "R2")
+
+
+def _check_rules(rules: tuple[str, ...]) -> None:
+    unknown = sorted(set(rules) - set(RULES))
+    if unknown:
+        raise DesignConstantError("rules", unknown, f"a subset of {RULES}")
+
 
 @dataclass(frozen=True)
 class TubeBounds:
@@ -162,6 +171,8 @@ class SampledDesign:
     min_rate_hz: float
     feasible: bool
     warnings: tuple[str, ...] = field(default_factory=tuple)
+    kappa_layer: float = DEFAULT_KAPPA_LAYER
+    rules: tuple[str, ...] = RULES
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (JSON-ready)."""
@@ -176,7 +187,10 @@ class SampledDesign:
             "guaranteed_bound_deg": [math.degrees(v) for v in self.guaranteed_bound_rad],
             "min_rate_hz": self.min_rate_hz,
             "feasible": self.feasible,
+            "feasible_means": "the rules checked hold: necessary conditions for the sampled loop, not a guarantee",
             "warnings": list(self.warnings),
+            "kappa_layer": self.kappa_layer,
+            "rules_checked": list(self.rules),
         }
 
 
@@ -187,20 +201,22 @@ def check_sampled(
     rate_hz: float,
     bounds: TubeBounds,
     kappa_layer: float = DEFAULT_KAPPA_LAYER,
+    rules: tuple[str, ...] = RULES,
 ) -> list[str]:
-    """Warnings (empty if none) for running ``constants`` on an m-joint arm at ``rate_hz`` (R1, R2)."""
+    """Warnings (empty if none) for running ``constants`` on an m-joint arm at ``rate_hz`` (``rules``: R1, R2)."""
     c = constants
     lam = np.asarray(c.lambda_vector(m))
     kw = {"sigma_v": c.sigma_v, "kappa_layer": kappa_layer}
     p_min = phi_min(rate_hz, bounds, ks_phi=c.k_s * c.Phi, sigma_f=c.sigma_f, **kw)
     l_max = lambda_max(rate_hz, bounds, **kw)
+    _check_rules(rules)
     out = []
-    if c.Phi < p_min:
+    if "R1" in rules and c.Phi < p_min:
         out.append(
             f"(R1) at {rate_hz:g} Hz the boundary layer Phi = {c.Phi:.4g} rad/s is below Phi_min = {p_min:.4g}: "
             "one sample can carry S across the layer (expect chatter and a wider error than the guaranteed bound)"
         )
-    if float(lam.max()) > l_max:
+    if "R2" in rules and float(lam.max()) > l_max:
         out.append(
             f"(R2) at {rate_hz:g} Hz lambda = {float(lam.max()):.4g} 1/s exceeds lambda_max = {l_max:.4g}: "
             "the lambda*edot part of v moves S across the layer in one sample"
@@ -215,14 +231,18 @@ def sampled_design(
     rate_hz: float,
     bounds: TubeBounds,
     kappa_layer: float = DEFAULT_KAPPA_LAYER,
+    rules: tuple[str, ...] = RULES,
 ) -> SampledDesign:
     """Adapt a continuous-time design to a ZOH loop at ``rate_hz`` (module docstring).
 
     Keeps e_g,i = Φ/λ_i and k_s Φ of ``constants``; raises Φ to Φ_min(T) if
     needed, then λ_i = Φ/e_g,i and k_s = (k_s Φ)/Φ. Never raises for an
     infeasible rate: ``feasible`` is False and ``warnings`` says why and gives
-    the lowest feasible rate.
+    the lowest feasible rate. ``rules`` are the rules checked (R1 is always
+    applied, by raising Φ; without "R2" a λ above λ_max is recorded in
+    ``lambda_gain_T`` but not warned about).
     """
+    _check_rules(rules)
     c = constants
     rate = positive(rate_hz, "rate_hz")
     lam0 = np.asarray(c.lambda_vector(int(m)))
@@ -236,7 +256,7 @@ def sampled_design(
     lambdas: float | tuple[float, ...] = float(lam[0]) if np.allclose(lam, lam[0]) else tuple(lam.tolist())
     new = c.replace(Phi=phi, lambdas=lambdas, k_s=ks_phi / phi)
     r_min = min_rate_hz(float(e_g.min()), bounds, ks_phi=ks_phi, sigma_f=c.sigma_f, **kw)
-    warnings = check_sampled(new, m=int(m), rate_hz=rate, bounds=bounds, kappa_layer=kappa_layer)
+    warnings = check_sampled(new, m=int(m), rate_hz=rate, bounds=bounds, kappa_layer=kappa_layer, rules=rules)
     if warnings:
         warnings.append(
             f"the guaranteed bound {math.degrees(float(e_g.min())):.3g} deg cannot be met at {rate:g} Hz by this rule: "
@@ -257,6 +277,8 @@ def sampled_design(
         min_rate_hz=r_min,
         feasible=not warnings,
         warnings=tuple(warnings),
+        kappa_layer=float(kappa_layer),
+        rules=tuple(rules),
     )
 
 
