@@ -73,6 +73,7 @@ __all__ = [
     "RobotModelError",
     "RobotSetup",
     "RobustAdaptiveController",
+    "Setup",
     "ShapeError",
     "SimulationResult",
     "Sinusoid",
@@ -104,6 +105,7 @@ __all__ = [
     "robot_b_bounds",
     "run_loop",
     "save_weights",
+    "setup",
     "symmetric_part_eigenvalues",
 ]
 
@@ -124,4 +126,8 @@ def __getattr__(name: str):  # these import pinocchio: load them only when asked
         from pinadapt.design import auto as autodesign
 
         return getattr(autodesign, name)
+    if name in ("setup", "Setup"):  # the one-call set-up (imports pinocchio through the robot model)
+        from pinadapt.design import setup as setup_module
+
+        return getattr(setup_module, name)
     raise AttributeError(f"module 'pinadapt' has no attribute {name!r}")

@@ -46,7 +46,7 @@ def test_run_at_1khz_applies_the_rate_rule_and_meets_the_paper_bound(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["met"] and max(s["max_abs_error_deg"]) <= 1.0
     src = s["params"]["constants_source"]
-    assert src["Phi"]["source"].startswith("sampled_design (R1)-(R2) at 1000 Hz") and src["Phi"]["value"] > 0.3
+    assert src["Phi"]["source"].startswith("sampled_design (R1) at 1000 Hz") and src["Phi"]["value"] > 0.3
     assert s["params"]["design"]["sampled"]["feasible"] is True
 
 

@@ -14,7 +14,7 @@ import unicodedata
 from pathlib import Path
 from typing import Any
 
-from pinadapt.cli._common import finite_float, positive_float, whole_number
+from pinadapt.cli._common import add_lock_option, finite_float, nonnegative_float, positive_float, whole_number
 from pinadapt.cli.run import CONSTANT_OPTIONS
 from pinadapt.design.paper import DEFAULT_K_F, DEFAULT_K_MU
 from pinadapt.design.procedure import DESIGN_DEFAULTS, DesignReport
@@ -71,14 +71,44 @@ def add_parser(sub: Any) -> None:
     rate.add_argument("--b-upper", type=positive_float, metavar="B", help="b̄, max eigenvalue of ½(B+Bᵀ) on the tube")
     rate.add_argument("--f-max", type=finite_float, metavar="F", help="F̄ = max ‖f(x)‖ on the tube [rad/s²]")
     rate.add_argument("--qdd-max", type=finite_float, metavar="Q", help="Q̄ = max ‖q̈_d‖ [rad/s²]")
+    robot = p.add_argument_group(
+        "for a robot (--robot without --b-lower/--psi-f/--psi-mu: the set-up of `pinadapt run`, pinadapt.setup)"
+    )
+    robot.add_argument("--design", choices=["paper", "auto"], help="the robot's design (default: paper on two_link)")
+    add_lock_option(robot)
+    robot.add_argument(
+        "--verify",
+        type=whole_number,
+        metavar="N",
+        help="simulate the design offline from N perturbed starts (sampled at --rate) and report worst and median "
+        "max |e| and the torques; exit 1 unless every start meets the bound",
+    )
+    robot.add_argument(
+        "--perturb-start",
+        type=nonnegative_float,
+        metavar="SIGMA",
+        help="--verify: std of the perturbation of the initial q per joint [rad] (default 1e-6)",
+    )
+    robot.add_argument("--seed", type=_count, default=0, metavar="S", help="--verify: seed of the perturbation")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(handler=run_command)
+
+
+def _count(text: str) -> int:
+    return whole_number(text, least=0)
 
 
 def run_command(args: argparse.Namespace) -> int:
     from pinadapt.design.procedure import check_design, design_constants
 
     options = {field: getattr(args, dest) for dest, field in OPTION_FIELDS.items() if getattr(args, dest) is not None}
+    estimates_given = any(getattr(args, n) is not None for n in ("b_lower", "psi_f", "psi_mu"))
+    if args.check is None and args.robot is not None and not estimates_given:
+        return _robot_design(args, options)
+    if args.verify is not None:
+        raise MissingOptionError(
+            "--verify needs --robot without --b-lower/--psi-f/--psi-mu (it designs and simulates the robot's set-up)"
+        )
     if args.check is not None:
         values, dof, bound = _load(args.check) if args.check else ({}, None, None)
         values.update(options)
@@ -144,6 +174,57 @@ def run_command(args: argparse.Namespace) -> int:
     _emit(final, args.json, "design", {**sd.to_dict(), "tube_bounds": tube.to_dict()})
     _warn(list(sd.warnings))
     return 0 if sd.feasible else 1
+
+
+def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
+    """``design --robot R [--rate HZ] [--verify N]``: pinadapt.setup, the chain ``pinadapt run`` uses."""
+    from pinadapt.cli.run import rate_rule_line
+    from pinadapt.design.setup import setup
+
+    flags = {field: dest for dest, field in OPTION_FIELDS.items()}
+    sources = {name: f"option --{flags[name].replace('_', '-')}" for name in options}
+    s = setup(
+        args.robot,
+        bound_deg=args.bound if args.bound is not None else 1.0,
+        rate_hz=args.rate,
+        design=args.design,
+        overrides=options,
+        override_sources=sources,
+        lock=args.lock,
+    )
+    if args.dof is not None and args.dof != s.robot.m:
+        raise DesignConstantError("--dof", args.dof, f"= {s.robot.m}, the joints of {s.robot.name}")
+    ens, verdict = None, None
+    if args.verify is not None:
+        from pinadapt.studies.ensemble import verify_setup
+
+        ens, verdict = verify_setup(s, starts=args.verify, perturb_start=args.perturb_start, seed=args.seed)
+    if args.json:
+        out: dict[str, Any] = {"mode": "setup", **s.describe()}
+        if ens is not None:
+            out["verify"] = {**ens.to_dict(), "verdict": verdict}
+        print(json.dumps(out, indent=2, default=str))
+    else:
+        rate = "continuous time" if s.rate_hz is None else f"{s.rate_hz:g} Hz"
+        print(
+            f"pinadapt design --robot {s.robot.name}: m = {s.robot.m} ({', '.join(s.robot.joint_names)}), "
+            f"bound ±{s.bound_deg:g}°, {rate}; design {s.design_kind} (pinadapt.setup, as `pinadapt run`)"
+        )
+        if s.robot.locked:
+            print(f"  locked joints: {', '.join(s.robot.locked)}")
+        print("  constants: " + ", ".join(f"{k}={v}" for k, v in s.constants.to_dict().items()))
+        for name, src in s.sources.items():
+            print(f"    {name}: {src}")
+        for line in s.report.lines():
+            print(f"  {line}")
+        if s.report.sampled is not None:
+            print(rate_rule_line(s.report.sampled.to_dict()))
+        if ens is not None:
+            for line in ens.lines():
+                print(line)
+            print(f"  {verdict}")
+    _warn(list(s.report.rate_warnings))
+    return 0 if ens is None or ens.met_all else 1
 
 
 def _tube_bounds(args: argparse.Namespace, b_lower: float) -> Any:

@@ -36,6 +36,7 @@ from pinadapt.trajectories.limits import JointLimits, check_trajectory
 from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
 
 if TYPE_CHECKING:
+    from pinadapt.design.setup import SetupReport
     from pinadapt.plant.perturbation import Perturbation
     from pinadapt.sim.guard import RunGuard
 
@@ -112,6 +113,7 @@ def run_tracking(
     plant: str | PlantChoice | None = None,
     robot_server: Any = None,
     overrun_policy: Any = None,
+    bound_status: SetupReport | None = None,
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
 
@@ -175,6 +177,9 @@ def run_tracking(
         overrun_policy: with ``robot_server``, the loop's
             :class:`~pinadapt.realtime.loop.OverrunPolicy` (default: hold the last torque, stop
             after 10 consecutive missed deadlines).
+        bound_status: the design report of :func:`pinadapt.setup` for these constants; recorded as
+            ``summary["bound_status"]`` (guaranteed | conditions-fail | rate-rule-only) with its
+            conditions. Without it the bound is recorded as not checked (None).
 
     Raises:
         RobotModelError: the robot cannot be loaded, or ``saturate`` without effort limits.
@@ -274,6 +279,8 @@ def run_tracking(
         params["design"] = design
     if perturbation is not None:
         params["perturbation"] = perturbation.describe()
+    if bound_status is not None:
+        params["bound_conditions"] = bound_status.to_dict()
     described = arm.describe()
     deadline = result.info.pop("deadline", None)
     summary = summarize(result, bound_deg=bound_deg, window=window, robot=described, params=params, Phi=constants.Phi)
@@ -283,6 +290,12 @@ def run_tracking(
     summary["plant"] = result.info["plant"]["plant"]
     summary["plant_engine"] = result.info["plant"]
     summary["model_mismatch"] = choice.mismatch_note(sim_plant)
+    summary["bound_status"] = None if bound_status is None else bound_status.bound_status
+    summary["bound_text"] = (
+        "not checked (the theorem's conditions are checked with fitted bounds by pinadapt.setup)"
+        if bound_status is None
+        else bound_status.bound_text
+    )
     summary["state_layout"] = STATE_LAYOUT
     summary["joints"] = joint_table(described)
     summary["torque"] = torque_report(result, arm.effort_limit, saturated=saturate)

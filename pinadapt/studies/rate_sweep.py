@@ -11,22 +11,20 @@ whose run fails or diverges is a row with ``met = False`` and a reason.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from pinadapt._validate import positive
 from pinadapt.control.constants import DesignConstants
-from pinadapt.design.auto import choose_design
-from pinadapt.design.sampled import TubeBounds, check_sampled, sampled_design, sdot_max, tube_bounds
+from pinadapt.design.sampled import TubeBounds, sdot_max
+from pinadapt.design.setup import setup
 from pinadapt.errors import DesignConstantError, PinadaptError
 from pinadapt.plant.engines import PlantChoice, load_robot
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.loop_conditions import loop_conditions
 from pinadapt.studies.experiment import RUN_DEFAULTS, run_tracking
-from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
+from pinadapt.trajectories.robot_defaults import RobotSetup
 
 #: The rates of the table [Hz] (real arms run at 1 kHz, some at 500 Hz).
 DEFAULT_RATES = (250.0, 500.0, 1000.0, 2000.0, 5000.0)
@@ -69,12 +67,12 @@ def rate_sweep(
         robot: a :class:`RobotModel` or a name/path for :meth:`RobotModel.load`; its
             default set-up (:func:`~pinadapt.trajectories.robot_defaults.default_setup`) gives the
             trajectory, start, duration and window.
-        bound_deg: spec |e_i| <= bound in the window [deg]; the base design is the
-            robot's default (:func:`~pinadapt.design.auto.choose_design`): the paper's
-            case for 1 or 0.5 (else case 1's constants) on the two-link arm, the
-            design chain bounds → ψ → procedure on any other arm.
+        bound_deg: spec |e_i| <= bound in the window [deg]; the constants are those of
+            :func:`pinadapt.setup` at each rate (``pinadapt run --mode sampled --rate R`` runs
+            the same): the robot's default design, adapted to the rate by the rate rule.
         rates: loop rates [Hz].
-        design: ``"rule"`` (constants adapted to each rate) or ``"paper"``.
+        design: ``"rule"`` (constants adapted to each rate) or ``"paper"`` (the
+            continuous-time design at every rate, ``setup(..., rate_rule=False)``).
         noise, delay_samples, seed, gain_limit: see :func:`~pinadapt.sim.simulate.simulate`;
             with noise and no seed one seed is drawn and used for every rate.
         t_final, window, substeps: duration [s] (default the robot's), steady-state window [s]
@@ -94,43 +92,38 @@ def rate_sweep(
         raise DesignConstantError("rates", rates, "at least one rate")
     choice = PlantChoice.of(plant)
     arm: RobotModel = load_robot(robot, lock=lock, choice=choice)  # the offline model (the design's)
-    setup = default_setup(arm)
-    trajectory = setup.trajectory
-    base = choose_design(robot=arm, trajectory=trajectory, kind=setup.design, bound_deg=bound_deg).constants
-    if t_final is None:
-        t_final, window = setup.t_final, setup.window if window is None else window
-    t_final = positive(t_final, "t_final")
-    if window is not None:
-        t0, t1 = (float(w) for w in window)
-        if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1 <= t_final):
-            raise DesignConstantError("window", [t0, t1], f"0 <= t0 < t1 <= t_final = {t_final}")
-    bounds = tube_bounds(arm, trajectory)
+    rule = design == "rule"
+    # the same chain as pinadapt.setup / `pinadapt run --mode sampled --rate R` (steps 1-2 once, step 3 per rate)
+    first = setup(arm, bound_deg=bound_deg, rate_hz=float(rates[0]), rate_rule=rule, t_final=t_final, window=window)
+    t_final, window = first.t_final, first.window
+    rs = first.robot_setup
+    bounds = first.tube
+    base = first.base.constants
     loop = loop_conditions(mode="sampled", noise=noise, delay_samples=delay_samples, seed=seed)
     rows = []
     min_rate = float("nan")
     for rate in rates:
-        sd = sampled_design(base, m=arm.m, rate_hz=rate, bounds=bounds)
-        min_rate = sd.min_rate_hz
-        constants = sd.constants if design == "rule" else base
-        warnings = list(sd.warnings) if design == "rule" else check_sampled(base, m=arm.m, rate_hz=rate, bounds=bounds)
-        rows.append(
-            _row(
-                arm,
-                setup,
-                constants,
-                bounds,
-                float(rate),
-                bound_deg,
-                warnings,
-                loop,
-                gain_limit,
-                t_final,
-                window,
-                substeps,
-                design,
-                choice,
-            )
+        s = first.at_rate(float(rate), rate_rule=rule)
+        if s.report.sampled is not None:
+            min_rate = s.report.sampled.min_rate_hz
+        row = _row(
+            arm,
+            rs,
+            s.constants,
+            bounds,
+            float(rate),
+            bound_deg,
+            list(s.report.rate_warnings),
+            loop,
+            gain_limit,
+            t_final,
+            window,
+            substeps,
+            design,
+            choice,
         )
+        row["bound_status"] = s.bound_status
+        rows.append(row)
     settings = {
         "mode": "sampled (zero-order-hold torque, plant RK4 between samples)"
         if choice.kind == "pinocchio"
@@ -138,7 +131,7 @@ def rate_sweep(
         "plant": choice.describe(),
         "substeps": substeps,
         "t_final_s": t_final,
-        "start": setup.notes.get("q0", "at rest"),
+        "start": rs.notes.get("q0", "at rest"),
         "gain_limit": gain_limit,
         **loop.describe(),
     }

@@ -198,28 +198,23 @@ def condition_cells(cond: RunConditions, joint_names: tuple[str, ...]) -> dict[s
     return cells
 
 
-def _base_constants(plant: Any, trajectory: Any, bound_deg: float) -> Any:
-    """The robot's default design (the paper's on two_link, bounds → design elsewhere), once per worker."""
-    from pinadapt.design.auto import choose_design
-    from pinadapt.trajectories.robot_defaults import default_setup
+def _base_setup(plant: Any, bound_deg: float, rate_hz: float, rule: bool) -> Any:
+    """:func:`pinadapt.setup` of the robot (the chain of ``pinadapt run``), designed once per worker."""
+    from pinadapt.design.setup import setup
 
     cache: dict[Any, Any] = _local.__dict__.setdefault("designs", {})
-    key = (plant.name, plant.m, float(bound_deg))
+    key = (plant.name, plant.m, float(bound_deg), rule)
     if key not in cache:
-        kind = default_setup(plant).design
-        cache[key] = choose_design(robot=plant, trajectory=trajectory, kind=kind, bound_deg=bound_deg).constants
+        cache[key] = setup(plant, bound_deg=bound_deg, rate_hz=rate_hz, rate_rule=rule)
     return cache[key]
 
 
 def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, cond: RunConditions) -> dict[str, Any]:
-    from pinadapt.design.sampled import sampled_design
     from pinadapt.plant.perturbation import Payload, Perturbation, StepDisturbance
     from pinadapt.studies.experiment import run_tracking
 
-    base = _base_constants(plant, trajectory, config.bound_deg)
-    constants = base
-    if config.design == "rule":
-        constants = sampled_design(base, m=plant.m, rate_hz=cond.rate_hz, bounds=bounds).constants
+    rule = config.design == "rule"
+    constants = _base_setup(plant, config.bound_deg, cond.rate_hz, rule).at_rate(cond.rate_hz, rate_rule=rule).constants
     d0 = trajectory.sample(0.0)
     perturbation = Perturbation(
         payload=Payload(cond.payload_kg) if cond.payload_kg > 0.0 else None,

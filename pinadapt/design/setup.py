@@ -1,0 +1,615 @@
+"""One call from an arm to a controller ready to run: :func:`setup`.
+
+``pinadapt.setup(robot, bound_deg=1.0, rate_hz=1000)`` is the chain every
+command of pinadapt runs (``run``, ``rates``, ``sweep``, ``design --robot``),
+so the same question gets the same constants everywhere:
+
+1. the robot (a name, a URDF path or a :class:`~pinadapt.plant.robot.RobotModel`;
+   gripper/finger joints locked by default) and its default set-up
+   (:func:`~pinadapt.trajectories.robot_defaults.default_setup`: trajectory y_d,
+   start at rest, duration, steady-state window);
+2. the continuous-time design (:func:`~pinadapt.design.auto.choose_design`): the
+   paper's Section 4 constants on the paper's two-link arm, the chain
+   bounds → ψ fit → Design Parameter Procedure (Section 3, steps (1)-(5),
+   (74a)-(78d)) on any other arm;
+3. at a loop rate, the sampled-data rule of :mod:`pinadapt.design.sampled`
+   (R1): Φ raised to Φ_min = T Ṡ_max / κ_Φ, λ_i = Φ/e_g,i and k_s = (k_s Φ)/Φ, so
+   e_g = λ^(1-r) Φ and k_s Φ of step 2 are kept. Two choices of pinadapt's, from
+   measurement (:data:`SETUP_DEFAULTS`; ``pinadapt design --robot R --rate 1000
+   --verify 5`` re-measures them):
+
+   * κ_Φ = 1/2 (at most half a layer per sample, where the rule alone allows one):
+     at 1 kHz with κ_Φ = 1 UR5 reached 1.20-1.39° and Panda 1.04-1.07°; with 1/2
+     (and the margin below) 0.63° and 0.59°, the paper's arm 0.74°; with 1/3 the
+     paper's arm missed (2.0°).
+   * the automatic design targets e_g = 0.8 × bound in a sampled loop (the ZOH
+     loop adds to the continuous-time error: UR5 at 1 kHz 1.03-1.07° without this
+     margin). The paper's constants are taken as they are.
+   * (R2) (λ <= λ_max) is not applied: loops that violate it meet the bound (Panda
+     at 1 kHz with T·K_λ = 2.7: 0.59°), so it is not a necessary condition.
+
+   The rule is necessary-style reasoning, not a proof: a sampled design is
+   labelled ``rate-rule-only`` at best, and ``verify_setup`` in
+   :mod:`pinadapt.studies.ensemble` simulates it;
+4. the honest label of the bound (:func:`bound_status`): the theorem's
+   conditions evaluated on the constants in use with ψ_f, ψ_μ from the
+   least-squares fit over the trajectory tube and b̲ from the workspace
+   estimate (never assumed values);
+5. the controller (:class:`~pinadapt.control.controller.RobustAdaptiveController`)
+   on the default networks and, at a rate, its
+   :class:`~pinadapt.control.digital.DigitalController` with T = 1/rate, ready for
+   ``step``.
+
+:meth:`Setup.at_rate` re-runs step 3 only (the rate sweep's rows share steps 1-2).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pinadapt._validate import as_array, positive
+from pinadapt.control.constants import DesignConstants
+from pinadapt.control.controller import RobustAdaptiveController
+from pinadapt.control.digital import DigitalController
+from pinadapt.control.layout import OutputLayout
+from pinadapt.control.networks import Networks
+from pinadapt.design.auto import ChosenDesign, choose_design
+from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
+from pinadapt.design.placement import default_networks
+from pinadapt.design.procedure import DesignReport, Inequality, check_design
+from pinadapt.design.sampled import SampledDesign, TubeBounds, check_sampled, sampled_design, tube_bounds
+from pinadapt.errors import DesignConstantError
+from pinadapt.plant.robot import RobotModel
+from pinadapt.trajectories.base import Sinusoid, Trajectory
+from pinadapt.trajectories.limits import JointLimits, check_trajectory
+from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
+
+FloatArray = NDArray[np.float64]
+
+#: Relative tolerance of condition (7), b̲ in use <= the workspace estimate (3 significant digits).
+B_LOWER_RTOL = 1e-3
+
+#: The labels of a bound (:func:`bound_status`).
+BOUND_STATUSES = ("guaranteed", "conditions-fail", "rate-rule-only")
+
+#: Defaults of :func:`setup` (printed with every result).
+SETUP_DEFAULTS: dict[str, Any] = {
+    "bound_deg": 1.0,
+    "rate_hz": 1000.0,
+    "mu_kind": PLACEMENT_DEFAULTS["mu_kind"],
+    "kappa_layer": 0.5,
+    "rate_rules": ("R1",),
+    "sampled_bound_fraction": 0.8,
+}
+
+
+@dataclass(frozen=True)
+class FittedBounds:
+    """The plant's bounds the conditions are checked with (never assumed values).
+
+    Attributes:
+        b_lower: b̲, the refined workspace estimate of min eig ½(B + Bᵀ) (7) [1/(kg·m²)].
+        psi_f: ψ_f of (25a), the fit's largest held-out |f_i - f̂_i| over the tube [rad/s²].
+        psi_mu: ψ_μ of (25b), the fit's largest held-out |μ - μ̂| over the tube.
+        sources: how each was obtained.
+    """
+
+    b_lower: float
+    psi_f: float
+    psi_mu: float
+    sources: dict[str, str] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"b_lower": self.b_lower, "psi_f": self.psi_f, "psi_mu": self.psi_mu, "sources": dict(self.sources)}
+
+
+@dataclass(frozen=True)
+class SetupReport:
+    """The design report of a :class:`Setup`: the label of the bound and why.
+
+    Attributes:
+        bound_status: ``"guaranteed"`` (every condition of the theorem, (7), step (1), (77),
+            (74a), step (2), (78a)-(78d), holds for the constants in use with the fitted
+            b̲, ψ_f, ψ_μ, in continuous time), ``"conditions-fail"`` (one or more fail:
+            ``failing`` names them; at a rate also a failed (R1)/(R2)) or
+            ``"rate-rule-only"`` (they hold, but the loop is sampled: the rate rule
+            (R1) is not sufficient, so the bound is not guaranteed).
+        bound_text: the label as printed, e.g. "design bound (conditions (78b), (78c) fail)".
+        failing: labels of the failed conditions.
+        checked: every condition evaluated on the constants in use with the fitted bounds.
+        fitted: the fitted bounds used by ``checked``.
+        sampled: the rate rule's record (None in continuous time).
+        rate_warnings: what the rate rule says about the constants in use (empty if it holds).
+        design: the design chain's own record (bounds, fit, procedure; None for the paper's set).
+    """
+
+    bound_status: str
+    bound_text: str
+    failing: tuple[str, ...]
+    checked: DesignReport
+    fitted: FittedBounds
+    sampled: SampledDesign | None = None
+    rate_warnings: tuple[str, ...] = ()
+    design: dict[str, Any] | None = None
+
+    @property
+    def guaranteed_bound_deg(self) -> FloatArray:
+        """λ_i^(1-r_i) Φ per joint [deg] (Theorem 2), whatever the label."""
+        return self.checked.guaranteed_bound_deg
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "bound_status": self.bound_status,
+            "bound_text": self.bound_text,
+            "failing_conditions": list(self.failing),
+            "fitted_bounds": self.fitted.to_dict(),
+            "conditions_with_fitted_bounds": self.checked.to_dict(),
+            "rate_rule": None if self.sampled is None else self.sampled.to_dict(),
+            "rate_warnings": list(self.rate_warnings),
+        }
+
+    def lines(self) -> list[str]:
+        """The report as printable lines (every condition with both sides)."""
+        f = self.fitted
+        bound = ", ".join(f"{v:.3f}" for v in self.guaranteed_bound_deg)
+        out = [
+            f"bound λ^(1-r)Φ = [{bound}] deg: {self.bound_text}",
+            f"conditions checked with b̲ = {f.b_lower:.4g} ({f.sources.get('b_lower', '')}), "
+            f"ψ_f = {f.psi_f:.4g}, ψ_μ = {f.psi_mu:.4g} ({f.sources.get('psi_f', '')})",
+        ]
+        for i in self.checked.inequalities:
+            out.append(
+                f"  {i.label:<12} {i.text:<40} {i.lhs:>10.4g} vs {i.rhs:<10.4g} {'holds' if i.holds else 'FAILS'}"
+            )
+        if self.sampled is not None:
+            sd = self.sampled
+            out.append(
+                f"rate rule at {sd.rate_hz:g} Hz: Φ >= Φ_min = {sd.phi_min:.4g} (R1), λ <= λ_max = {sd.lambda_max:.4g} "
+                "(R2), necessary conditions for the sampled loop, not sufficient: "
+                + ("they hold" if not self.rate_warnings else "; ".join(self.rate_warnings))
+            )
+        return out
+
+
+def fitted_bounds(
+    chosen: ChosenDesign, *, robot: RobotModel, trajectory: Trajectory, networks: Networks, lambdas: Any
+) -> FittedBounds:
+    """b̲, ψ_f, ψ_μ from the estimates: the auto chain's own, else a fit (the paper's set assumes them).
+
+    The fit is :func:`~pinadapt.design.approximation.estimate_psi` of ``networks`` over
+    their tube (scale 1) and :func:`~pinadapt.plant.bounds.robot_b_bounds` on the workspace,
+    with their defaults (the same the auto chain uses).
+    """
+    record = chosen.record or {}
+    if "approximation" in record and "bounds" in record:
+        a, b = record["approximation"], record["bounds"]
+        src = (
+            f"least-squares fit of the networks in use: max |residual| on {a['held_out_samples']} held-out samples "
+            f"({a['fit_samples']} fitted), tube scale 1"
+        )
+        return FittedBounds(
+            float(b["b_lower_refined"]),
+            float(a["psi_f"]),
+            float(a["psi_mu"]),
+            {"b_lower": f"workspace estimate, {b['samples']} samples, refined", "psi_f": src, "psi_mu": src},
+        )
+    from pinadapt.design.approximation import OperatingRegion, estimate_psi
+    from pinadapt.plant.bounds import robot_b_bounds
+
+    bounds = robot_b_bounds(robot=robot).require_definite()
+    fit = estimate_psi(
+        plant=robot,
+        networks=networks,
+        region=OperatingRegion.around(trajectory, networks, scale=1.0),
+        lambdas=lambdas,
+    )
+    src = (
+        f"least-squares fit of the networks in use: max |residual| on {fit.held_out_samples} held-out samples "
+        f"({fit.fit_samples} fitted), tube scale 1"
+    )
+    b_est = bounds.b_lower_refined
+    if b_est is None:
+        raise DesignConstantError("b_lower estimate", None, "a finite workspace estimate of b̲")
+    return FittedBounds(
+        float(b_est),
+        float(fit.psi_f),
+        float(fit.psi_mu),
+        {"b_lower": f"workspace estimate, {bounds.samples} samples, refined", "psi_f": src, "psi_mu": src},
+    )
+
+
+def bound_status(
+    constants: DesignConstants,
+    *,
+    dof: int,
+    bound_deg: float,
+    fitted: FittedBounds,
+    rate_hz: float | None = None,
+    rate_warnings: Sequence[str] = (),
+) -> tuple[str, str, tuple[str, ...], DesignReport]:
+    """The label of the bound of ``constants``: (status, text, failing labels, the conditions checked).
+
+    Every condition of the procedure ((77), (74a), step (2), (78a)-(78d); :func:`check_design`)
+    is evaluated on ``constants`` with b̲, ψ_f, ψ_μ replaced by ``fitted`` (the constants'
+    own b̲ must also lie below the estimate: condition (7)). At a rate, a warning of the
+    rate rule ((R1) or (R2)) counts as a failed condition; when every condition holds
+    there, the status is ``"rate-rule-only"``: the theorem is for continuous time and the
+    rule is only necessary for the sampled loop.
+    """
+    honest = constants.replace(b_lower=fitted.b_lower, psi_f=fitted.psi_f, psi_mu=fitted.psi_mu)
+    report = check_design(constants=honest, dof=dof, bound_deg=bound_deg)
+    # b̲ in use must not exceed the estimate; the tolerance is the 3 significant digits both are quoted to
+    uses_b = Inequality(
+        "(7)", "b̲ (estimate)·(1 + 1e-3)", ">=", "b̲ (in use)", fitted.b_lower * (1.0 + B_LOWER_RTOL), constants.b_lower
+    )
+    rows = (uses_b, *report.inequalities)
+    # the controller runs with the constants' own δ_μ, Δ, σ's, Φ, λ, k_s: the checked set differs only in b̲, ψ
+    report = replace(report, inequalities=rows)
+    failing = [i.label for i in rows if not i.holds]
+    failing += sorted({w[:4] for w in rate_warnings if w.startswith("(R")})
+    if failing:
+        which = ", ".join(failing)
+        verb = "fails" if len(failing) == 1 else "fail"
+        return (
+            "conditions-fail",
+            f"design bound, NOT guaranteed (condition{'s' if len(failing) > 1 else ''} {which} {verb})",
+            tuple(failing),
+            report,
+        )
+    if rate_hz is not None:
+        text = (
+            f"design bound, NOT guaranteed at {rate_hz:g} Hz (the theorem's conditions hold in continuous time; "
+            "the sampled loop is checked only by the rate rule (R1), not proven; "
+            "`pinadapt design --verify N` simulates)"
+        )
+        return "rate-rule-only", text, (), report
+    return "guaranteed", "guaranteed (every condition holds with the fitted b̲, ψ_f, ψ_μ)", (), report
+
+
+@dataclass(frozen=True)
+class Setup:
+    """A controller for one arm, bound and rate, with everything it was built from.
+
+    Attributes:
+        robot: the plant model used for the design (``robot.model`` is its Pinocchio model).
+        trajectory: y_d(t); ``trajectory.sample(t)`` has shape (m, 3): [q_d, q̇_d, q̈_d] per joint.
+        q0: the default start, shape (m,) [rad], at rest (q̇(0) = 0).
+        t_final: the default run length [s]. window: the steady-state window (t0, t1) [s].
+        bound_deg: the spec |e_i| <= bound_deg in the window [deg].
+        rate_hz: the loop rate [Hz], or None for continuous time.
+        controller: the (immutable) law, constants and networks.
+        digital: a :class:`DigitalController` at T = 1/rate_hz, weights at zero, ready
+            for ``step``; None in continuous time. :meth:`new_digital` gives a fresh one.
+        constants: the constants in use. sources: constant -> where its value came from.
+        report: the design report (:class:`SetupReport`; ``report.bound_status``).
+        design_kind: ``"paper"`` or ``"auto"``. base: the continuous-time design (step 2).
+        robot_setup: the robot's default set-up (:class:`RobotSetup`).
+        tube: b̲, b̄, F̄, Q̄ on the trajectory tube (the rate rule's inputs).
+    """
+
+    robot: RobotModel
+    trajectory: Trajectory
+    q0: FloatArray
+    t_final: float
+    window: tuple[float, float]
+    bound_deg: float
+    rate_hz: float | None
+    controller: RobustAdaptiveController
+    digital: DigitalController | None
+    constants: DesignConstants
+    sources: dict[str, str]
+    report: SetupReport
+    design_kind: str
+    base: ChosenDesign
+    robot_setup: RobotSetup
+    tube: TubeBounds
+    rate_rule: bool = True
+
+    @property
+    def bound_status(self) -> str:
+        """``guaranteed`` | ``conditions-fail`` | ``rate-rule-only`` (:class:`SetupReport`)."""
+        return self.report.bound_status
+
+    @property
+    def networks(self) -> Networks:
+        return self.controller.networks
+
+    def provenance(self) -> dict[str, dict[str, Any]]:
+        """constant -> {"value", "source"}."""
+        return {
+            name: {"value": v, "source": self.sources.get(name, "given by the caller")}
+            for name, v in self.constants.to_dict().items()
+        }
+
+    def new_digital(self, **options: Any) -> DigitalController:
+        """A fresh :class:`DigitalController` at T = 1/rate_hz (weights zero); ``options`` as its keywords."""
+        if self.rate_hz is None:
+            raise DesignConstantError("rate_hz", None, "a loop rate [Hz] (this set-up is for continuous time)")
+        return DigitalController(self.controller, 1.0 / self.rate_hz, **options)
+
+    def at_rate(self, rate_hz: float | None, *, rate_rule: bool = True) -> Setup:
+        """The same robot, trajectory and continuous-time design at another loop rate (step 3 only)."""
+        return _finish(
+            self.robot,
+            self.robot_setup,
+            self.trajectory,
+            self.base,
+            self.controller.networks,
+            self.bound_deg,
+            rate_hz,
+            rate_rule,
+            self.tube,
+            self.report.fitted,
+            q0=self.q0,
+            t_final=self.t_final,
+            window=self.window,
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """Plain data (JSON-ready): the question, the constants with sources, the label."""
+        return {
+            "robot": self.robot.name,
+            "joint_names": list(self.robot.joint_names),
+            "locked_joints": list(self.robot.locked),
+            "bound_deg": self.bound_deg,
+            "rate_hz": self.rate_hz,
+            "design_kind": self.design_kind,
+            "rate_rule": self.rate_rule,
+            "constants": self.provenance(),
+            "q0_rad": self.q0.tolist(),
+            "t_final_s": self.t_final,
+            "window_s": list(self.window),
+            "tube_bounds": self.tube.to_dict(),
+            **self.report.to_dict(),
+        }
+
+
+def load_robot(robot: str | Path | RobotModel, *, lock: Sequence[str] | None = None, plant: Any = None) -> RobotModel:
+    """The offline model from a name, a URDF path (an MJCF file with ``plant="mujoco"``) or a model.
+
+    ``lock``: None = the default locks (gripper/finger joints). A model is returned as given.
+    """
+    from pinadapt.plant.engines import PlantChoice
+    from pinadapt.plant.engines import load_robot as load_offline_model
+
+    if not isinstance(robot, (str, Path)):
+        if not hasattr(robot, "forward_dynamics") or not hasattr(robot, "joint_names"):
+            raise DesignConstantError("robot", type(robot).__name__, "a robot name, a URDF path or a RobotModel")
+        return robot
+    return load_offline_model(robot, lock=lock, choice=PlantChoice.of(plant))  # type: ignore[no-any-return]
+
+
+def setup(
+    robot: str | Path | RobotModel,
+    *,
+    bound_deg: float = SETUP_DEFAULTS["bound_deg"],
+    rate_hz: float | None = SETUP_DEFAULTS["rate_hz"],
+    trajectory: Trajectory | None = None,
+    design: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    override_sources: Mapping[str, str] | None = None,
+    rate_rule: bool = True,
+    lock: Sequence[str] | None = None,
+    mu_kind: str = SETUP_DEFAULTS["mu_kind"],
+    robot_setup: RobotSetup | None = None,
+    q0: ArrayLike | None = None,
+    t_final: float | None = None,
+    window: tuple[float, float] | None = None,
+    acceleration_limit: ArrayLike | None = None,
+    plant: Any = None,
+) -> Setup:
+    """Set up the robust adaptive controller for ``robot`` at ``rate_hz`` for |e_i| <= ``bound_deg``.
+
+    Args:
+        robot: ``"two_link"`` (shipped), an example-robot-data name (``"ur5"``, ``"panda"``,
+            ``"z1"``, ...), a path to a ``.urdf`` file, or a :class:`RobotModel`.
+        bound_deg: the steady-state bound |e_i| <= bound in the window [deg].
+        rate_hz: the control loop's rate [Hz] (zero-order hold, T = 1/rate); None designs
+            for continuous time (no rate rule, no ``digital``).
+        trajectory: y_d(t) (shape of ``sample(t)``: (m, 3)); default the robot's
+            (:func:`~pinadapt.trajectories.robot_defaults.default_setup`). A given one needs
+            ``t_final`` unless it has a ``period`` (then 2 periods, the second the window).
+        design: ``"paper"`` or ``"auto"``; default the robot's (paper on two_link, auto elsewhere).
+        overrides: constants fixed by the caller (names of :class:`DesignConstants`);
+            ``override_sources`` says how to describe each (default "override").
+        rate_rule: apply the rate rule (R1) at ``rate_hz`` (False: the constants as designed).
+        lock: joints to lock when loading by name/path; None locks gripper/finger joints.
+        mu_kind: ``"structured"`` (Remark 5) or ``"direct"`` μ̂.
+        robot_setup: a :class:`RobotSetup` instead of the robot's default (e.g. another home pose).
+        q0: the start, shape (m,) [rad], at rest; default the set-up's.
+        t_final, window: run length [s] and steady-state window (t0, t1) [s]; default the set-up's.
+        acceleration_limit: |q̈_d| limits, shape (m,) or scalar [rad/s²], checked with the joint
+            limits before designing (:func:`~pinadapt.trajectories.limits.check_trajectory`).
+        plant: the engine that will simulate the arm (``"pinocchio"``, ``"mujoco"`` or a
+            :class:`~pinadapt.plant.engines.PlantChoice`); only used to load an MJCF file's
+            offline model. The design always uses the offline model.
+
+    Returns:
+        A :class:`Setup` (``controller``, ``digital``, ``trajectory``, ``q0``, ``constants``,
+        ``sources``, ``report`` with ``bound_status``).
+
+    Raises:
+        RobotModelError: the robot cannot be loaded.
+        TrajectoryError: the trajectory leaves the robot's limits over the run (names the joint).
+        AssumptionError: ½(B+Bᵀ) is not uniformly definite.
+        InfeasibleDesignError: a condition of the procedure cannot be met (names it).
+        DesignConstantError: a setting is out of range.
+    """
+    bound = positive(bound_deg, "bound_deg")
+    rate = None if rate_hz is None else positive(rate_hz, "rate_hz")
+    plant = load_robot(robot, lock=lock, plant=plant)
+    rs = robot_setup or default_setup(plant)
+    if trajectory is not None:
+        if trajectory.m != plant.m:
+            raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {plant.m}")
+        period = getattr(trajectory, "period", None)
+        if t_final is None and period is None:
+            raise DesignConstantError("t_final", None, "a duration [s] for a trajectory without a period")
+        tf = float(t_final) if t_final is not None else 2.0 * float(period)  # type: ignore[arg-type]
+        w = window or ((tf / 2.0, tf) if t_final is not None else (float(period), tf))  # type: ignore[arg-type]
+        start = trajectory.sample(0.0)[:, 0].copy()
+        rs = RobotSetup(trajectory, start, tf, w, rs.design, {"trajectory": "given by the caller"})
+    traj = rs.trajectory
+    limits = JointLimits.from_robot(plant, acceleration=acceleration_limit)  # refuse a bad motion before designing
+    check_trajectory(
+        traj, limits, t_final=rs.t_final if t_final is None else t_final, inverse_dynamics=plant.inverse_dynamics
+    )
+    kind = design or rs.design
+    fraction = SETUP_DEFAULTS["sampled_bound_fraction"] if rate is not None and rate_rule and kind == "auto" else 1.0
+    key = _design_key(plant, traj, kind, bound * fraction, mu_kind, overrides, override_sources)
+    if key is not None and key in _DESIGNS:
+        chosen, fitted, tube = _DESIGNS[key]
+        networks = default_networks(traj, mu_kind=mu_kind)
+    else:
+        chosen = choose_design(
+            robot=plant,
+            trajectory=traj,
+            kind=kind,
+            bound_deg=bound * fraction,
+            mu_kind=mu_kind,
+            overrides=overrides,
+            override_sources=override_sources,
+        )
+        networks = default_networks(traj, mu_kind=mu_kind)
+        tube = tube_bounds(plant, traj)
+        fitted = fitted_bounds(
+            chosen, robot=plant, trajectory=traj, networks=networks, lambdas=chosen.constants.lambda_vector(plant.m)
+        )
+        if key is not None:
+            _DESIGNS[key] = (chosen, fitted, tube)
+            while len(_DESIGNS) > _DESIGN_CACHE_SIZE:
+                _DESIGNS.popitem(last=False)
+    return _finish(
+        plant, rs, traj, chosen, networks, bound, rate, rate_rule, tube, fitted, q0=q0, t_final=t_final, window=window
+    )
+
+
+#: Designs already made in this process (steps 1-2 are deterministic): key -> (chosen, fitted, tube).
+_DESIGNS: OrderedDict[tuple[Any, ...], tuple[ChosenDesign, FittedBounds, TubeBounds]] = OrderedDict()
+_DESIGN_CACHE_SIZE = 8
+
+
+def _design_key(
+    plant: RobotModel,
+    traj: Trajectory,
+    kind: str,
+    bound: float,
+    mu_kind: str,
+    overrides: Mapping[str, Any] | None,
+    override_sources: Mapping[str, str] | None,
+) -> tuple[Any, ...] | None:
+    """A key that identifies the design question, or None when it cannot be told apart (then no cache)."""
+    if not isinstance(traj, Sinusoid) or not isinstance(plant, RobotModel):
+        return None
+    urdf = plant.urdf_path
+    try:
+        stamp = None if urdf is None else (str(urdf), urdf.stat().st_mtime_ns, urdf.stat().st_size)
+    except OSError:
+        return None
+    model = plant.model
+    return (
+        plant.name,
+        plant.source,
+        plant.locked,
+        stamp,
+        tuple(model.gravity.linear.tolist()),
+        tuple(model.inertias[i].mass for i in range(1, model.njoints)),
+        json.dumps(traj.describe(), sort_keys=True, default=str),
+        kind,
+        float(bound),
+        mu_kind,
+        json.dumps(dict(overrides or {}), sort_keys=True, default=str),
+        json.dumps(dict(override_sources or {}), sort_keys=True),
+    )
+
+
+def _finish(
+    plant: RobotModel,
+    rs: RobotSetup,
+    traj: Trajectory,
+    chosen: ChosenDesign,
+    networks: Networks,
+    bound: float,
+    rate: float | None,
+    rate_rule: bool,
+    tube: TubeBounds,
+    fitted: FittedBounds,
+    *,
+    q0: ArrayLike | None,
+    t_final: float | None,
+    window: tuple[float, float] | None,
+) -> Setup:
+    """Step 3 onwards: the rate rule, the label, the controller (module docstring)."""
+    constants, sources = chosen.constants, dict(chosen.sources)
+    sd: SampledDesign | None = None
+    warnings: tuple[str, ...] = ()
+    if rate is not None and rate_rule:
+        sd = sampled_design(
+            constants,
+            m=plant.m,
+            rate_hz=rate,
+            bounds=tube,
+            kappa_layer=SETUP_DEFAULTS["kappa_layer"],
+            rules=SETUP_DEFAULTS["rate_rules"],
+        )
+        for name in ("Phi", "lambdas", "k_s"):
+            if getattr(sd.constants, name) != getattr(constants, name):
+                sources[name] = (
+                    f"sampled_design (R1) at {rate:g} Hz, κ_Φ = {SETUP_DEFAULTS['kappa_layer']:g}, "
+                    f"from {sources.get(name, 'given')}"
+                )
+        constants, warnings = sd.constants, tuple(sd.warnings)
+    elif rate is not None:
+        warnings = tuple(
+            check_sampled(
+                constants,
+                m=plant.m,
+                rate_hz=rate,
+                bounds=tube,
+                kappa_layer=SETUP_DEFAULTS["kappa_layer"],
+                rules=SETUP_DEFAULTS["rate_rules"],
+            )
+        )
+    status, text, failing, checked = bound_status(
+        constants, dof=plant.m, bound_deg=bound, fitted=fitted, rate_hz=rate, rate_warnings=warnings
+    )
+    record = dict(chosen.record or {})
+    if sd is not None:
+        record["sampled"] = sd.to_dict()
+    report = SetupReport(status, text, failing, checked, fitted, sd, warnings, record or None)
+    controller = RobustAdaptiveController(constants, networks, OutputLayout.manipulator(plant.m))
+    digital = None if rate is None else DigitalController(controller, 1.0 / rate)
+    tf = rs.t_final if t_final is None else positive(t_final, "t_final")
+    w = window if window is not None else (rs.window if t_final is None else (tf / 2.0, tf))
+    t0, t1 = (float(v) for v in w)
+    if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1 <= tf):
+        raise DesignConstantError("window", [t0, t1], f"0 <= t0 < t1 <= t_final = {tf}")
+    start = rs.q0 if q0 is None else as_array(q0, (plant.m,), "q0")
+    return Setup(
+        robot=plant,
+        trajectory=traj,
+        q0=np.array(start, dtype=np.float64),
+        t_final=float(tf),
+        window=(t0, t1),
+        bound_deg=bound,
+        rate_hz=rate,
+        controller=controller,
+        digital=digital,
+        constants=constants,
+        sources=sources,
+        report=report,
+        design_kind=chosen.kind,
+        base=chosen,
+        robot_setup=rs,
+        tube=tube,
+        rate_rule=rate_rule,
+    )
