@@ -11,8 +11,10 @@ from pathlib import Path
 from typing import Any
 
 from pinadapt.cli._common import (
+    add_lock_option,
     add_plant_arguments,
     finite_float,
+    nonnegative_float,
     plant_choice,
     plant_lines,
     positive_float,
@@ -138,7 +140,7 @@ def add_parser(sub: Any) -> None:
         default="structured",
         help="μ̂ form: Remark 5's structured form (default) or (47b) on X = [x, y_d]",
     )
-    run.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    add_lock_option(run)
     run.add_argument("--out", default="pinadapt-out", metavar="DIR", help="output directory (default ./pinadapt-out)")
     run.add_argument("--json", action="store_true", help="print summary.json to stdout instead of the report")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -173,12 +175,14 @@ def add_parser(sub: Any) -> None:
     grp.add_argument("--sigma-mu", type=finite_float, metavar="S")
     grp.add_argument("--k-f", type=finite_float, metavar="K")
     grp.add_argument("--k-mu", type=finite_float, metavar="K")
+    add_start_options(run)
     run.set_defaults(handler=run_command)
 
 
 def run_command(args: argparse.Namespace) -> int:
+    from pinadapt.design.setup import setup as make_setup
     from pinadapt.plant.engines import load_robot
-    from pinadapt.studies.experiment import run_tracking, write_outputs
+    from pinadapt.studies.experiment import write_outputs
     from pinadapt.trajectories.robot_defaults import default_setup
 
     if args.record or args.view:  # fail before the run, not after it
@@ -196,46 +200,96 @@ def run_command(args: argparse.Namespace) -> int:
     _resolve_robot_server(args)
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
-    bound = float(args.bound)
     choice = plant_choice(args)
     robot = load_robot(args.robot, lock=args.lock, choice=choice)
     custom = args.home is not None or args.amplitude is not None or args.frequency is not None
-    setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args)) if custom else default_setup(robot)
-    base, design = None, None
-    if args.mode == "sampled" and not args.no_rate_rule:
-        base, sources, design = _apply_rate_rule(args, robot, setup, bound, overrides, sources)
-        overrides = {}
-    window = tuple(args.window) if args.window else None
-    run = run_tracking(
-        robot=robot,
-        bound_deg=bound,
-        constants=base,
-        design_kind=args.design,
+    robot_setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args)) if custom else None
+    s = make_setup(
+        robot,
+        bound_deg=float(args.bound),
+        rate_hz=args.rate if args.mode == "sampled" else None,
+        design=args.design,
         overrides=overrides,
-        sources=sources,
-        design=design,
-        setup=setup,
-        q0=args.q0,
+        override_sources=sources,
+        rate_rule=not args.no_rate_rule,
         mu_kind=args.mu_network,
+        robot_setup=robot_setup,
+        q0=args.q0,
         t_final=args.t_final,
-        window=window,
-        mode=args.mode,
-        rate_hz=args.rate,
-        saturate=args.saturate,
+        window=tuple(args.window) if args.window else None,
         acceleration_limit=args.accel_limit,
         plant=choice,
-        robot_server=args.robot_server,
-        overrun_policy=_overrun_policy(args),
     )
+    for text in s.report.rate_warnings:
+        print(f"pinadapt: warning: {text}", file=sys.stderr)
+    options: dict[str, Any] = {"saturate": args.saturate, "acceleration_limit": args.accel_limit, "plant": choice}
+    if args.robot_server is not None:  # one run against the robot (no ensemble: a robot has one start)
+        if args.starts > 1:
+            from pinadapt.errors import ConfigError
+
+            raise ConfigError("--robot-server runs one start on the robot: drop --starts")
+        options = {"robot_server": args.robot_server, "overrun_policy": _overrun_policy(args)}
+    run, ensemble = _run_starts(args, s, **options)
+    if ensemble is not None:
+        run.summary["ensemble"] = ensemble.to_dict()
     write_outputs(run, args.out, figures=not args.no_figures)
-    s = run.summary
+    summary = run.summary
     if args.json:
-        print(json.dumps(s, indent=2, default=str))
+        print(json.dumps(summary, indent=2, default=str))
     else:
-        _print_report(s, args.out, figures=not args.no_figures)
+        _print_report(summary, args.out, figures=not args.no_figures)
+        if ensemble is not None:
+            for line in ensemble.lines():
+                print(line)
     if args.record or args.view:
         _view_and_record(run, record=args.record, view=args.view, report=sys.stderr if args.json else sys.stdout)
-    return 0 if s["met"] else 1
+    met = summary["met"] and (ensemble is None or ensemble.met_all)
+    return 0 if met else 1
+
+
+def add_start_options(run: Any) -> None:
+    """--starts, --perturb-start, --seed: run from N perturbed starts (an ensemble)."""
+    grp = run.add_argument_group("starts (results as distributions: the sampled loop is sensitive to rounding)")
+    grp.add_argument(
+        "--starts",
+        type=whole_number,
+        default=1,
+        metavar="N",
+        help="run N starts q0 + N(0, SIGMA²) per joint and report worst, median and spread of max |e| per joint "
+        "(summary.json: ensemble; the first start is the run written to --out; default 1)",
+    )
+    grp.add_argument(
+        "--perturb-start",
+        type=nonnegative_float,
+        default=None,
+        metavar="SIGMA",
+        help="std of the perturbation of the initial q [rad] per joint (default 1e-6 with --starts > 1, else 0)",
+    )
+    grp.add_argument("--seed", type=whole_number_or_zero, default=0, metavar="S", help="seed of the perturbation")
+
+
+def _run_starts(args: argparse.Namespace, s: Any, **options: Any) -> tuple[Any, Any]:
+    """The run written to --out (the first start) and, for --starts > 1, the ensemble of all starts."""
+    from pinadapt.studies.ensemble import ENSEMBLE_DEFAULTS, Ensemble, _row, map_starts, perturbed_starts, run_setup
+
+    n = int(args.starts)
+    sigma = args.perturb_start
+    if sigma is None:
+        sigma = ENSEMBLE_DEFAULTS["perturb_start_rad"] if n > 1 else 0.0
+    q0s = perturbed_starts(s.q0, starts=n, sigma=sigma, seed=args.seed)
+    collect = map_starts(s, q0s, list(range(1, n)), processes=ENSEMBLE_DEFAULTS["processes"], **options)
+    run = run_setup(s, q0=q0s[0], **options)
+    if n == 1:
+        if sigma > 0:
+            run.summary["start_perturbation"] = {
+                "perturb_start_rad": sigma,
+                "seed": args.seed,
+                "q0_rad": q0s[0].tolist(),
+            }
+        return run, None
+    rows = [_row(run, 0, q0s[0]), *collect()]
+    ens = Ensemble(s.robot.name, tuple(s.robot.joint_names), s.bound_deg, s.rate_hz, n, float(sigma), args.seed, rows)
+    return run, ens
 
 
 def _overrun_policy(args: argparse.Namespace) -> Any:
@@ -280,39 +334,9 @@ def _sinusoid_rule(args: argparse.Namespace) -> dict[str, float] | None:
     return rule or None
 
 
-def _apply_rate_rule(
-    args: argparse.Namespace,
-    robot: Any,
-    setup: Any,
-    bound: float,
-    overrides: dict[str, Any],
-    sources: dict[str, str],
-) -> tuple[Any, dict[str, str], dict[str, Any]]:
-    """The robot's design adapted to the loop rate by pinadapt.design.sampled (R1)-(R2); what changed and why."""
-    from pinadapt.design.auto import choose_design
-    from pinadapt.design.sampled import sampled_design, tube_bounds
-    from pinadapt.trajectories.limits import JointLimits, check_trajectory
-
-    t_final = setup.t_final if args.t_final is None else args.t_final  # refuse a bad trajectory before designing
-    limits = JointLimits.from_robot(robot, acceleration=args.accel_limit)
-    check_trajectory(setup.trajectory, limits, t_final=t_final, inverse_dynamics=robot.inverse_dynamics)
-    chosen = choose_design(
-        robot=robot,
-        trajectory=setup.trajectory,
-        kind=args.design or setup.design,
-        bound_deg=bound,
-        mu_kind=args.mu_network,
-        overrides=overrides,
-        override_sources=sources,
-    )
-    given, sources = chosen.constants, dict(chosen.sources)
-    sd = sampled_design(given, m=robot.m, rate_hz=args.rate, bounds=tube_bounds(robot, setup.trajectory))
-    for name in ("Phi", "lambdas", "k_s"):
-        if getattr(sd.constants, name) != getattr(given, name):
-            sources[name] = f"sampled_design (R1)-(R2) at {args.rate:g} Hz, from {sources.get(name, 'given')}"
-    for text in sd.warnings:
-        print(f"pinadapt: warning: {text}", file=sys.stderr)
-    return sd.constants, sources, {**(chosen.record or {}), "sampled": sd.to_dict()}
+def whole_number_or_zero(text: str) -> int:
+    """argparse type: an int >= 0."""
+    return whole_number(text, least=0)
 
 
 def _flag(opt: str) -> str:
@@ -361,7 +385,8 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
     sim = p["simulation"]
     print(f"pinadapt run: robot {s['robot']} ({s['dof']} joints: {', '.join(s['joint_names'] or [])})")
     print("  design constants: " + ", ".join(f"{k}={v}" for k, v in c.items()))
-    print(f"  guaranteed steady-state bound λ^(1-r)Φ: {_fmt(p['guaranteed_bound_deg'])} deg")
+    for line in bound_lines(s):
+        print(line)
     d = p.get("design") or {}
     if "procedure" in d:
         src = p["constants_source"]
@@ -375,11 +400,7 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         )
     if "sampled" in d:
         sd = d["sampled"]
-        print(
-            f"  rate rule at {sd['rate_hz']:g} Hz (pinadapt.design.sampled): Φ >= Φ_min = {sd['phi_min']:.4g} (R1), "
-            f"λ <= λ_max = {sd['lambda_max']:.4g} (R2), Φ/λ and k_sΦ kept; "
-            + ("feasible" if sd["feasible"] else "NOT feasible: " + "; ".join(sd["warnings"]))
-        )
+        print(rate_rule_line(sd))
     print(network_line(s))
     nets = p["controller"]["networks"]
     f_sig = ", ".join(f"{v:.3g}" for v in nets["f"]["sigma"])
@@ -482,6 +503,44 @@ def deadline_lines(d: dict[str, Any]) -> list[str]:
             f"watchdog {'TRIPPED' if rep.get('watchdog_tripped') else 'quiet'}"
         )
     return lines
+
+
+def bound_lines(s: dict[str, Any]) -> list[str]:
+    """The bound λ^(1-r)Φ with its honest label (``bound_status``) and the conditions that fail."""
+    p = s["params"]
+    lines = [f"  steady-state bound λ^(1-r)Φ: {_fmt(p['guaranteed_bound_deg'])} deg: {s.get('bound_text')}"]
+    cond = p.get("bound_conditions")
+    if cond:
+        f = cond["fitted_bounds"]
+        lines.append(
+            f"  bound_status {cond['bound_status']}: conditions checked on the constants in use with b̲ = "
+            f"{f['b_lower']:.4g} (workspace estimate), ψ_f = {f['psi_f']:.4g}, ψ_μ = {f['psi_mu']:.4g} "
+            "(fit over the tube)"
+        )
+        for i in cond["conditions_with_fitted_bounds"]["inequalities"]:
+            if not i["holds"]:
+                lines.append(f"    FAILS {i['label']}: {i['condition']}: {i['lhs']:.4g} vs {i['rhs']:.4g}")
+    return lines
+
+
+def rate_rule_line(sd: dict[str, Any]) -> str:
+    """The rate rule's record as one line, worded as what it is (necessary conditions, not a guarantee)."""
+    rules = sd.get("rules_checked", ["R1", "R2"])
+    kappa = sd.get("kappa_layer", 1.0)
+    r2 = (
+        f"λ <= λ_max = {sd['lambda_max']:.4g} (R2)"
+        if "R2" in rules
+        else f"T·K_λ = {sd['lambda_gain_T']:.3g} (R2 not applied: measured loops meet beyond it)"
+    )
+    verdict = (
+        "these necessary conditions hold (not a guarantee: `pinadapt design --verify N` simulates)"
+        if sd["feasible"]
+        else "NOT met: " + "; ".join(sd["warnings"])
+    )
+    return (
+        f"  rate rule at {sd['rate_hz']:g} Hz (pinadapt.design.sampled, κ_Φ = {kappa:g}): Φ >= Φ_min = "
+        f"{sd['phi_min']:.4g} (R1), {r2}, Φ/λ and k_sΦ kept; {verdict}"
+    )
 
 
 def sampled_settings(sim: dict[str, Any]) -> str:
