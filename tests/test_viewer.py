@@ -12,6 +12,7 @@ import os
 import re
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -191,6 +192,9 @@ def test_live_view_serves_on_localhost_plays_and_shuts_down(tmp_path, screenshot
     argv = [sys.executable, "-m", "pinadapt", "run", "--t-final", "0.3", "--window", "0.2", "0.3"]
     argv += ["--no-figures", "--json", "--view", "--out", str(tmp_path / "out")]
     proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    chunks: list[str] = []  # drain stdout meanwhile: the summary is larger than a pipe's buffer (64 KiB)
+    reader = threading.Thread(target=lambda: chunks.append(proc.stdout.read()), daemon=True)
+    reader.start()
     try:
         lines = []
         while not lines or "open http" not in lines[-1]:
@@ -206,7 +210,10 @@ def test_live_view_serves_on_localhost_plays_and_shuts_down(tmp_path, screenshot
         image = screenshot(url, timeout_ms=2500)  # the page connects, then the run plays (0.3 s)
         assert coloured_pixels(image) > 2500, coloured_pixels(image)
 
-        stdout, stderr = proc.communicate(timeout=60)  # stdin is closed: it ends after playback
+        stderr = proc.stderr.read()  # stdin is closed: it ends after playback
+        proc.wait(timeout=60)
+        reader.join(timeout=10)
+        stdout = "".join(chunks)
     finally:
         if proc.poll() is None:
             proc.kill()
