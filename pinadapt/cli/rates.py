@@ -92,6 +92,8 @@ def rates_command(args: argparse.Namespace) -> int:
 
 
 def _print_table(sweep: Any) -> None:
+    from pinadapt.design.setup import SETUP_DEFAULTS
+
     b = sweep.bounds
     st = sweep.settings
     rows = sweep.rows
@@ -121,8 +123,10 @@ def _print_table(sweep: Any) -> None:
     print(f"  tube bounds: b̲={b.b_lower:.4g}, b̄={b.b_upper:.4g} 1/(kg·m²), F̄={b.f_max:.4g}, Q̄={b.qdd_max:.4g} rad/s²")
     if sweep.design == "rule":
         print(
-            "  design: rule (pinadapt.design.sampled): Φ >= Φ_min = T·Ṡ_max (R1), λ <= λ_max (R2), keeping the "
-            f"base design's e_g = Φ/λ = {e_g:.3f}° and k_sΦ; lowest rate for e_g: ~{sweep.min_rate_hz:.0f} Hz"
+            "  design: rule (pinadapt.setup at each rate, as `pinadapt run --mode sampled --rate R`): "
+            f"Φ >= Φ_min = T·Ṡ_max/κ_Φ (R1, κ_Φ = {SETUP_DEFAULTS['kappa_layer']:g}), keeping the base design's "
+            f"e_g = Φ/λ = {e_g:.3f}° and k_sΦ; a necessary-style rule, not a guarantee "
+            "(`pinadapt design --robot R --rate HZ --verify N` simulates)"
         )
     else:
         print("  design: paper (the continuous-time constants at every rate)")

@@ -152,7 +152,11 @@ class SetupReport:
             "bound_text": self.bound_text,
             "failing_conditions": list(self.failing),
             "fitted_bounds": self.fitted.to_dict(),
-            "conditions_with_fitted_bounds": self.checked.to_dict(),
+            "conditions_with_fitted_bounds": {
+                "inequalities": [i.to_dict() for i in self.checked.inequalities],
+                "deltas": self.checked.deltas.to_dict(),
+                "all_hold": self.checked.all_hold,
+            },
             "rate_rule": None if self.sampled is None else self.sampled.to_dict(),
             "rate_warnings": list(self.rate_warnings),
         }
