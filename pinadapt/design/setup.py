@@ -389,7 +389,7 @@ def load_robot(robot: str | Path | RobotModel, *, lock: Sequence[str] | None = N
         if not hasattr(robot, "forward_dynamics") or not hasattr(robot, "joint_names"):
             raise DesignConstantError("robot", type(robot).__name__, "a robot name, a URDF path or a RobotModel")
         return robot
-    return load_offline_model(robot, lock=lock, choice=PlantChoice.of(plant))  # type: ignore[no-any-return]
+    return load_offline_model(robot, lock=lock, choice=PlantChoice.of(plant))
 
 
 def setup(

@@ -135,17 +135,33 @@ def compare_controllers(
     win = (t_final / 2.0, t_final) if window is None else (float(window[0]), float(window[1]))
     if not (math.isfinite(win[0]) and math.isfinite(win[1]) and 0.0 <= win[0] < win[1] <= t_final):
         raise DesignConstantError("window", list(win), f"0 <= t0 < t1 <= t_final = {t_final}")
-    if constants is None:
-        from pinadapt.design.auto import choose_design  # the paper's on two_link, bounds → design elsewhere
-        from pinadapt.trajectories.robot_defaults import default_setup
-
-        kind = default_setup(arm).design
-        constants = choose_design(robot=arm, trajectory=traj, kind=kind, bound_deg=bound_deg).constants
     sampled = None
-    if mode == "sampled" and rate_rule:
-        from pinadapt.design.sampled import sampled_design, tube_bounds
+    at_rate = mode == "sampled" and rate_rule
+    if constants is None:  # the constants of `pinadapt run` for the same question (pinadapt.setup)
+        from pinadapt.design.setup import setup
 
-        sd = sampled_design(constants, m=arm.m, rate_hz=rate_hz, bounds=tube_bounds(arm, traj))
+        s = setup(
+            arm,
+            bound_deg=bound_deg,
+            rate_hz=rate_hz if at_rate else None,
+            trajectory=trajectory,
+            t_final=t_final,
+            window=win,
+        )
+        constants = s.constants
+        sampled = None if s.report.sampled is None else s.report.sampled.to_dict()
+    elif at_rate:
+        from pinadapt.design.sampled import sampled_design, tube_bounds
+        from pinadapt.design.setup import SETUP_DEFAULTS
+
+        sd = sampled_design(
+            constants,
+            m=arm.m,
+            rate_hz=rate_hz,
+            bounds=tube_bounds(arm, traj),
+            kappa_layer=SETUP_DEFAULTS["kappa_layer"],
+            rules=SETUP_DEFAULTS["rate_rules"],
+        )
         constants, sampled = sd.constants, sd.to_dict()
     limit = default_input_limit(arm) if input_limit is None else positive(input_limit, "input_limit")
     loop = LoopSettings(mode, positive(rate_hz, "rate_hz"), t_final, limit)
