@@ -63,10 +63,12 @@ plugins:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - One call for any arm: setup.md
   - The control law: control-law.md
   - Bounds and design: bounds-and-design.md
   - Sampled-data control: sampled-data.md
   - Other arms: other-arms.md
+  - Gallery: gallery.md
   - MuJoCo as the plant: mujoco.md
   - Robustness campaigns: robustness.md
   - Baselines and comparison: baselines.md

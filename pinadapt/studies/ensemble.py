@@ -147,8 +147,9 @@ def run_setup(s: Setup, *, q0: FloatArray | None = None, **options: Any) -> Trac
     ``options`` go to :func:`~pinadapt.studies.experiment.run_tracking` (e.g. ``saturate``,
     ``t_final``, ``window``, ``substeps``, ``perturbation``).
     """
-    options.setdefault("t_final", s.t_final)
-    options.setdefault("window", s.window)
+    if options.get("t_final") is None:  # the set-up's run (a given t_final without a window: its second half)
+        options["t_final"] = s.t_final
+        options.setdefault("window", s.window)
     mode = "continuous" if s.rate_hz is None else "sampled"
     kw: dict[str, Any] = {"mode": mode}
     if s.rate_hz is not None:
