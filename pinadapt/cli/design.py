@@ -178,7 +178,6 @@ def run_command(args: argparse.Namespace) -> int:
 
 def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
     """``design --robot R [--rate HZ] [--verify N]``: pinadapt.setup, the chain ``pinadapt run`` uses."""
-    from pinadapt.cli.run import rate_rule_line
     from pinadapt.design.setup import setup
 
     flags = {field: dest for dest, field in OPTION_FIELDS.items()}
@@ -217,8 +216,6 @@ def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
             print(f"    {name}: {src}")
         for line in s.report.lines():
             print(f"  {line}")
-        if s.report.sampled is not None:
-            print(rate_rule_line(s.report.sampled.to_dict()))
         if ens is not None:
             for line in ens.lines():
                 print(line)

@@ -524,23 +524,10 @@ def bound_lines(s: dict[str, Any]) -> list[str]:
 
 
 def rate_rule_line(sd: dict[str, Any]) -> str:
-    """The rate rule's record as one line, worded as what it is (necessary conditions, not a guarantee)."""
-    rules = sd.get("rules_checked", ["R1", "R2"])
-    kappa = sd.get("kappa_layer", 1.0)
-    r2 = (
-        f"λ <= λ_max = {sd['lambda_max']:.4g} (R2)"
-        if "R2" in rules
-        else f"T·K_λ = {sd['lambda_gain_T']:.3g} (R2 not applied: measured loops meet beyond it)"
-    )
-    verdict = (
-        "these necessary conditions hold (not a guarantee: `pinadapt design --verify N` simulates)"
-        if sd["feasible"]
-        else "NOT met: " + "; ".join(sd["warnings"])
-    )
-    return (
-        f"  rate rule at {sd['rate_hz']:g} Hz (pinadapt.design.sampled, κ_Φ = {kappa:g}): Φ >= Φ_min = "
-        f"{sd['phi_min']:.4g} (R1), {r2}, Φ/λ and k_sΦ kept; {verdict}"
-    )
+    """The rate rule's record as one report line (:func:`pinadapt.design.setup.rate_rule_text`)."""
+    from pinadapt.design.setup import rate_rule_text
+
+    return "  " + rate_rule_text(sd)
 
 
 def sampled_settings(sim: dict[str, Any]) -> str:

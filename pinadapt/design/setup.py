@@ -175,13 +175,31 @@ class SetupReport:
                 f"  {i.label:<12} {i.text:<40} {i.lhs:>10.4g} vs {i.rhs:<10.4g} {'holds' if i.holds else 'FAILS'}"
             )
         if self.sampled is not None:
-            sd = self.sampled
-            out.append(
-                f"rate rule at {sd.rate_hz:g} Hz: Φ >= Φ_min = {sd.phi_min:.4g} (R1), λ <= λ_max = {sd.lambda_max:.4g} "
-                "(R2), necessary conditions for the sampled loop, not sufficient: "
-                + ("they hold" if not self.rate_warnings else "; ".join(self.rate_warnings))
-            )
+            out.append(rate_rule_text(self.sampled.to_dict()))
         return out
+
+
+def rate_rule_text(sd: dict[str, Any]) -> str:
+    """The rate rule's record (``SampledDesign.to_dict()``) as one line, worded as what it is.
+
+    The rule gives necessary-style conditions for the sampled loop, never a guarantee.
+    """
+    rules = sd.get("rules_checked", ["R1", "R2"])
+    kappa = sd.get("kappa_layer", 1.0)
+    r2 = (
+        f"λ <= λ_max = {sd['lambda_max']:.4g} (R2)"
+        if "R2" in rules
+        else f"T·K_λ = {sd['lambda_gain_T']:.3g} (R2 not applied: measured loops meet beyond it)"
+    )
+    verdict = (
+        "these necessary conditions hold (not a guarantee: `pinadapt design --verify N` simulates)"
+        if sd["feasible"]
+        else "NOT met: " + "; ".join(sd["warnings"])
+    )
+    return (
+        f"rate rule at {sd['rate_hz']:g} Hz (pinadapt.design.sampled, κ_Φ = {kappa:g}): Φ >= Φ_min = "
+        f"{sd['phi_min']:.4g} (R1), {r2}, Φ/λ and k_sΦ kept; {verdict}"
+    )
 
 
 def fitted_bounds(
