@@ -12,7 +12,7 @@ import math
 from typing import Any
 
 from pinadapt._atomic import check_writable_dir, json_text
-from pinadapt.cli._common import finite_float, positive_float, whole_number
+from pinadapt.cli._common import add_lock_option, finite_float, positive_float, whole_number
 from pinadapt.design.approximation import MIN_FIT_SAMPLES, PSI_DEFAULTS
 from pinadapt.design.procedure import DESIGN_DEFAULTS
 from pinadapt.errors import DesignConstantError
@@ -39,7 +39,7 @@ def add_parser(sub: Any) -> None:
         help=f"uniform workspace samples (default {BOUNDS_DEFAULTS['samples']})",
     )
     p.add_argument("--seed", type=int, default=BOUNDS_DEFAULTS["seed"], metavar="S", help="RNG seed (default 0)")
-    p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    add_lock_option(p)
     p.add_argument(
         "--range",
         nargs=3,

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from pinadapt._atomic import check_writable_dir, exclusive_lock, json_text
-from pinadapt.cli._common import MAX_SWEEP_RUNS, rate_type, t_final_type, whole_number
+from pinadapt.cli._common import MAX_SWEEP_RUNS, add_lock_option, rate_type, t_final_type, whole_number
 from pinadapt.cli.rates import _vec as rates_vec
 from pinadapt.errors import ConfigError
 
@@ -45,7 +45,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--t-final", type=t_final_type, metavar="S", help="run length [s] (overrides the config)")
     p.add_argument("--rates", type=rate_type, nargs="+", metavar="HZ", help="control rates (overrides)")
     p.add_argument("--design", choices=["rule", "paper"], help="constants per rate (overrides the config)")
-    p.add_argument("--lock", nargs="+", metavar="JOINT", help="joints to lock (default: the robot's gripper)")
+    add_lock_option(p)
     p.add_argument(
         "--plant",
         choices=["pinocchio", "mujoco"],
