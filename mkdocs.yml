@@ -74,6 +74,7 @@ nav:
   - Baselines and comparison: baselines.md
   - Performance: performance.md
   - Real time: realtime.md
+  - Guarantees (errors, outputs, locking): guarantees.md
   - Design decisions: design-decisions.md
   - Dependencies: dependencies.md
   - Layout: layout.md
