@@ -41,7 +41,9 @@ def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypat
     assert c["allocations"]["net_bytes"] < 4096  # nothing kept per step (a leak would grow with 10k steps)
     assert c["allocations"]["kernel"]["in_kernel_body"] == 0  # the kernel's arithmetic allocates nothing
     assert c["simulate_over_bare"] > 0 and c["run"]["wall_time_s"] > 0 and c["import"]["wall_s"] > 0
-    for phrase in ("step-time contract", "bare loop", "wall_time_s", "import pinadapt"):
+    gaps = c["clock_gaps"]  # the machine's stall floor, printed beside the step's max
+    assert gaps["reads"] > 1000 and 0 < gaps["max_gap_us"] and gaps["gaps_over_threshold"] >= 0
+    for phrase in ("step-time contract", "bare loop", "wall_time_s", "import pinadapt", "stall floor"):
         assert phrase in text
     modes = [(r["mode"], r["kernel"]) for r in report["simulation"]]
     assert ("sampled", "compiled") in modes and ("continuous", "numpy") in modes

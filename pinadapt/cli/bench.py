@@ -222,6 +222,13 @@ def _print_contract(c: dict[str, Any], tg: dict[str, Any], load: str) -> None:
         f"{imp['importtime_total_s']:.3f} s (largest: {heavy}); target <= {tg['import_s']:g} s: "
         f"{_met(imp['wall_s'] <= tg['import_s'])}"
     )
+    gaps = c.get("clock_gaps")
+    if gaps:
+        print(
+            f"  this machine's stall floor: a busy loop reading the clock for {gaps['seconds']:g} s "
+            f"({gaps['reads']:,} reads) saw a largest gap of {gaps['max_gap_us']:.0f} µs and "
+            f"{gaps['gaps_over_threshold']} gaps over {gaps['threshold_us']:g} µs; no step's max can be below it"
+        )
 
 
 def _load(r: dict[str, Any], name: str) -> str:

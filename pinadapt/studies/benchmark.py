@@ -364,6 +364,43 @@ def run_command_wall(*, repeats: int) -> dict[str, Any]:
     }
 
 
+def clock_gaps(*, seconds: float = 2.0, threshold_us: float = 200.0) -> dict[str, Any]:
+    """The machine's own stall floor: the largest gap between two reads of the clock in a busy loop.
+
+    A loop that does nothing but read ``time.perf_counter`` sees every pause
+    the operating system or the hypervisor makes (preemption, interrupts, a
+    virtual machine's stolen time). No code timed on this machine can show a
+    maximum below this floor, so the step's ``max_us`` is read against it.
+    """
+    import gc
+    import time
+
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        start = prev = time.perf_counter()
+        reads, largest, over = 0, 0.0, 0
+        while prev - start < seconds:
+            now = time.perf_counter()
+            gap = now - prev
+            prev = now
+            reads += 1
+            if gap > largest:
+                largest = gap
+            if gap > threshold_us * 1e-6:
+                over += 1
+    finally:
+        if was:
+            gc.enable()
+    return {
+        "seconds": float(seconds),
+        "reads": reads,
+        "max_gap_us": largest * 1e6,
+        "threshold_us": float(threshold_us),
+        "gaps_over_threshold": over,
+    }
+
+
 def import_time(*, repeats: int) -> dict[str, Any]:
     """``import pinadapt`` in fresh interpreters: wall time (best of ``repeats``) and ``-X importtime``'s total."""
     import subprocess
@@ -681,6 +718,7 @@ def run_benchmark(
                 "simulate_over_bare": sampled["wall_s"] / float(np.median(bare)),
                 "run": run_command_wall(repeats=int(repeats)),
                 "import": import_time(repeats=max(3, int(repeats))),
+                "clock_gaps": clock_gaps(),
             }
         else:
             contract_rows = {"skipped": "numba not available" if contract else "not asked for"}
