@@ -146,6 +146,10 @@ class IncrementalGainEstimator:
         h[_U] = u
         known[_U] = 1
 
+    def replace_last_applied(self, u: FloatArray) -> None:
+        """Correct the torque recorded by the last :meth:`applied` (the actuator clipped or rate-limited it)."""
+        self._hist[_U] = u
+
     def _nlms(self, da: FloatArray, du: FloatArray, zeta: FloatArray) -> None:
         # C[i, p]: coefficient of b̂_p in (B̂ Δu)_i, pair p = (a, b), b̂_ab = b̂_ba
         iu, ju = self._iu, self._ju

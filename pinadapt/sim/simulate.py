@@ -46,17 +46,20 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from pinadapt._validate import as_array, positive
+from pinadapt.control.actuated import ActuatedLoop
 from pinadapt.control.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
 from pinadapt.control.interface import Controller, ForwardEulerLoop
 from pinadapt.control.layout import manipulator_state
 from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptError
+from pinadapt.plant.actuators import ActuatorModel
 from pinadapt.plant.base import Plant
 from pinadapt.sim.guard import GuardTrippedError, RunGuard
 from pinadapt.sim.loop_conditions import LoopConditions, loop_conditions
 from pinadapt.sim.result import SimulationResult
 from pinadapt.sim.zoh import HoldIntegrator, acceleration_function
 from pinadapt.trajectories.base import Trajectory
+from pinadapt.trajectories.blend import blended
 
 FloatArray = NDArray[np.float64]
 Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
@@ -89,6 +92,12 @@ def simulate(
     gain_limit: bool = True,
     input_limit: float | None = None,
     guard: RunGuard | None = None,
+    actuators: ActuatorModel | None = None,
+    blend_s: float | None = None,
+    scale: ArrayLike | None = None,
+    filter_time: float = 0.0,
+    adaptation: str = "frozen",
+    wrap_digital: bool | None = None,
 ) -> SimulationResult:
     """Run the closed loop from rest (or q0, q̇0) for t_final seconds.
 
@@ -121,6 +130,18 @@ def simulate(
             blew up); the run up to then is kept. None = no limit.
         guard: end the run when the state leaves Ω or the wall time runs out
             (:class:`~pinadapt.sim.guard.RunGuard`); None = no guard.
+        actuators: sampled mode: the arm's drive (:class:`~pinadapt.plant.actuators.ActuatorModel`,
+            effort and torque-rate limits) applied to every command; None = none. In
+            continuous mode only ``enforced=False`` is accepted (the paper's idealised arm).
+        blend_s: the controller's reference starts at the initial state and blends into
+            the trajectory over this many seconds (:class:`~pinadapt.trajectories.blend.BlendedStart`);
+            None or 0 = the unblended start. The recorded error is against the trajectory.
+        scale, filter_time, adaptation: sampled mode: the law runs in z = P q
+            (``scale`` = P) behind a command low-pass (``filter_time`` [s]) and
+            knows the actuator's limits (:class:`~pinadapt.control.actuated.ActuatedLoop`);
+            the controller must then have been designed in z.
+        wrap_digital: use :class:`~pinadapt.control.actuated.ActuatedLoop`; default:
+            when ``actuators`` or ``scale`` is given.
 
     Returns:
         A :class:`SimulationResult`; ``completed`` is False (with ``failure``)
@@ -135,6 +156,13 @@ def simulate(
         raise DesignConstantError("trajectory", f"m={trajectory.m}, order={trajectory.order}", f"m={m}, order>=2")
     if mode not in MODES:
         raise DesignConstantError("mode", mode, f"one of {MODES}")
+    if mode == "continuous" and ((actuators is not None and actuators.enforced) or scale is not None):
+        raise DesignConstantError(
+            "actuators/scale",
+            "continuous mode",
+            "sampled mode (the drive is a sampled device); continuous mode "
+            "is the paper's idealised arm: actuators=None or enforced=False",
+        )
     t_final = positive(t_final, "t_final")
     q_init = np.zeros(m) if q0 is None else as_array(q0, (m,), "q0")
     v_init = np.zeros(m) if qdot0 is None else as_array(qdot0, (m,), "qdot0")
@@ -163,6 +191,7 @@ def simulate(
             disturbance,
             u_stop,
             guard,
+            blended(trajectory, q_init, v_init, blend_s),
         )
     else:
         if int(substeps) < 1:
@@ -183,6 +212,12 @@ def simulate(
             bool(gain_limit),
             u_stop,
             guard,
+            actuators,
+            blend_s,
+            scale,
+            float(filter_time),
+            adaptation,
+            (actuators is not None or scale is not None) if wrap_digital is None else bool(wrap_digital),
         )
     out.info["wall_time_s"] = time.perf_counter() - started
     out.info["sim_time_s"] = float(out.t[-1]) if out.t.size else 0.0
@@ -193,6 +228,10 @@ def simulate(
     out.info["disturbance"] = None if disturbance is None else getattr(disturbance, "__name__", repr(disturbance))
     out.info["input_limit_Nm"] = u_stop
     out.info["guard"] = None if guard is None else guard.describe()
+    out.info["actuator_limits"] = (
+        actuators.describe() if actuators is not None else {"effort_Nm": None, "rate_Nm_per_s": None, "enforced": False}
+    )
+    out.info["blend_s"] = blend_s if blend_s else 0.0
     return out
 
 
@@ -217,6 +256,7 @@ def _continuous(
     disturbance: Disturbance | None,
     u_stop: float | None,
     guard: RunGuard | None,
+    ref: Trajectory,
 ) -> SimulationResult:
     m = plant.m
     started = time.perf_counter()
@@ -227,7 +267,7 @@ def _continuous(
         d = traj.sample(t)
         if guard is not None and (reason := guard.check(t, q, v, d[:, 0], started)):
             raise GuardTrippedError(reason)
-        u, dw = ctl.weight_rate(manipulator_state(q, v), d, w)
+        u, dw = ctl.weight_rate(manipulator_state(q, v), d if ref is traj else ref.sample(t), w)
         tau = _apply(u, limit)
         if not np.all(np.isfinite(tau)):
             nonfinite_at.append(t)
@@ -244,7 +284,7 @@ def _continuous(
     t_eval = np.linspace(0.0, (n_out - 1) * output_dt, n_out)
     z0 = np.concatenate([q0, v0, w0])
     failure: str | None = None
-    events = None if u_stop is None else [_input_event(ctl, traj, m, u_stop)]
+    events = None if u_stop is None else [_input_event(ctl, ref, m, u_stop)]
     t_hit: float | None = None
     try:
         if events is not None and not events[0](0.0, z0) > 0.0:  # blown up at the start
@@ -278,7 +318,7 @@ def _continuous(
         ts, zs, nfev = np.zeros(0), np.zeros((0, z0.size)), 0
     if ts.size == 0:
         ts, zs = np.zeros(1), z0[None, :]
-    result = _record(ctl, traj, ts, zs[:, :m], zs[:, m : 2 * m], zs[:, 2 * m :], limit)
+    result = _record(ctl, traj, ts, zs[:, :m], zs[:, m : 2 * m], zs[:, 2 * m :], limit, ref)
     result.info.update(
         {
             "mode": "continuous",
@@ -314,14 +354,16 @@ def _record(
     vs: FloatArray,
     ws: FloatArray,
     limit: FloatArray | None,
+    ref: Trajectory | None = None,
 ) -> SimulationResult:
-    """Re-evaluate the law at the recorded states (continuous mode)."""
+    """Re-evaluate the law at the recorded states (continuous mode); ``ref``: the controller's reference."""
     terms: list[ControlTerms] = []
     desired = []
     for t, q, v, w in zip(ts, qs, vs, ws, strict=False):
         d = traj.sample(float(t))
         desired.append(d)
-        terms.append(ctl.evaluate(manipulator_state(q, v), d, w))
+        r = d if ref is None or ref is traj else ref.sample(float(t))
+        terms.append(ctl.evaluate(manipulator_state(q, v), r, w))
     return _assemble(ts, qs, vs, np.stack(desired), terms, ws[-1].copy(), limit)
 
 
@@ -369,6 +411,12 @@ def _sampled(
     gain_limit: bool,
     u_stop: float | None,
     guard: RunGuard | None,
+    actuators: ActuatorModel | None = None,
+    blend_s: float | None = None,
+    scale: ArrayLike | None = None,
+    filter_time: float = 0.0,
+    adaptation: str = "frozen",
+    wrap: bool = False,
 ) -> SimulationResult:
     T = 1.0 / rate_hz
     n = math.floor(t_final * rate_hz + 1e-9) + 1
@@ -377,6 +425,21 @@ def _sampled(
         digital = DigitalController(ctl, T, weights=w0, gain_limit=gain_limit, input_delay=loop.delay)
     else:
         digital = ForwardEulerLoop(ctl, T, weights=w0)
+    if wrap:
+        E = actuators.effort if actuators is not None else np.full(plant.m, np.inf)
+        R = actuators.rate if actuators is not None else np.full(plant.m, np.inf)
+        digital = ActuatedLoop(  # type: ignore[assignment]
+            digital,
+            sample_time=T,
+            effort=E,
+            rate=R,
+            enforced=actuators is not None and actuators.enforced,
+            scale=scale,
+            filter_time=filter_time,
+            adaptation=adaptation,
+        )
+    ref = blended(traj, q0, v0, blend_s)
+    tau_prev = np.zeros(plant.m)
     rng = loop.generator()
     pending = deque(np.zeros(plant.m) for _ in range(loop.delay))
     applied = np.empty((n, plant.m))
@@ -396,6 +459,7 @@ def _sampled(
     for k in range(n):
         t = ts[k]
         d = traj.sample(t)
+        r = d if ref is traj else ref.sample(t)
         if k and guard is not None and (reason := guard.check(t, q, v, d[:, 0], started)):
             failure = reason
             n = k
@@ -404,7 +468,7 @@ def _sampled(
         desired[k] = d
         q_m, v_m = loop.measure(q, v, rng)
         try:
-            pending.append(digital._step(manipulator_state(q_m, v_m), d))
+            pending.append(digital._step(manipulator_state(q_m, v_m), r))
         except NonFiniteError as exc:  # never apply it: the run ends here, with no torque
             failure = f"at t={t:.6g} s: {exc}; not applied"
             t_nonfinite = float(t)
@@ -413,6 +477,9 @@ def _sampled(
             n = k + 1
             break
         tau = _apply(pending.popleft(), limit)
+        if actuators is not None:
+            tau = actuators.apply(tau, tau_prev, T)
+        tau_prev = tau
         applied[k] = tau
         terms.append(digital.last)  # type: ignore[arg-type]  # set by _step
         if u_stop is not None and not np.max(np.abs(tau)) < u_stop:
@@ -429,7 +496,8 @@ def _sampled(
             break
     result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit)
     result.u = applied[:n]  # the torque the plant received (delayed, clipped)
-    limited = [tm.mu_law != tm.mu_hat for tm in terms[:n]] if isinstance(digital, DigitalController) else []
+    inner = getattr(digital, "law", digital)
+    limited = [tm.mu_law != tm.mu_hat for tm in terms[:n]] if isinstance(inner, DigitalController) else []
     result.info.update(
         {
             "mode": "sampled",

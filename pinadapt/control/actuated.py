@@ -1,0 +1,198 @@
+"""A sampled controller that knows what reached the arm: conditioning, a command filter, actuator limits.
+
+:class:`ActuatedLoop` wraps a digital law (the paper's
+:class:`~pinadapt.control.digital.DigitalController`, or any law in a
+:class:`~pinadapt.control.interface.ForwardEulerLoop`) for an arm whose drive
+clips the torque at E_i and limits its rate to R_i
+(:class:`~pinadapt.plant.actuators.ActuatorModel` is that drive on the plant
+side; this module gets the same limits as plain arrays). Per sample:
+
+1. **Conditioning** (constant congruence scaling, chosen offline from the
+   model: :mod:`pinadapt.design.conditioned`). The law sees z = P q, ż = P q̇
+   and the reference in the same coordinates, and its output v is the torque
+   in those coordinates: τ = P v, P = D^{1/2} symmetric positive definite. The
+   plant in z is z̈ = P M⁻¹(q) P v + P f: its input gain B_z = P M⁻¹ P is
+   symmetric and, for D near M(q) along the motion, well conditioned. The
+   paper's law and its design apply unchanged in z. P = I is no scaling.
+2. **Command filter** (optional): a first-order low-pass of time constant
+   τ_c on the command, τ_f = τ_{k-1} + α (P v - τ_{k-1}), α = 1 - exp(-T/τ_c),
+   with the filter's state the torque last applied (so it cannot wind up).
+3. **What reaches the arm**: τ_k = clip(τ_{k-1} + clip(τ_f - τ_{k-1}, ±R T), ±E).
+   Commands reach the plant in order (with or without ``input_delay``), so this
+   is exactly the torque the drive will apply for this command; the loop sends
+   τ_k (a torque the actuator can give) and tells the gain estimator B̂ the
+   input that was applied, v_a = P⁻¹ τ_k, not the unclipped one.
+4. **Adaptation frozen while a limit acts** (``adaptation="frozen"``, the
+   default): if some joint's τ_k differs from τ_f, the weight update of this
+   sample ((54a-b) or the law's own) is undone. Saturation then adds no term
+   to the parameter part of the Lyapunov function; it enters the error
+   dynamics only, as a bounded input S_1ᵀ B (v_a - v) (docs/actuators.md).
+   ``adaptation="free"`` keeps the law's update from the unclipped command.
+
+The wrapped law's recorded terms (S, f̂, μ̂, ...) are in z.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pinadapt._validate import as_array, positive
+from pinadapt.control.controller import ControlTerms
+from pinadapt.errors import DesignConstantError
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["ADAPTATION_MODES", "ActuatedLoop", "DigitalLaw"]
+
+#: What the adaptation does while an actuator limit acts.
+ADAPTATION_MODES = ("frozen", "free")
+
+
+class DigitalLaw(Protocol):
+    """What :class:`ActuatedLoop` needs of the wrapped digital law."""
+
+    weights: FloatArray
+    last: ControlTerms | None
+
+    def _step(self, x: FloatArray, desired: FloatArray) -> FloatArray: ...
+
+    def describe(self) -> dict[str, Any]: ...
+
+
+class ActuatedLoop:
+    """A digital law behind conditioning, a command filter and the arm's actuator limits (module docstring).
+
+    Args:
+        law: the digital law (``DigitalController`` or ``ForwardEulerLoop``), working in z.
+        sample_time: T [s].
+        effort: E_i [N·m], shape (m,).
+        rate: R_i [N·m/s], shape (m,).
+        enforced: False: the limits are not applied (the unlimited arm).
+        scale: P = D^{1/2}, shape (m, m), symmetric positive definite; None = identity.
+        filter_time: τ_c [s] of the command low-pass; 0 = none.
+        adaptation: ``"frozen"`` or ``"free"`` while a limit acts.
+    """
+
+    def __init__(
+        self,
+        law: DigitalLaw,
+        *,
+        sample_time: float,
+        effort: ArrayLike,
+        rate: ArrayLike,
+        enforced: bool = True,
+        scale: ArrayLike | None = None,
+        filter_time: float = 0.0,
+        adaptation: str = "frozen",
+    ) -> None:
+        self.law = law
+        self.sample_time = positive(sample_time, "sample_time")
+        self.effort = as_array(effort, (np.size(effort),), "effort", finite=False)  # inf: no limit
+        m = self.effort.size
+        self.rate = as_array(rate, (m,), "rate", finite=False)
+        self.enforced = bool(enforced)
+        P = np.eye(m) if scale is None else as_array(scale, (m, m), "scale")
+        if not np.allclose(P, P.T) or np.linalg.eigvalsh(P)[0] <= 0:
+            raise DesignConstantError("scale", "P", "symmetric positive definite (P = D^(1/2))")
+        self.scale = P
+        self.scale_inv = np.linalg.inv(P)
+        self.filter_time = float(filter_time)
+        if not self.filter_time >= 0.0:
+            raise DesignConstantError("filter_time", filter_time, ">= 0 s")
+        self._alpha = 1.0 if self.filter_time == 0.0 else 1.0 - math.exp(-self.sample_time / self.filter_time)
+        if adaptation not in ADAPTATION_MODES:
+            raise DesignConstantError("adaptation", adaptation, f"one of {ADAPTATION_MODES}")
+        self.adaptation = adaptation
+        self._tau = np.zeros(m)
+        self.limited_samples = 0
+        self.samples = 0
+        self.last_limited = np.zeros(m, dtype=bool)
+
+    @property
+    def weights(self) -> FloatArray:
+        """θ of the wrapped law."""
+        return self.law.weights
+
+    @property
+    def last(self) -> ControlTerms | None:
+        """The wrapped law's terms at the last step (in z)."""
+        return self.law.last
+
+    @property
+    def estimator(self) -> Any:
+        """The wrapped law's gain estimator, if any."""
+        return getattr(self.law, "estimator", None)
+
+    def step(self, t: float, x: ArrayLike, desired: ArrayLike) -> FloatArray:
+        """One sample: the torque [N·m] to send (one the actuator can give), shape (m,)."""
+        m = self.effort.size
+        xa = as_array(x, (2 * m,), "x", finite=False)
+        da = np.asarray(desired, dtype=np.float64)
+        return self._step(xa, da)
+
+    def _step(self, x: FloatArray, desired: FloatArray) -> FloatArray:
+        P = self.scale
+        z = np.empty_like(x)
+        z[0::2] = P @ x[0::2]
+        z[1::2] = P @ x[1::2]
+        dz = P @ desired
+        frozen = self.law.weights.copy() if self.adaptation == "frozen" else None
+        v = self.law._step(z, dz)
+        tau_v = P @ v
+        command = tau_v if self._alpha == 1.0 else self._tau + self._alpha * (tau_v - self._tau)
+        tau = self.apply_limits(command, self._tau)
+        limited = np.abs(tau - command) > 1e-12 * self.effort
+        self.samples += 1
+        self.last_limited = limited
+        if limited.any():
+            self.limited_samples += 1
+            if frozen is not None:
+                self.law.weights[:] = frozen
+        self._tell_applied(self.scale_inv @ tau)
+        self._tau = tau
+        return tau.copy()
+
+    def apply_limits(self, command: FloatArray, previous: FloatArray) -> FloatArray:
+        """The torque the drive applies for ``command`` after ``previous`` (module docstring, item 3)."""
+        if not self.enforced:
+            return np.array(command, dtype=np.float64)
+        step = self.rate * self.sample_time
+        return np.clip(previous + np.clip(command - previous, -step, step), -self.effort, self.effort)
+
+    def _tell_applied(self, v_applied: FloatArray) -> None:
+        """Replace the input the wrapped law's gain estimator was told by the one applied (in z)."""
+        est = self.estimator
+        if est is None:
+            return
+        pending = getattr(self.law, "_pending", None)
+        if pending:  # input_delay > 0: the newest queued input is this sample's
+            pending[-1] = v_applied
+        else:
+            est.replace_last_applied(v_applied)
+
+    def reset(self) -> None:
+        """Back to rest: zero torque, the law's own reset."""
+        self._tau = np.zeros(self.effort.size)
+        self.limited_samples = self.samples = 0
+        reset = getattr(self.law, "reset", None)
+        if callable(reset):
+            reset()
+
+    def describe(self) -> dict[str, Any]:
+        """The loop's settings as plain data."""
+        return {
+            **self.law.describe(),
+            "actuated": {
+                "applied_torque_feedback": "the gain estimator learns from the torque the actuator applies",
+                "adaptation_while_limited": self.adaptation,
+                "command_filter_s": self.filter_time,
+                "scaling": "none" if np.allclose(self.scale, np.eye(self.effort.size)) else "congruence z = P q",
+                "scale_P": self.scale.tolist(),
+                "limits_enforced": self.enforced,
+                "limited_fraction": self.limited_samples / self.samples if self.samples else 0.0,
+            },
+        }

@@ -1,0 +1,246 @@
+"""A well-conditioned input gain: a constant congruence scaling chosen offline, and the design in z.
+
+Why. The law (51) is u = S_1 u_0: its torque is parallel to S with one scalar
+gain 1/μ̂, and μ̂ must stay near b̲ (7), the smallest eigenvalue of ½(B + Bᵀ)
+over Ω. Along an arm's heavy directions the loop gain is then right and along
+its light ones too high by the spread of that eigenvalue over the motion
+(B = M⁻¹: 50× on the paper's two-link arm, hundreds on UR5, Panda, Z1).
+
+What. z = P q with P = D^{1/2}, D the mean of M(q_d(t)) over one period of
+the desired motion (offline model knowledge of the same kind as b̲), and
+τ = P v. The plant in z has B_z = P M⁻¹ P (:class:`~pinadapt.plant.scaled.ScaledPlant`):
+symmetric positive definite (Assumption 1 holds with b̲_z its smallest
+eigenvalue over the operating region), near I along the motion. The paper's
+procedure is then run unchanged on the scaled plant: b̲_z over the tube, ψ_f,
+ψ_μ by the same fit of the same kind of networks placed along P y_d, steps
+(1)-(5), then the sampled-data rule at the loop's rate. The controller gets P
+as a constant (:class:`~pinadapt.control.actuated.ActuatedLoop`).
+
+The bound in joint coordinates. Theorem 2 bounds ‖S_z‖ <= Φ, hence
+‖e_z‖ <= Φ/λ in steady state, and e_q = P⁻¹ e_z gives per joint
+
+    |e_q,i| <= c_i Φ/λ,    c_i = √((D⁻¹)_ii).
+
+``bound_rule`` picks the design bound Φ/λ in z from the joint bound b:
+``"guaranteed"``: b / max c_i, so c_i Φ/λ <= b for every joint (measured: the
+gains this needs on light-wristed arms are too high for a rate-limited drive);
+``"sqrt"`` (default): b / √(max c_i), which guarantees c_i Φ/λ <= b only on
+joints with c_i <= √(max c_i), and is reported per joint as such; ``"nominal"``: b.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pinadapt.control.constants import DesignConstants
+from pinadapt.control.networks import Networks
+from pinadapt.design.approximation import ApproximationFit, OperatingRegion, estimate_psi
+from pinadapt.design.placement import default_networks, trajectory_span
+from pinadapt.design.procedure import DesignReport, design_constants
+from pinadapt.design.sampled import SampledDesign, sampled_design, tube_bounds
+from pinadapt.errors import DesignConstantError
+from pinadapt.plant.scaled import ScaledPlant
+from pinadapt.trajectories.base import Trajectory, sample_many
+from pinadapt.trajectories.blend import MappedTrajectory
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "BOUND_RULES",
+    "CONDITIONING_DEFAULTS",
+    "ConditionedDesign",
+    "conditioned_design",
+    "congruence_scale",
+    "joint_error_gains",
+]
+
+#: Rules for the design bound in z (module docstring).
+BOUND_RULES = ("sqrt", "guaranteed", "nominal")
+
+#: Defaults of :func:`conditioned_design` (printed with every result).
+CONDITIONING_DEFAULTS: dict[str, Any] = {
+    "scale_samples": 200,
+    "bound_rule": "sqrt",
+    "b_placement": "tube",
+    "b_samples": 1500,
+    "seed": 0,
+}
+
+
+def congruence_scale(
+    mass_matrix: Callable[[FloatArray], FloatArray],
+    trajectory: Trajectory,
+    *,
+    samples: int = CONDITIONING_DEFAULTS["scale_samples"],
+) -> tuple[FloatArray, FloatArray]:
+    """(P, D): D the mean of M(q_d(t)) over one period (``samples`` instants), P = D^{1/2} (symmetric)."""
+    span = trajectory_span(trajectory)
+    ts = np.linspace(0.0, span, int(samples), endpoint=False)
+    qs = sample_many(trajectory, ts)[:, :, 0]
+    D = np.mean([np.asarray(mass_matrix(q), dtype=np.float64) for q in qs], axis=0)
+    D = 0.5 * (D + D.T)
+    w, V = np.linalg.eigh(D)
+    if w[0] <= 0:
+        raise DesignConstantError("mean mass matrix", w.tolist(), "positive definite")
+    P = (V * np.sqrt(w)) @ V.T
+    return 0.5 * (P + P.T), D
+
+
+def joint_error_gains(scale: ArrayLike) -> FloatArray:
+    """c_i = √((P⁻²)_ii): |e_q,i| <= c_i ‖e_z‖ for e_q = P⁻¹ e_z."""
+    Pi = np.linalg.inv(np.asarray(scale, dtype=np.float64))
+    out: FloatArray = np.sqrt(np.diag(Pi @ Pi.T))
+    return out
+
+
+@dataclass(frozen=True)
+class ConditionedDesign:
+    """The design in z = P q: the constants, the networks in z, P, and the bound in joint coordinates."""
+
+    scale: FloatArray
+    mean_mass: FloatArray
+    constants: DesignConstants
+    networks: Networks
+    trajectory_z: Trajectory
+    report: DesignReport
+    sampled: SampledDesign | None
+    approximation: ApproximationFit
+    b_lower: float
+    b_upper: float
+    b_lower_unscaled: float
+    b_upper_unscaled: float
+    bound_rule: str
+    bound_deg: float
+    design_bound_deg: float
+    error_gains: FloatArray
+
+    @property
+    def guaranteed_bound_deg(self) -> FloatArray:
+        """c_i Φ/λ per joint [deg] (Theorem 2 in z, mapped to the joints)."""
+        lam = np.asarray(self.constants.lambda_vector(self.error_gains.size), dtype=np.float64)
+        out: FloatArray = np.degrees(self.error_gains * self.constants.Phi / lam.min())
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON-ready)."""
+        g = self.guaranteed_bound_deg
+        return {
+            "scaling": "congruence z = P q, tau = P v, P = D^(1/2), D = mean of M(q_d(t)) over one period",
+            "P": self.scale.tolist(),
+            "D": self.mean_mass.tolist(),
+            "b_lower_z": self.b_lower,
+            "b_upper_z": self.b_upper,
+            "condition_z": self.b_upper / self.b_lower,
+            "b_lower_unscaled": self.b_lower_unscaled,
+            "b_upper_unscaled": self.b_upper_unscaled,
+            "condition_unscaled": self.b_upper_unscaled / self.b_lower_unscaled,
+            "psi_f_z": self.approximation.psi_f,
+            "psi_mu_z": self.approximation.psi_mu,
+            "bound_rule": self.bound_rule,
+            "bound_deg": self.bound_deg,
+            "design_bound_z_deg": self.design_bound_deg,
+            "error_gains_c": self.error_gains.tolist(),
+            "guaranteed_bound_deg_per_joint": g.tolist(),
+            "guaranteed_joints": [bool(v <= self.bound_deg * (1 + 1e-9)) for v in g],
+            "procedure": self.report.to_dict(),
+            "sampled": None if self.sampled is None else self.sampled.to_dict(),
+            "constants": self.constants.to_dict(),
+        }
+
+
+def _gain_range(plant: Any, xs: FloatArray) -> tuple[float, float]:
+    """min and max eigenvalue of ½(B + Bᵀ) over states xs (x order), B from forward dynamics."""
+    m = plant.m
+    eye, zero = np.eye(m), np.zeros(m)
+    lo, hi = math.inf, 0.0
+    for x in xs:
+        q, qd = x[0::2], x[1::2]
+        f = plant.forward_dynamics(q, qd, zero)
+        B = np.column_stack([plant.forward_dynamics(q, qd, eye[j]) - f for j in range(m)])
+        ev = np.linalg.eigvalsh(0.5 * (B + B.T))
+        lo, hi = min(lo, float(ev[0])), max(hi, float(ev[-1]))
+    return lo, hi
+
+
+def conditioned_design(
+    *,
+    robot: Any,
+    trajectory: Trajectory,
+    bound_deg: float,
+    rate_hz: float | None = 1000.0,
+    mu_kind: str = "structured",
+    bound_rule: str = CONDITIONING_DEFAULTS["bound_rule"],
+    kappa_layer: float = 1.0,
+    seed: int = CONDITIONING_DEFAULTS["seed"],
+    b_samples: int = CONDITIONING_DEFAULTS["b_samples"],
+) -> ConditionedDesign:
+    """The paper's procedure (and the sampled-data rule at ``rate_hz``; None: continuous) in z = P q.
+
+    Args:
+        robot: the plant, with ``mass_matrix(q)`` and ``forward_dynamics`` (used offline only).
+        trajectory: y_d(t) in joint coordinates.
+        bound_deg: the steady-state bound b on every |e_q,i| [deg].
+        rate_hz: the loop's rate for the sampled-data rule; None for none.
+        mu_kind: ``"structured"`` or ``"direct"`` networks for μ̂.
+        bound_rule: one of :data:`BOUND_RULES` (module docstring).
+        kappa_layer: κ_Φ of the sampled-data rule.
+        seed: sampling seed (ψ fit, b̲ over the tube).
+        b_samples: tube samples for b̲_z.
+
+    Raises:
+        InfeasibleDesignError: a condition of the procedure cannot be met in z.
+    """
+    if bound_rule not in BOUND_RULES:
+        raise DesignConstantError("bound_rule", bound_rule, f"one of {BOUND_RULES}")
+    P, D = congruence_scale(robot.mass_matrix, trajectory)
+    plant = ScaledPlant(robot, P)
+    traj_z = MappedTrajectory(trajectory, P)
+    networks = default_networks(traj_z, mu_kind=mu_kind, b_placement=CONDITIONING_DEFAULTS["b_placement"])
+    region = OperatingRegion.around(traj_z, networks)
+    approx = estimate_psi(plant=plant, networks=networks, region=region, lambdas=20.0, seed=seed)
+    xs, _ = region.sample(int(b_samples), np.random.default_rng(seed + 1))
+    b_lo, b_hi = _gain_range(plant, xs)
+    Pi = np.linalg.inv(P)
+    xq = xs.copy()
+    xq[:, 0::2] = xs[:, 0::2] @ Pi.T
+    xq[:, 1::2] = xs[:, 1::2] @ Pi.T
+    u_lo, u_hi = _gain_range(robot, xq)
+    if b_lo <= 0:
+        raise DesignConstantError("b_lower in z", b_lo, "> 0 (Assumption 1 fails over the tube)")
+    c = joint_error_gains(P)
+    bound_z = {"guaranteed": bound_deg / c.max(), "sqrt": bound_deg / math.sqrt(c.max()), "nominal": bound_deg}[
+        bound_rule
+    ]
+    report = design_constants(
+        b_lower=b_lo, psi_f=approx.psi_f, psi_mu=approx.psi_mu, dof=robot.m, bound_deg=bound_z, mu_sign=1
+    )
+    constants, sd = report.constants, None
+    if rate_hz is not None:
+        sd = sampled_design(
+            constants, m=robot.m, rate_hz=rate_hz, bounds=tube_bounds(plant, traj_z), kappa_layer=kappa_layer
+        )
+        constants = sd.constants
+    return ConditionedDesign(
+        scale=P,
+        mean_mass=D,
+        constants=constants,
+        networks=networks,
+        trajectory_z=traj_z,
+        report=report,
+        sampled=sd,
+        approximation=approx,
+        b_lower=b_lo,
+        b_upper=b_hi,
+        b_lower_unscaled=u_lo,
+        b_upper_unscaled=u_hi,
+        bound_rule=bound_rule,
+        bound_deg=float(bound_deg),
+        design_bound_deg=float(bound_z),
+        error_gains=c,
+    )
