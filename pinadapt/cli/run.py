@@ -101,6 +101,55 @@ def add_parser(sub: Any) -> None:
         help="clip torques at the URDF effort limits; the summary says how often. A long saturated transient makes "
         "the continuous loop stiff (Panda from its home pose: 251 s wall); --mode sampled runs it in seconds",
     )
+    act = run.add_argument_group("actuators and conditioning (sampled mode)")
+    act.add_argument(
+        "--no-actuator-limits",
+        action="store_true",
+        help="the paper's unlimited arm: no effort clip, no torque-rate limit (every output says so); by default "
+        "sampled runs apply the URDF's effort limits and a rate limit of 10 × effort per second",
+    )
+    act.add_argument(
+        "--rate-limit",
+        type=positive_float,
+        nargs="+",
+        metavar="NM_S",
+        help="torque-rate limits [N·m/s], one or one per joint (default 10 × effort)",
+    )
+    act.add_argument(
+        "--conditioning",
+        choices=["congruence", "none"],
+        default=None,
+        help="congruence: the law in z = D^(1/2) q, designed there (default in sampled mode); none: the paper's "
+        "law (51) in joint coordinates with the robot's design and the rate rule",
+    )
+    act.add_argument(
+        "--blend",
+        type=finite_float,
+        default=None,
+        metavar="S",
+        help="the reference blends from the measured start into q_d over S seconds (default 0.8; 0: unblended)",
+    )
+    act.add_argument(
+        "--command-filter",
+        type=finite_float,
+        default=None,
+        metavar="S",
+        help="first-order low-pass on the command [s] (default 0.005 with congruence conditioning, else 0)",
+    )
+    act.add_argument(
+        "--adaptation",
+        choices=["frozen", "free"],
+        default="frozen",
+        help="while an actuator limit acts: freeze the adaptation (default) or let it run on the unclipped command",
+    )
+    run.add_argument(
+        "--perturb-start",
+        type=finite_float,
+        default=0.0,
+        metavar="SIGMA",
+        help="perturb the initial q by N(0, SIGMA²) rad per joint (the loop is sensitive to rounding; see --seed)",
+    )
+    run.add_argument("--seed", type=int, default=0, metavar="S", help="seed of --perturb-start (default 0)")
     run.add_argument(
         "--mu-network",
         choices=["structured", "direct"],
@@ -160,7 +209,21 @@ def run_command(args: argparse.Namespace) -> int:
     custom = args.home is not None or args.amplitude is not None or args.frequency is not None
     setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args)) if custom else default_setup(robot)
     base, design = None, None
-    if args.mode == "sampled" and not args.no_rate_rule:
+    conditioning = args.conditioning
+    if conditioning is None:
+        plain = not overrides and args.design is None and not args.no_rate_rule
+        conditioning = "congruence" if args.mode == "sampled" and plain else "none"
+    if conditioning == "congruence" and args.mode != "sampled":
+        raise SystemExit("pinadapt run: --conditioning congruence needs --mode sampled")
+    drive: Any = None
+    if args.no_actuator_limits:
+        drive = False
+    elif args.rate_limit is not None:
+        from pinadapt.plant.actuators import actuator_model
+
+        rl = args.rate_limit if len(args.rate_limit) > 1 else args.rate_limit[0]
+        drive = actuator_model(robot.effort_limit, rate=rl)
+    if args.mode == "sampled" and not args.no_rate_rule and conditioning == "none":
         base, sources, design = _apply_rate_rule(args, robot, setup, bound, overrides, sources)
         overrides = {}
     window = tuple(args.window) if args.window else None
@@ -181,6 +244,13 @@ def run_command(args: argparse.Namespace) -> int:
         rate_hz=args.rate,
         saturate=args.saturate,
         acceleration_limit=args.accel_limit,
+        actuators=drive,
+        conditioning=conditioning,
+        blend_s=args.blend,
+        filter_s=args.command_filter,
+        adaptation=args.adaptation,
+        perturb_start=args.perturb_start,
+        start_seed=args.seed,
     )
     write_outputs(run, args.out, figures=not args.no_figures)
     s = run.summary
@@ -335,6 +405,8 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
     if s["reason"]:
         print(f"  reason: {s['reason']}")
     print(f"  peak |τ|: {_fmt(s['peak_torque_Nm'], 1)} N·m, RMS τ: {_fmt(s['rms_torque_Nm'], 1)} N·m")
+    for line in actuator_lines(s):
+        print(line)
     for line in joint_lines(s):
         print(line)
     region = region_line(s)
@@ -352,6 +424,44 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
     )
     print(f"  simulated {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
     print(f"  wrote {out}/summary.json, timeseries.npz" + (" and figures" if figures else ""))
+
+
+def actuator_lines(s: dict[str, Any]) -> list[str]:
+    """The actuator limits and the torque figures per joint (peak |τ|/E, peak |Δτ|/T / R, chatter / E)."""
+    lim = s.get("actuator_limits") or {}
+    act = (s.get("params") or {}).get("actuated") or {}
+    if lim.get("enforced"):
+        head = (
+            f"  actuator limits ENFORCED: effort {_fmt(lim['effort_Nm'], 1)} N·m, rate {_fmt(lim['rate_Nm_per_s'], 0)} "
+            "N·m/s"
+        )
+    else:
+        head = "  actuator limits NOT enforced: " + lim.get("note", "unlimited arm")
+    lines = [
+        head,
+        f"  conditioning {act.get('conditioning')}, blended start {act.get('blend_s')} s, command filter "
+        f"{act.get('command_filter_s')} s, adaptation {act.get('adaptation_while_limited')} while limited"
+        + (
+            f", start perturbed σ={act['perturb_start_rad']:g} rad (seed {act['start_seed']})"
+            if act.get("start_seed") is not None
+            else ""
+        ),
+        "  torque per joint: peak |τ|/E "
+        + _ratios(s.get("peak_torque_over_effort"))
+        + "; peak |Δτ|/T / rate limit "
+        + _ratios(s.get("peak_torque_rate_over_limit"))
+        + "; chatter / E in window "
+        + _ratios(s.get("chatter_over_effort"), pct=True),
+    ]
+    return lines
+
+
+def _ratios(values: Any, *, pct: bool = False) -> str:
+    if not values:
+        return "n/a"
+    if pct:
+        return "[" + ", ".join("n/a" if v is None else f"{100 * v:.3f}%" for v in values) + "]"
+    return "[" + ", ".join("n/a" if v is None else f"{v:.3f}" for v in values) + "]"
 
 
 def sampled_settings(sim: dict[str, Any]) -> str:

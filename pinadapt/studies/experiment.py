@@ -22,21 +22,28 @@ from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks
 from pinadapt.design.auto import choose_design
+from pinadapt.design.conditioned import CONDITIONING_DEFAULTS, conditioned_design
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks, resolved_defaults
 from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.plant.actuators import ActuatorModel, actuator_model
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.arm_report import STATE_LAYOUT, joint_table, region_report, torque_report
 from pinadapt.sim.result import SimulationResult
 from pinadapt.sim.simulate import simulate
 from pinadapt.sim.summary import summarize
+from pinadapt.sim.torque import torque_metrics
 from pinadapt.trajectories.base import Trajectory
+from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 from pinadapt.trajectories.limits import JointLimits, check_trajectory
 from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
 
 if TYPE_CHECKING:
     from pinadapt.plant.perturbation import Perturbation
     from pinadapt.sim.guard import RunGuard
+
+#: Command low-pass [s] with congruence conditioning (5 ms: the chatter margin measured in docs/actuators.md).
+DEFAULT_FILTER_S = 0.005
 
 #: Solver settings of ``pinadapt run`` (printed with every result). ``t_final`` is the paper arm's;
 #: run_tracking and rate_sweep take each robot's (:func:`~pinadapt.trajectories.robot_defaults.default_setup`).
@@ -108,6 +115,14 @@ def run_tracking(
     saturate: bool = False,
     acceleration_limit: ArrayLike | None = None,
     setup: RobotSetup | None = None,
+    actuators: bool | ActuatorModel | None = None,
+    conditioning: str | None = None,
+    blend_s: float | None = None,
+    filter_s: float | None = None,
+    adaptation: str = "frozen",
+    perturb_start: float = 0.0,
+    start_seed: int = 0,
+    bound_rule: str = CONDITIONING_DEFAULTS["bound_rule"],
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
 
@@ -157,6 +172,21 @@ def run_tracking(
             checked against the effort limits instead).
         setup: the set-up whose trajectory, start, duration, window and design
             are the defaults; default :func:`~pinadapt.trajectories.robot_defaults.default_setup`.
+        actuators: the arm's drive (:mod:`pinadapt.plant.actuators`): None (default)
+            = the URDF's effort limits and 10 × effort per second in sampled mode,
+            the paper's unlimited arm in continuous mode; False = unlimited; True =
+            the default drive; or an :class:`~pinadapt.plant.actuators.ActuatorModel`.
+        conditioning: ``"congruence"`` (the law in z = D^{1/2} q, designed there by
+            :func:`~pinadapt.design.conditioned.conditioned_design`) or ``"none"`` (the
+            paper's law (51) in joint coordinates); default congruence in sampled mode
+            when no constants or networks are given, else none.
+        blend_s: the reference blends from the measured start into y_d over this
+            many seconds (default 0.8; 0 = the unblended start).
+        filter_s: command low-pass [s]; default 5 ms with congruence conditioning, else 0.
+        adaptation: ``"frozen"`` (default) or ``"free"`` while an actuator limit acts.
+        perturb_start: σ [rad]: the initial q is perturbed by N(0, σ²) per joint.
+        start_seed: seed of that perturbation.
+        bound_rule: the conditioned design's bound rule (:data:`~pinadapt.design.conditioned.BOUND_RULES`).
 
     Raises:
         RobotModelError: the robot cannot be loaded, or ``saturate`` without effort limits.
@@ -174,6 +204,17 @@ def run_tracking(
     if trajectory.m != plant.m:
         raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {plant.m}")
     start = as_array(start, (plant.m,), "q0")
+    if perturb_start:
+        start = start + np.random.default_rng(start_seed).normal(0.0, float(perturb_start), plant.m)
+    drive = _drive(plant, actuators, mode)
+    if conditioning is None:
+        conditioning = "congruence" if mode == "sampled" and constants is None and networks is None else "none"
+    if conditioning not in ("congruence", "none"):
+        raise DesignConstantError("conditioning", conditioning, "'congruence' or 'none'")
+    if conditioning == "congruence" and mode != "sampled":
+        raise DesignConstantError("conditioning", conditioning, "'none' in continuous mode (congruence: sampled mode)")
+    blend = DEFAULT_BLEND_S if blend_s is None else float(blend_s)
+    filt = (DEFAULT_FILTER_S if conditioning == "congruence" else 0.0) if filter_s is None else float(filter_s)
     if t_final is None:
         t_final = setup.t_final
         window = setup.window if window is None else window
@@ -189,6 +230,21 @@ def run_tracking(
             raise RobotModelError(f"saturate: joint(s) {', '.join(missing)} have no effort limit in the URDF")
         torque_limit = limits.effort
     base_source = "given by the caller"
+    conditioned = None
+    if conditioning == "congruence":
+        if constants is not None or networks is not None:
+            raise DesignConstantError("conditioning", conditioning, "'none' with given constants or networks")
+        conditioned = conditioned_design(
+            robot=plant,
+            trajectory=trajectory,
+            bound_deg=bound_deg,
+            rate_hz=rate_hz,
+            mu_kind=mu_kind,
+            bound_rule=bound_rule,
+        )
+        constants, networks = conditioned.constants, conditioned.networks
+        base_source = "conditioned design in z = D^(1/2) q (pinadapt.design.conditioned)"
+        design = {"conditioned": conditioned.to_dict()}
     if constants is None:  # the robot's default design; overrides enter the procedure (auto) or replace (paper)
         chosen = choose_design(
             robot=plant,
@@ -208,7 +264,11 @@ def run_tracking(
         constants = constants.replace(**overrides)
     nets = networks or default_networks(trajectory, mu_kind=mu_kind)
     controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(plant.m))
-    guaranteed = controller.metric.error_bound(constants.Phi)
+    guaranteed = (
+        controller.metric.error_bound(constants.Phi)
+        if conditioned is None
+        else np.radians(conditioned.guaranteed_bound_deg)
+    )
     sim_plant: Any = plant if perturbation is None else perturbation.plant(plant)
     result = simulate(
         plant=sim_plant,
@@ -232,6 +292,12 @@ def run_tracking(
         delay_samples=delay_samples,
         seed=seed,
         gain_limit=gain_limit,
+        actuators=drive if mode == "sampled" else None,
+        blend_s=blend,
+        scale=None if conditioned is None else conditioned.scale,
+        filter_time=filt,
+        adaptation=adaptation,
+        wrap_digital=mode == "sampled" and (drive is not None or conditioned is not None or filt > 0),
     )
     params = {
         "controller": controller.describe(),
@@ -249,6 +315,15 @@ def run_tracking(
             for name, value in constants.to_dict().items()
         },
     }
+    params["actuated"] = {
+        "conditioning": conditioning,
+        "blend_s": blend,
+        "command_filter_s": filt,
+        "adaptation_while_limited": adaptation,
+        "perturb_start_rad": float(perturb_start),
+        "start_seed": int(start_seed) if perturb_start else None,
+        "q0_rad": start.tolist(),
+    }
     if design is not None:
         params["design"] = design
     if perturbation is not None:
@@ -259,8 +334,61 @@ def run_tracking(
     summary["state_layout"] = STATE_LAYOUT
     summary["joints"] = joint_table(described)
     summary["torque"] = torque_report(result, plant.effort_limit, saturated=saturate)
-    summary["operating_region"] = region_report(result, nets.tube_radius)
+    act_limits: dict[str, Any] = (
+        drive.describe() if drive is not None else {"effort_Nm": None, "rate_Nm_per_s": None, "enforced": False}
+    )
+    if drive is None or not drive.enforced:
+        act_limits["note"] = "unlimited arm (no actuator limits): " + (
+            "continuous mode is the paper's idealised setting" if mode == "continuous" else "--no-actuator-limits"
+        )
+    ref = drive or _drive(plant, True, "sampled", required=False)
+    summary.update(
+        torque_metrics(
+            result.t,
+            result.u,
+            window=window,
+            effort=None if ref is None else ref.effort,
+            rate=None if ref is None else ref.rate,
+            enforced=bool(drive is not None and drive.enforced),
+        )
+    )
+    summary["actuator_limits"] = act_limits
+    summary["operating_region"] = region_report(result, nets.tube_radius) if conditioned is None else None
     return TrackingRun(plant, controller, trajectory, result, summary)
+
+
+def _gain_of(run: TrackingRun) -> Any:
+    """B(q) as the law sees it: M⁻¹(q), or P M⁻¹(q) P in z = P q with congruence conditioning."""
+    design = run.summary.get("params", {}).get("design") or {}
+    if "conditioned" not in design:
+        return run.robot.B
+    P = np.asarray(design["conditioned"]["P"])
+    return lambda q: P @ run.robot.B(q) @ P
+
+
+def _default_rates(robot: RobotModel) -> list[float] | None:
+    drive = _drive(robot, True, "sampled", required=False)
+    return None if drive is None else drive.rate.tolist()
+
+
+def _drive(
+    plant: RobotModel, actuators: bool | ActuatorModel | None, mode: str, *, required: bool = True
+) -> ActuatorModel | None:
+    """The actuator model of a run (see run_tracking's ``actuators``)."""
+    if isinstance(actuators, ActuatorModel):
+        return actuators
+    if actuators is False or (actuators is None and mode == "continuous"):
+        return None
+    effort = np.asarray(plant.effort_limit, dtype=np.float64)
+    if not (np.all(np.isfinite(effort)) and np.all(effort > 0)):
+        if not required:
+            return None
+        missing = [n for n, e in zip(plant.joint_names, effort, strict=True) if not (np.isfinite(e) and e > 0)]
+        raise RobotModelError(
+            f"actuator limits: joint(s) {', '.join(missing)} have no effort limit in the URDF "
+            "(give an ActuatorModel, or run without actuator limits)"
+        )
+    return actuator_model(effort)
 
 
 def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True) -> list[Path]:
@@ -285,7 +413,9 @@ def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True
             effort_limit=run.robot.effort_limit.tolist(),
             title=run.robot.name,
             constants=run.controller.constants,
-            mu_true=true_mu(run.robot.B, run.result.q, run.result.S),  # the plant's μ, for mu.png only
+            mu_true=true_mu(_gain_of(run), run.result.q, run.result.S),  # the plant's μ, for mu.png only
+            rate_limit=s["actuator_limits"]["rate_Nm_per_s"] or _default_rates(run.robot),
+            limits_enforced=bool(s["actuator_limits"]["enforced"]),
         )
     path = out / "summary.json"
     tmp = path.with_name(path.name + ".part")

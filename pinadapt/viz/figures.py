@@ -3,7 +3,9 @@
 * ``tracking_error.png``: e_i(t) per joint in degrees with ±bound dashed and
   the steady-state window shaded (Figs. 2, 3, 5, 6).
 * ``rho.png``: ρ(t) (Figs. 4, 7).
-* ``torque.png``: τ_i(t) [N·m], with the effort limits dashed when given.
+* ``torque.png``: τ_i(t) [N·m] with the effort limits dotted, and beside it the
+  torque rate |Δτ_i|/T [N·m/s] with the rate limit; the title says whether the
+  limits were enforced.
 * ``norm_S.png``: ‖S‖(t) [rad/s] against the boundary layer Φ (log scale):
   the weights adapt only while ‖S‖ > Φ.
 * ``mu.png``: the controller's μ̂(t) against the true μ(X) = S_eᵀ ½(B+Bᵀ) S_e
@@ -83,6 +85,8 @@ def write_figures(
     title: str = "",
     constants: DesignConstants | None = None,
     mu_true: ArrayLike | None = None,
+    rate_limit: Sequence[float] | None = None,
+    limits_enforced: bool | None = None,
 ) -> list[Path]:
     """Write the figures into ``out_dir``; returns their paths.
 
@@ -125,18 +129,31 @@ def write_figures(
     paths.append(_save(fig, out / "rho.png"))
     plt.close(fig)
 
-    fig, axes = plt.subplots(m, 1, figsize=(7.5, 2.0 * m + 0.6), sharex=True, squeeze=False)
-    for i, ax in enumerate(axes[:, 0]):
+    fig, axes = plt.subplots(m, 2, figsize=(11.0, 2.0 * m + 0.6), sharex=True, squeeze=False)
+    rate = np.abs(np.diff(result.u, axis=0)) / np.diff(t)[:, None] if t.size > 1 else np.zeros((0, m))
+    for i in range(m):
+        ax, axr = axes[i, 0], axes[i, 1]
         ax.axvspan(window[0], window[1], **WINDOW_STYLE)
         ax.plot(t, result.u[:, i], color="C1", lw=1.0, label=f"τ{i + 1}")
         if effort_limit is not None and np.isfinite(effort_limit[i]) and effort_limit[i] > 0:
-            ax.axhline(effort_limit[i], color="k", ls=":", lw=1.0, label="effort limit (URDF)")
+            ax.axhline(effort_limit[i], color="k", ls=":", lw=1.0, label="effort limit E (URDF)")
             ax.axhline(-effort_limit[i], color="k", ls=":", lw=1.0)
         ax.set_ylabel(f"{names[i]}\ntorque [N·m]")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=7, ncol=3)
-    axes[0, 0].set_title(_title(title, "joint torques"))
+        axr.axvspan(window[0], window[1], **WINDOW_STYLE)
+        if rate.size:
+            axr.plot(t[1:], rate[:, i], color="C4", lw=0.8, label=f"|Δτ{i + 1}|/T")
+        if rate_limit is not None and np.isfinite(rate_limit[i]) and rate_limit[i] > 0:
+            axr.axhline(rate_limit[i], color="k", ls=":", lw=1.0, label="rate limit R")
+        axr.set_ylabel("rate [N·m/s]")
+        axr.grid(alpha=0.3)
+        axr.legend(loc="upper right", fontsize=7, ncol=2)
+    state = {True: "limits enforced", False: "limits NOT enforced (unlimited arm)", None: ""}[limits_enforced]
+    axes[0, 0].set_title(_title(title, "joint torques" + (f" ({state})" if state else "")))
+    axes[0, 1].set_title("torque rate per sample")
     axes[-1, 0].set_xlabel("time [s]")
+    axes[-1, 1].set_xlabel("time [s]")
     paths.append(_save(fig, out / "torque.png"))
     plt.close(fig)
 
