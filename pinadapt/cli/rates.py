@@ -35,9 +35,13 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--design",
         choices=DESIGNS,
-        default="rule",
-        help="rule: constants adapted to each rate by the ZOH boundary-layer rule (default); "
-        "paper: the continuous-time constants",
+        default="conditioned",
+        help="conditioned: the congruence-scaled design at each rate behind the actuator limits, blended start and "
+        "command filter (default); rule: the law (51) in joint coordinates adapted to each rate by the ZOH "
+        "boundary-layer rule; paper: the continuous-time constants",
+    )
+    p.add_argument(
+        "--no-actuator-limits", action="store_true", help="the unlimited arm (default: effort and 10 × effort/s)"
     )
     p.add_argument(
         "--noise",
@@ -74,6 +78,7 @@ def rates_command(args: argparse.Namespace) -> int:
         window=tuple(args.window) if args.window else None,
         substeps=args.substeps,
         lock=args.lock,
+        actuators=False if args.no_actuator_limits else None,
     )
     if args.json:
         print(json.dumps(sweep.rows, indent=2, default=str))
@@ -99,7 +104,18 @@ def _print_table(sweep: Any) -> None:
         + f"seed {'none (deterministic)' if st['seed'] is None else st['seed']}"
     )
     print(f"  tube bounds: b̲={b.b_lower:.4g}, b̄={b.b_upper:.4g} 1/(kg·m²), F̄={b.f_max:.4g}, Q̄={b.qdd_max:.4g} rad/s²")
-    if sweep.design == "rule":
+    if sweep.design == "conditioned":
+        print(
+            "  design: conditioned (pinadapt.design.conditioned): the procedure and the rate rule in z = D^(1/2) q at "
+            "each rate; actuator limits "
+            + (
+                "NOT enforced (unlimited arm)"
+                if rows and not (rows[0].get("actuator_limits") or {}).get("enforced")
+                else "enforced (effort, 10 × effort per second)"
+            )
+            + "; 'rule' says the rate rule's verdict (necessary, not sufficient: a run decides)"
+        )
+    elif sweep.design == "rule":
         print(
             "  design: rule (pinadapt.design.sampled): Φ >= Φ_min = T·Ṡ_max (R1), λ <= λ_max (R2), keeping the "
             f"base design's e_g = Φ/λ = {e_g:.3f}° and k_sΦ; lowest rate for e_g: ~{sweep.min_rate_hz:.0f} Hz"
@@ -107,12 +123,16 @@ def _print_table(sweep: Any) -> None:
     else:
         print("  design: paper (the continuous-time constants at every rate)")
     common = {k: v for k, v in sweep.base_constants.to_dict().items() if k not in ("Phi", "lambdas", "k_s")}
-    print("  other constants: " + ", ".join(f"{k}={v}" for k, v in common.items()))
+    if sweep.design != "conditioned":
+        print("  other constants: " + ", ".join(f"{k}={v}" for k, v in common.items()))
     print(
         f"  {'rate Hz':>8} {'λ':>7} {'Φ':>7} {'k_s':>6} {'T·K_BL':>7}  {'max |e| deg':<18} "
-        f"{'peak |τ| N·m':<16} {'in window':<14} met"
+        f"{'peak |τ| N·m':<16} {'in window':<14} {'|τ|/E':>6} {'rate/R':>6} {'chat/E':>8} rule met"
     )
     for r in rows:
+        if r.get("constants") is None:
+            print(f"  {r['rate_hz']:>8g}  failed: {r['reason']}")
+            continue
         c = r["constants"]
         lam = c["lambdas"] if isinstance(c["lambdas"], float) else max(c["lambdas"])
         err = _vec(r["max_abs_error_deg"], 3)
@@ -122,10 +142,24 @@ def _print_table(sweep: Any) -> None:
         note = "; ".join(
             ([_short(r["reason"])] if r["reason"] else []) + ([f"violates {', '.join(tags)}"] if tags else [])
         )
+        gain_t = r["loop_gain_T"] if r.get("loop_gain_T") is not None else float("nan")
+        feas = r.get("rule_feasible")
+        rule = "  -  " if feas is None else (" ok  " if feas else "infea")
+        if feas and not r["met"]:
+            note = (note + "; " if note else "") + "rule said feasible, run missed"
         print(
-            f"  {r['rate_hz']:>8g} {lam:>7.1f} {c['Phi']:>7.3f} {c['k_s']:>6.2f} {r['loop_gain_T']:>7.2f}  "
-            f"{err:<18} {pk:<16} {pkw:<14} {'yes' if r['met'] else 'no '}  {note}".rstrip()
+            f"  {r['rate_hz']:>8g} {lam:>7.1f} {c['Phi']:>7.3f} {c['k_s']:>6.2f} {gain_t:>7.2f}  "
+            f"{err:<18} {pk:<16} {pkw:<14} {_worst(r.get('peak_torque_over_effort')):>6} "
+            f"{_worst(r.get('peak_torque_rate_over_limit')):>6} {_worst(r.get('chatter_over_effort'), pct=True):>8} "
+            f"{rule} {'yes' if r['met'] else 'no '}  {note}".rstrip()
         )
+
+
+def _worst(values: Any, *, pct: bool = False) -> str:
+    vals = [v for v in (values or []) if v is not None]
+    if not vals:
+        return "n/a"
+    return f"{100 * max(vals):.3f}%" if pct else f"{max(vals):.3f}"
 
 
 def _short(reason: str) -> str:

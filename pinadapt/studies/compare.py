@@ -40,6 +40,7 @@ from pinadapt.errors import DesignConstantError, RobotModelError
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.result import SimulationResult
 from pinadapt.sim.summary import summarize
+from pinadapt.sim.torque import torque_metrics
 from pinadapt.studies.compare_runs import (
     PERTURBATION_DEFAULTS,
     LoopSettings,
@@ -92,6 +93,10 @@ def compare_controllers(
     input_limit: float | None = None,
     demo: bool = True,
     lock: list[str] | None = None,
+    actuators: bool | None = None,
+    blend_s: float | None = None,
+    filter_s: float | None = None,
+    conditioned: bool = True,
 ) -> Comparison:
     """Run every controller nominal and perturbed, and tabulate the results.
 
@@ -110,6 +115,12 @@ def compare_controllers(
         input_limit: |u_i| [N·m] that ends a run as blown up; default 100 × max effort limit.
         demo: also run :func:`ce_demonstration`.
         lock: joints to lock when loading by name.
+        actuators: sampled mode: None/True: every law behind the same drive (the URDF's
+            effort limits, 10 × effort per second); False: the unlimited arm.
+        blend_s: every law's reference blends from the start (default 0.8 s; 0: none).
+        filter_s: sampled mode: command low-pass for every law (default 5 ms with actuators, else 0).
+        conditioned: sampled mode: add the conditioned design's law (51) and the fixed-gain
+            (k_s/b̲)·S feedback alone, both in z = D^(1/2) q (:mod:`pinadapt.design.conditioned`).
 
     Raises:
         RobotModelError: the robot has no default trajectory.
@@ -141,7 +152,15 @@ def compare_controllers(
         sd = sampled_design(constants, m=plant.m, rate_hz=rate_hz, bounds=tube_bounds(plant, traj))
         constants, sampled = sd.constants, sd.to_dict()
     limit = default_input_limit(plant) if input_limit is None else positive(input_limit, "input_limit")
-    loop = LoopSettings(mode, positive(rate_hz, "rate_hz"), t_final, limit)
+    drive = None
+    if mode == "sampled" and actuators is not False:
+        from pinadapt.plant.actuators import actuator_model
+        from pinadapt.studies.compare_runs import effort_or_fallback
+
+        drive = actuator_model(effort_or_fallback(plant))
+    blend = 0.8 if blend_s is None else float(blend_s)
+    filt = (0.005 if drive is not None else 0.0) if filter_s is None else float(filter_s)
+    loop = LoopSettings(mode, positive(rate_hz, "rate_hz"), t_final, limit, drive, blend, filt)
     pert, pert_info = default_perturbation(
         plant, win, payload_fraction=payload_fraction, friction=friction, step_torque=step_torque, step_time=step_time
     )
@@ -149,16 +168,25 @@ def compare_controllers(
     entries = build_entries(
         robot=plant, trajectory=traj, constants=constants, networks=networks, keys=controllers, gamma=gamma
     )
+    scales: dict[str, Any] = {}
+    cond_info = None
+    if mode == "sampled" and conditioned:
+        cond_entries, scale, cond_info = _conditioned_entries(plant, traj, bound_deg, rate_hz)
+        entries = [*entries, *cond_entries]
+        scales = {e.key: scale for e in cond_entries}
     heavy, step = pert.plant(plant), pert.disturbance(plant.m)
     cmp = Comparison(plant.name, {}, entries, [])
     for entry in entries:
         for condition in CONDITIONS:
+            sc = scales.get(entry.key)
             if condition == "nominal":
-                res = loop.run(plant, entry.controller, traj)
+                res = loop.run(plant, entry.controller, traj, scale=sc)
             else:
-                res = loop.run(heavy, entry.controller, traj, disturbance=step)
+                res = loop.run(heavy, entry.controller, traj, disturbance=step, scale=sc)
             cmp.results[(entry.key, condition)] = res
-            cmp.rows.append(_row(entry.key, entry.label, condition, res, bound_deg, win, limit, constants.mu_sign))
+            cmp.rows.append(
+                _row(entry.key, entry.label, condition, res, bound_deg, win, limit, constants.mu_sign, loop.actuators)
+            )
     if demo:
         cmp.demo, cmp.demo_results = ce_demonstration(
             robot=plant, trajectory=traj, constants=constants, bound_deg=bound_deg, window=win, loop=loop
@@ -172,6 +200,7 @@ def compare_controllers(
         "constants_51": constants.to_dict(),
         "networks": networks.describe(),
         "sampled_design": sampled,
+        "conditioned_design": cond_info,
         "perturbation": pert_info,
         "loop": loop.describe(),
         "defaults": dict(PERTURBATION_DEFAULTS),
@@ -224,8 +253,17 @@ def _row(
     win: tuple[float, float],
     limit: float,
     mu_sign: int,
+    drive: Any = None,
 ) -> dict[str, Any]:
     s = summarize(res, bound_deg=bound_deg, window=win)
+    tq = torque_metrics(
+        res.t,
+        res.u,
+        window=win,
+        effort=None if drive is None else drive.effort,
+        rate=None if drive is None else drive.rate,
+        enforced=drive is not None and drive.enforced,
+    )
     return {
         "controller": key,
         "label": label,
@@ -241,7 +279,27 @@ def _row(
         "t_end_s": float(res.t[-1]),
         "wall_time_s": s["wall_time_s"],
         "nfev": res.info.get("nfev"),
+        **{k: tq[k] for k in ("peak_torque_over_effort", "peak_torque_rate_over_limit", "chatter_over_effort")},
+        "actuator_limits": tq["actuator_limits"],
     }
+
+
+def _conditioned_entries(
+    plant: RobotModel, traj: Trajectory, bound_deg: float, rate_hz: float
+) -> tuple[list[Entry], Any, dict[str, Any]]:
+    """(51) and the fixed-gain (k_s/b̲)·S feedback, both designed in z = D^(1/2) q at ``rate_hz``."""
+    from pinadapt.design.conditioned import conditioned_design
+    from pinadapt.studies.actuator_table import actuated_controller
+
+    cd = conditioned_design(robot=plant, trajectory=traj, bound_deg=bound_deg, rate_hz=rate_hz)
+    out = []
+    for key, law, label in (
+        ("robust_adaptive_z", "adaptive", "(51)-(56) in z = D^(1/2) q (conditioned design)"),
+        ("fixed_gain_z", "fixed_gain", "fixed-gain (k_s/b̲)·S alone in z (same scaling, start, filter)"),
+    ):
+        ctl = actuated_controller(cd, law, plant.m)
+        out.append(Entry(key, label, ctl, ctl.describe(), "conditioned design (pinadapt.design.conditioned)"))
+    return out, cd.scale, cd.to_dict()
 
 
 def finite_or_none(values: Any) -> Any:

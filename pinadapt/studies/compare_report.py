@@ -64,16 +64,27 @@ def table(cmp: Comparison, condition: str) -> str:
     """The Markdown table of one condition."""
     head = (
         "| controller | max \\|e\\| [deg] | RMS e [deg] | peak \\|τ\\| [N·m] | RMS τ [N·m] | spec | input blew up "
-        "| min μ̂ (t > 0) |\n| --- | --- | --- | --- | --- | --- | --- | --- |"
+        "| min μ̂ (t > 0) | peak \\|τ\\|/E | peak \\|Δτ\\|/T / R | chatter/E |"
+        "\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )
     lines = [head]
     for r in (r for r in cmp.rows if r["condition"] == condition):
         spec = "met" if r["met"] else "NOT met"
         lines.append(
             f"| {r['label']} | {_vec(r['max_abs_error_deg'], 3)} | {_vec(r['rms_error_deg'], 3)} | "
-            f"{_vec(r['peak_torque_Nm'], 0)} | {_vec(r['rms_torque_Nm'], 1)} | {spec} | {_blew(r)} | {_mu(r)} |"
+            f"{_vec(r['peak_torque_Nm'], 0)} | {_vec(r['rms_torque_Nm'], 1)} | {spec} | {_blew(r)} | {_mu(r)} | "
+            f"{_worst(r.get('peak_torque_over_effort'))} | {_worst(r.get('peak_torque_rate_over_limit'))} | "
+            f"{_worst(r.get('chatter_over_effort'), pct=True)} |"
         )
     return "\n".join(lines)
+
+
+def _worst(values: Any, *, pct: bool = False) -> str:
+    """The largest of per-joint ratios (n/a without a limit)."""
+    vals = [v for v in (values or []) if v is not None and math.isfinite(v)]
+    if not vals:
+        return "n/a"
+    return f"{100 * max(vals):.3f} %" if pct else f"{max(vals):.3f}"
 
 
 def demo_table(cmp: Comparison) -> str:

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pinadapt.control.interface import Controller
+from pinadapt.plant.actuators import ActuatorModel
 from pinadapt.plant.base import Plant
 from pinadapt.plant.perturbation import Payload, Perturbation, StepDisturbance, last_link_mass
 from pinadapt.plant.robot import RobotModel
@@ -50,6 +51,9 @@ class LoopSettings:
     rate_hz: float
     t_final: float
     input_limit: float
+    actuators: ActuatorModel | None = None
+    blend_s: float | None = None
+    filter_time: float = 0.0
 
     def run(
         self,
@@ -59,8 +63,14 @@ class LoopSettings:
         *,
         disturbance: Disturbance | None = None,
         weights0: ArrayLike | None = None,
+        scale: ArrayLike | None = None,
     ) -> SimulationResult:
-        """One closed-loop run from rest at q = 0, with ``pinadapt run``'s solver settings (RUN_DEFAULTS)."""
+        """One closed-loop run from rest at q = 0, with ``pinadapt run``'s solver settings (RUN_DEFAULTS).
+
+        In sampled mode every law runs behind the same actuator model, blended start and
+        command filter; ``scale`` (P of a law designed in z = P q) only for such a law.
+        """
+        sampled = self.mode == "sampled"
         return simulate(
             plant=plant,
             controller=controller,
@@ -77,6 +87,11 @@ class LoopSettings:
             input_limit=self.input_limit,
             disturbance=disturbance,
             weights0=weights0,
+            actuators=self.actuators if sampled else None,
+            blend_s=self.blend_s,
+            scale=scale if sampled else None,
+            filter_time=self.filter_time if sampled else 0.0,
+            wrap_digital=sampled and (self.actuators is not None or scale is not None or self.filter_time > 0),
         )
 
     def describe(self) -> dict[str, Any]:
@@ -91,7 +106,17 @@ class LoopSettings:
                 "plant": "RK4",
                 "substeps": RUN_DEFAULTS["substeps"],
             }
-        return {"mode": self.mode, "t_final_s": self.t_final, "input_limit_Nm": self.input_limit, **solver}
+        return {
+            "mode": self.mode,
+            "t_final_s": self.t_final,
+            "input_limit_Nm": self.input_limit,
+            "actuator_limits": self.actuators.describe()
+            if self.actuators is not None and self.mode == "sampled"
+            else {"effort_Nm": None, "rate_Nm_per_s": None, "enforced": False},
+            "blend_s": self.blend_s or 0.0,
+            "command_filter_s": self.filter_time if self.mode == "sampled" else 0.0,
+            **solver,
+        }
 
 
 def effort_or_fallback(robot: RobotModel) -> np.ndarray:

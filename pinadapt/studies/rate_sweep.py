@@ -29,7 +29,7 @@ from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
 
 #: The rates of the table [Hz] (real arms run at 1 kHz, some at 500 Hz).
 DEFAULT_RATES = (250.0, 500.0, 1000.0, 2000.0, 5000.0)
-DESIGNS = ("rule", "paper")
+DESIGNS = ("conditioned", "rule", "paper")
 
 
 @dataclass
@@ -60,6 +60,7 @@ def rate_sweep(
     window: tuple[float, float] | None = None,
     substeps: int = RUN_DEFAULTS["substeps"],
     lock: list[str] | None = None,
+    actuators: bool | None = None,
 ) -> RateSweep:
     """Run the sampled-data loop at each rate and report the steady-state error.
 
@@ -72,7 +73,12 @@ def rate_sweep(
             case for 1 or 0.5 (else case 1's constants) on the two-link arm, the
             design chain bounds → ψ → procedure on any other arm.
         rates: loop rates [Hz].
-        design: ``"rule"`` (constants adapted to each rate) or ``"paper"``.
+        design: ``"conditioned"`` (the congruence-scaled design of
+            :mod:`pinadapt.design.conditioned` at each rate, behind the actuator
+            model, the blended start and the command filter), ``"rule"`` (the law (51)
+            in joint coordinates, constants adapted to each rate) or ``"paper"``.
+        actuators: None/True: the URDF's effort limits and 10 × effort per second;
+            False: the unlimited arm.
         noise, delay_samples, seed, gain_limit: see :func:`~pinadapt.sim.simulate.simulate`;
             with noise and no seed one seed is drawn and used for every rate.
         t_final, window, substeps: duration [s] (default the robot's), steady-state window [s]
@@ -104,6 +110,13 @@ def rate_sweep(
     rows = []
     min_rate = float("nan")
     for rate in rates:
+        if design == "conditioned":
+            rows.append(
+                _conditioned_row(
+                    plant, setup, float(rate), bound_deg, loop, gain_limit, t_final, window, substeps, actuators
+                )
+            )
+            continue
         sd = sampled_design(base, m=plant.m, rate_hz=rate, bounds=bounds)
         min_rate = sd.min_rate_hz
         constants = sd.constants if design == "rule" else base
@@ -126,6 +139,7 @@ def rate_sweep(
                 window,
                 substeps,
                 design,
+                actuators,
             )
         )
     settings = {
@@ -153,6 +167,7 @@ def _row(
     window: tuple[float, float] | None,
     substeps: int,
     design: str,
+    actuators: bool | None = None,
 ) -> dict[str, Any]:
     c = constants
     row: dict[str, Any] = {
@@ -179,6 +194,8 @@ def _row(
                 delay_samples=loop.delay,
                 seed=loop.seed,
                 gain_limit=gain_limit,
+                actuators=actuators,
+                conditioning="none",
             )
     except PinadaptError as exc:
         failed = {"max_abs_error_deg": None, "peak_torque_Nm": None, "peak_torque_window_Nm": None}
@@ -202,6 +219,83 @@ def _row(
             "gain_limit_active_fraction": sim.get("gain_limit_active_fraction"),
             "seed": sim.get("seed"),
             "wall_time_s": s["wall_time_s"],
+            **_torque_columns(s),
+        }
+    )
+    return row
+
+
+def _torque_columns(s: dict[str, Any]) -> dict[str, Any]:
+    """The per-joint torque figures of a run's summary (pinadapt.sim.torque)."""
+    keys = ("peak_torque_over_effort", "peak_torque_rate_over_limit", "chatter_over_effort", "actuator_limits")
+    return {k: s.get(k) for k in keys}
+
+
+def _conditioned_row(
+    plant: RobotModel,
+    setup: RobotSetup,
+    rate: float,
+    bound_deg: float,
+    loop: Any,
+    gain_limit: bool,
+    t_final: float,
+    window: tuple[float, float] | None,
+    substeps: int,
+    actuators: bool | None,
+) -> dict[str, Any]:
+    """One rate with the conditioned design; the rule's verdict is checked against the run."""
+    row: dict[str, Any] = {"rate_hz": rate, "design": "conditioned"}
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            run = run_tracking(
+                robot=plant,
+                bound_deg=bound_deg,
+                setup=setup,
+                t_final=t_final,
+                window=window,
+                mode="sampled",
+                rate_hz=rate,
+                substeps=substeps,
+                noise=loop.noise,
+                delay_samples=loop.delay,
+                seed=loop.seed,
+                gain_limit=gain_limit,
+                actuators=actuators,
+                conditioning="congruence",
+            )
+    except PinadaptError as exc:
+        failed = {"max_abs_error_deg": None, "peak_torque_Nm": None, "peak_torque_window_Nm": None}
+        return {**row, **failed, "met": False, "reason": str(exc), "design_warnings": [], "rule_feasible": None}
+    s = run.summary
+    sim = s["params"]["simulation"]
+    cd = s["params"]["design"]["conditioned"]
+    sd = cd["sampled"] or {}
+    c = cd["constants"]
+    res = run.result
+    in_window = res.window(*s["window_s"])
+    feasible = bool(sd.get("feasible"))
+    row.update(
+        {
+            "constants": c,
+            "loop_gain_T": sd.get("loop_gain_T"),
+            "design_warnings": sd.get("warnings", []),
+            "rule_feasible": feasible,
+            "rule_checked": "consistent"
+            if feasible == bool(s["met"]) or not feasible
+            else "rule said feasible, run missed",
+            "max_abs_error_deg": s["max_abs_error_deg"],
+            "rms_error_deg": s["rms_error_deg"],
+            "peak_torque_Nm": s["peak_torque_Nm"],
+            "peak_torque_window_Nm": np.abs(res.u[in_window]).max(axis=0).tolist() if in_window.any() else None,
+            "met": s["met"],
+            "reason": s["reason"],
+            "bound_deg": s["bound_deg"],
+            "window_s": s["window_s"],
+            "guaranteed_bound_deg": s["params"]["guaranteed_bound_deg"],
+            "gain_limit_active_fraction": sim.get("gain_limit_active_fraction"),
+            "seed": sim.get("seed"),
+            "wall_time_s": s["wall_time_s"],
+            **_torque_columns(s),
         }
     )
     return row

@@ -116,6 +116,9 @@ def row_columns(joint_names: tuple[str, ...]) -> tuple[list[str], dict[str, str]
         ("k_s", "float"),
         *per_joint("max_abs_error_deg"),
         *per_joint("peak_torque_Nm"),
+        *per_joint("peak_torque_over_effort"),
+        *per_joint("peak_torque_rate_over_limit"),
+        *per_joint("chatter_over_effort"),
         ("wall_time_s", "float"),
     ]
     return [c for c, _ in spec], dict(spec)
@@ -242,6 +245,9 @@ def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, con
     for j, name in enumerate(plant.joint_names):
         cells[f"max_abs_error_deg_{name}"] = s["max_abs_error_deg"][j]
         cells[f"peak_torque_Nm_{name}"] = s["peak_torque_Nm"][j]
+        for key in ("peak_torque_over_effort", "peak_torque_rate_over_limit", "chatter_over_effort"):
+            values = s.get(key) or []
+            cells[f"{key}_{name}"] = values[j] if j < len(values) else None
     return cells
 
 
@@ -283,6 +289,9 @@ def summarize_sweep(
         "median_max_abs_error_deg": joint_stat("max_abs_error_deg", np.median),
         "max_max_abs_error_deg": joint_stat("max_abs_error_deg", np.max),
         "max_peak_torque_Nm": joint_stat("peak_torque_Nm", np.max),
+        "max_peak_torque_over_effort": joint_stat("peak_torque_over_effort", np.max),
+        "max_peak_torque_rate_over_limit": joint_stat("peak_torque_rate_over_limit", np.max),
+        "max_chatter_over_effort": joint_stat("chatter_over_effort", np.max),
         "run_wall_time_s": float(sum(r.get("wall_time_s") or 0.0 for r in done)),
         "worst": worst,
         "worst_severity": None if worst is None else severity(worst, joint_names, bound_deg),
