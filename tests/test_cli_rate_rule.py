@@ -42,7 +42,8 @@ def test_rate_without_tube_bounds_is_one_line_exit_2(capsys):
 
 def test_run_at_1khz_applies_the_rate_rule_and_meets_the_paper_bound(tmp_path):
     out = tmp_path / "o"
-    assert main(["run", "--mode", "sampled", "--rate", "1000", "--no-figures", "--out", str(out)]) == 0
+    argv = ["run", "--mode", "sampled", "--rate", "1000", "--conditioning", "none", "--no-actuator-limits"]
+    assert main([*argv, "--no-figures", "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["met"] and max(s["max_abs_error_deg"]) <= 1.0
     src = s["params"]["constants_source"]

@@ -11,7 +11,7 @@ from pinadapt.design.paper import DEFAULT_K_MU
 
 
 def test_rates_json_is_a_list_of_rows(capsys):
-    assert main(["rates", "--rates", "1000", "5000", "--json"]) == 0
+    assert main(["rates", "--rates", "1000", "5000", "--design", "rule", "--no-actuator-limits", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert [r["rate_hz"] for r in rows] == [1000.0, 5000.0]
     for r in rows:
@@ -21,6 +21,15 @@ def test_rates_json_is_a_list_of_rows(capsys):
         assert set(r["constants"]) >= {"Phi", "lambdas", "k_s", "sigma_v", "k_mu"}
     assert rows[0]["constants"]["Phi"] > rows[1]["constants"]["Phi"]  # 1 kHz needs the wider layer
     assert rows[1]["constants"]["Phi"] == 0.3  # 5 kHz keeps the paper's
+
+
+def test_conditioned_rates_have_torque_columns_and_a_checked_verdict(capsys):
+    assert main(["rates", "--rates", "1000", "--json"]) == 0
+    (row,) = json.loads(capsys.readouterr().out)
+    assert row["design"] == "conditioned" and row["actuator_limits"]["enforced"] is True
+    assert row["rule_feasible"] is True and row["met"] is True and row["rule_checked"] == "consistent"
+    assert max(row["peak_torque_over_effort"]) <= 1.0 and max(row["peak_torque_rate_over_limit"]) <= 1.0 + 1e-9
+    assert max(row["chatter_over_effort"]) <= 1e-3
 
 
 def test_rates_table_prints_every_setting_and_a_failing_rate_is_a_row(capsys):

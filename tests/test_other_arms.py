@@ -93,7 +93,7 @@ def test_saturation_is_counted_per_joint(tmp_path):
     urdf = tmp_path / "planar3.urdf"
     urdf.write_text(planar_urdf())
     robot = RobotModel.load(urdf)
-    run = run_tracking(robot=robot, q0=np.zeros(3), t_final=0.4, saturate=True)  # starts 0.3 rad off q_d(0)
+    run = run_tracking(robot=robot, q0=np.zeros(3), t_final=0.4, saturate=True, blend_s=0.0)  # 0.3 rad off q_d(0)
     sat = run.summary["torque"]["saturated_fraction"]
     assert sat[0] > 0.0  # the transient from rest pushes joint 1 onto its 40 N·m limit
     u = run.result.u
@@ -108,7 +108,7 @@ def test_saturation_is_counted_per_joint(tmp_path):
 def test_ur5_and_panda_track_from_zero_weights_with_gravity(name, dof):
     from pinadapt.studies.experiment import run_tracking
 
-    run = run_tracking(robot=name, t_final=0.5, window=(0.25, 0.5))
+    run = run_tracking(robot=name, t_final=0.5, window=(0.25, 0.5), blend_s=0.0)
     s = run.summary
     assert s["dof"] == dof and len(s["joints"]) == dof and s["params"]["controller"]["initial_weights"] == "zero"
     assert s["robot_model"]["gravity_m_s2"] == [0.0, 0.0, -9.81]

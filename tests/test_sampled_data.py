@@ -31,7 +31,7 @@ def rule_1khz(two_link):
 
 
 def test_rule_constants_meet_one_degree_at_1khz(two_link, rule_1khz):
-    run = run_tracking(robot=two_link, constants=rule_1khz, mode="sampled", rate_hz=1000.0)
+    run = run_tracking(robot=two_link, constants=rule_1khz, mode="sampled", rate_hz=1000.0, actuators=False)
     s = run.summary
     assert s["met"], s["max_abs_error_deg"]
     assert max(s["max_abs_error_deg"]) <= 1.0
@@ -41,14 +41,15 @@ def test_rule_constants_meet_one_degree_at_1khz(two_link, rule_1khz):
 
 def test_without_the_gain_limit_1khz_diverges_and_with_it_stays_bounded(two_link):
     # the paper's constants: unlimited, T K reaches ~50 T|ū|/Φ and the loop blows up
-    off = run_tracking(robot=two_link, mode="sampled", rate_hz=1000.0, gain_limit=False).summary
-    on = run_tracking(robot=two_link, mode="sampled", rate_hz=1000.0).summary
+    paper = {"robot": two_link, "mode": "sampled", "rate_hz": 1000.0, "actuators": False, "conditioning": "none"}
+    off = run_tracking(gain_limit=False, **paper).summary
+    on = run_tracking(**paper).summary
     assert max(off["max_abs_error_deg"]) > 10.0 and max(off["peak_torque_Nm"]) > 1e5
     assert max(on["max_abs_error_deg"]) < 2.0 and max(on["peak_torque_Nm"]) < 2e3
 
 
 def test_noise_and_one_sample_of_delay_keep_the_loop_bounded(two_link, rule_1khz):
-    kw = {"robot": two_link, "constants": rule_1khz, "mode": "sampled", "rate_hz": 1000.0}
+    kw = {"robot": two_link, "constants": rule_1khz, "mode": "sampled", "rate_hz": 1000.0, "actuators": False}
     a = run_tracking(noise=(1e-4, 1e-3), delay_samples=1, seed=7, **kw)
     s = a.summary
     sim = s["params"]["simulation"]

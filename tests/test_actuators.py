@@ -1,0 +1,178 @@
+"""Torques a real actuator can give: the drive model, the loop that knows what reached the arm,
+the blended start, the conditioned design, and the run's torque figures."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pinadapt.cli import main
+from pinadapt.control.actuated import ActuatedLoop
+from pinadapt.errors import DesignConstantError
+from pinadapt.plant.actuators import ActuatorModel, actuator_model
+from pinadapt.sim.torque import torque_metrics
+from pinadapt.trajectories.base import paper_trajectory
+from pinadapt.trajectories.blend import BlendedStart, MappedTrajectory
+
+
+def test_the_drive_clips_effort_and_rate_and_passes_through_when_not_enforced():
+    drive = actuator_model([10.0, 2.0])
+    assert drive.rate.tolist() == [100.0, 20.0]  # default 10 x effort per second
+    tau = drive.apply(np.array([50.0, -50.0]), np.zeros(2), 1e-3)
+    assert tau.tolist() == pytest.approx([0.1, -0.02])  # R T per sample
+    tau = drive.apply(np.array([50.0, -50.0]), np.array([9.99, -1.99]), 1e-3)
+    assert tau.tolist() == [10.0, -2.0]  # then the effort clip
+    free = ActuatorModel(drive.effort, drive.rate, enforced=False)
+    assert free.apply(np.array([50.0, -50.0]), np.zeros(2), 1e-3).tolist() == [50.0, -50.0]
+    assert free.describe()["enforced"] is False
+    with pytest.raises(DesignConstantError):
+        actuator_model([10.0, np.inf])
+
+
+class _Law:
+    """A digital law that asks for a fixed torque and moves its weights every step."""
+
+    def __init__(self, u):
+        self.u = np.asarray(u, dtype=float)
+        self.weights = np.zeros(1)
+        self.last = None
+        self.seen = []
+
+    def _step(self, x, desired):
+        self.seen.append((x.copy(), desired.copy()))
+        self.weights += 1.0
+        return self.u.copy()
+
+    def describe(self):
+        return {}
+
+
+def test_the_loop_sends_only_torques_the_drive_can_give_and_freezes_adaptation_while_limited():
+    law = _Law([100.0, 0.001])
+    loop = ActuatedLoop(law, sample_time=1e-3, effort=[10.0, 10.0], rate=[1000.0, 1000.0])
+    x, d = np.zeros(4), np.zeros((2, 3))
+    out = [loop.step(0.0, x, d) for _ in range(30)]
+    steps = np.diff(np.vstack([np.zeros(2), *out]), axis=0)
+    assert np.abs(steps).max() <= 1.0 + 1e-12 and np.abs(out).max() <= 10.0  # R T = 1 N·m, E = 10 N·m
+    assert out[-1].tolist() == pytest.approx([10.0, 0.001])
+    assert law.weights[0] == 0.0  # joint 1 was limited every step: no update kept
+    free = _Law([100.0, 0.0])
+    loop = ActuatedLoop(free, sample_time=1e-3, effort=[10.0, 10.0], rate=[1000.0, 1000.0], adaptation="free")
+    loop.step(0.0, x, d)
+    assert free.weights[0] == 1.0
+
+
+def test_the_loop_maps_state_and_reference_into_z_and_the_torque_back():
+    P = np.array([[2.0, 0.5], [0.5, 1.0]])
+    law = _Law([1.0, -1.0])
+    loop = ActuatedLoop(law, sample_time=1e-3, effort=[1e3, 1e3], rate=[1e9, 1e9], scale=P)
+    x = np.array([0.1, 0.2, 0.3, 0.4])
+    d = np.arange(6.0).reshape(2, 3)
+    tau = loop.step(0.0, x, d)
+    xz, dz = law.seen[0]
+    np.testing.assert_allclose(xz[0::2], P @ x[0::2])
+    np.testing.assert_allclose(xz[1::2], P @ x[1::2])
+    np.testing.assert_allclose(dz, P @ d)
+    np.testing.assert_allclose(tau, P @ np.array([1.0, -1.0]))
+
+
+def test_the_gain_estimator_learns_from_the_applied_torque(two_link):
+    from pinadapt.control.controller import RobustAdaptiveController
+    from pinadapt.control.digital import DigitalController
+    from pinadapt.control.layout import OutputLayout
+    from pinadapt.design.paper import paper_constants
+    from pinadapt.design.placement import default_networks
+
+    ctl = RobustAdaptiveController(
+        paper_constants(1.0), default_networks(paper_trajectory()), OutputLayout.manipulator(2)
+    )
+    digital = DigitalController(ctl, 1e-3)
+    loop = ActuatedLoop(digital, sample_time=1e-3, effort=[500.0, 500.0], rate=[5000.0, 5000.0])
+    d = paper_trajectory().sample(0.0)
+    x = np.array([0.1, 0.0, -0.1, 0.0])  # off the trajectory: the law asks for a large torque
+    tau = loop.step(0.0, x, d)
+    assert np.abs(tau).max() <= 5.0 + 1e-12  # 5 N·m per sample at 1 kHz
+    np.testing.assert_array_equal(digital.estimator._hist[2], tau)  # what B̂ was told was applied
+
+
+def test_blended_start_starts_at_the_measured_state_and_joins_the_trajectory():
+    base = paper_trajectory()
+    q0, v0 = np.array([0.01, -0.02]), np.array([0.1, 0.0])
+    r = BlendedStart(base, q0, v0, 0.8)
+    s0 = r.sample(0.0)
+    np.testing.assert_allclose(s0[:, 0], q0)
+    np.testing.assert_allclose(s0[:, 1], v0)
+    np.testing.assert_allclose(s0[:, 2], 0.0, atol=1e-12)
+    for t in (0.8 - 1e-7, 0.8, 1.3):  # r, ṙ, r̈ continuous at the end of the blend, y_d after it
+        np.testing.assert_allclose(r.sample(t), base.sample(t), atol=1e-5)
+    # the derivatives are consistent: finite differences of r agree with ṙ
+    h = 1e-6
+    fd = (r.sample(0.3 + h)[:, 0] - r.sample(0.3 - h)[:, 0]) / (2 * h)
+    np.testing.assert_allclose(fd, r.sample(0.3)[:, 1], rtol=1e-6, atol=1e-8)
+    P = np.array([[2.0, 0.0], [0.0, 3.0]])
+    np.testing.assert_allclose(MappedTrajectory(base, P).sample(0.2), P @ base.sample(0.2))
+
+
+def test_torque_metrics_measure_rate_and_chatter():
+    t = np.arange(6) * 1e-3
+    tau = np.array([[0.0], [1.0], [0.0], [1.0], [0.0], [1.0]])  # a zig-zag of swing 1
+    tm = torque_metrics(t, tau, window=(0.0, 1.0), effort=[10.0], rate=[2000.0], enforced=True)
+    assert tm["peak_torque_over_effort"] == [0.1]
+    assert tm["peak_torque_rate_over_limit"] == [pytest.approx(0.5)]  # 1 N·m per ms = 1000 N·m/s
+    assert tm["chatter_over_effort"] == [pytest.approx(0.2)]  # |τ+ - 2τ + τ-| = 2 = twice the swing
+
+
+def test_the_conditioned_design_is_feasible_on_z1_and_conditions_the_gain():
+    from pinadapt.design.conditioned import conditioned_design
+    from pinadapt.plant.robot import RobotModel
+    from pinadapt.trajectories.robot_defaults import default_setup
+
+    robot = RobotModel.load("z1", lock=["jointGripper"])
+    d = conditioned_design(robot=robot, trajectory=default_setup(robot).trajectory, bound_deg=1.0)
+    assert d.report.all_hold and d.sampled is not None and d.sampled.feasible
+    assert d.b_lower > 3 * d.approximation.psi_mu  # step (1), which fails without the scaling
+    assert d.b_upper / d.b_lower < 0.05 * (d.b_upper_unscaled / d.b_lower_unscaled)
+    np.testing.assert_allclose(d.scale @ d.scale, d.mean_mass, rtol=1e-10)
+    assert d.guaranteed_bound_deg.shape == (6,)
+
+
+def test_run_json_reports_torque_figures_and_limits(tmp_path, capsys):
+    out = tmp_path / "o"
+    argv = ["run", "--mode", "sampled", "--rate", "1000", "--perturb-start", "1e-6", "--seed", "4"]
+    assert main([*argv, "--no-figures", "--out", str(out), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["actuator_limits"] == {"effort_Nm": [500.0, 500.0], "rate_Nm_per_s": [5000.0, 5000.0], "enforced": True}
+    assert s["met"] and max(s["max_abs_error_deg"]) <= 1.0
+    assert max(s["peak_torque_over_effort"]) <= 1.0 and max(s["peak_torque_rate_over_limit"]) <= 1.0 + 1e-9
+    assert max(s["chatter_over_effort"]) <= 1e-3  # ≤ 0.1 % of effort in the window
+    act = s["params"]["actuated"]
+    assert act["conditioning"] == "congruence" and act["perturb_start_rad"] == 1e-6 and act["start_seed"] == 4
+    assert json.loads((out / "summary.json").read_text())["chatter_over_effort"] == s["chatter_over_effort"]
+
+
+def test_no_actuator_limits_is_said_in_every_output(tmp_path, capsys):
+    out = tmp_path / "o"
+    argv = ["run", "--mode", "sampled", "--rate", "1000", "--no-actuator-limits", "--t-final", "0.3"]
+    main([*argv, "--window", "0.2", "0.3", "--out", str(out)])
+    report = capsys.readouterr().out
+    assert "actuator limits NOT enforced" in report
+    s = json.loads((out / "summary.json").read_text())
+    assert s["actuator_limits"]["enforced"] is False and "unlimited" in s["actuator_limits"]["note"]
+    assert (out / "torque.png").exists()
+
+
+def test_the_table_function_measures_rows_and_renders_markdown():
+    from pinadapt.studies.actuator_table import ARMS, actuator_table
+
+    table = actuator_table(
+        [a for a in ARMS if a.key == "two_link_case1"], starts=2, variants=("ideal",), processes=1, continuous=False
+    )
+    rows = {r["law"]: r for r in table.rows}
+    assert set(rows) == {"adaptive", "fixed_gain"}
+    a = rows["adaptive"]
+    assert a["starts"] == 2 and a["met"] == 2 and a["max_abs_error_deg"]["worst"] <= 1.0
+    assert a["peak_torque_rate_over_limit"]["worst"] <= 1.0 + 1e-9 and a["chatter_over_effort"]["worst"] <= 1e-3
+    md = table.markdown()
+    assert "two-link, paper's case 1" in md and "| arm | law | loop |" in md
