@@ -190,7 +190,8 @@ def test_end_effector_frames():
 def test_live_view_serves_on_localhost_plays_and_shuts_down(tmp_path, screenshot):
     argv = [sys.executable, "-m", "pinadapt", "run", "--t-final", "0.3", "--window", "0.2", "0.3"]
     argv += ["--no-figures", "--json", "--view", "--out", str(tmp_path / "out")]
-    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out_file = (tmp_path / "stdout.json").open("w")  # a file, not a pipe: the summary may exceed a pipe's buffer
+    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=out_file, stderr=subprocess.PIPE, text=True)
     try:
         lines = []
         while not lines or "open http" not in lines[-1]:
@@ -206,7 +207,9 @@ def test_live_view_serves_on_localhost_plays_and_shuts_down(tmp_path, screenshot
         image = screenshot(url, timeout_ms=2500)  # the page connects, then the run plays (0.3 s)
         assert coloured_pixels(image) > 2500, coloured_pixels(image)
 
-        stdout, stderr = proc.communicate(timeout=60)  # stdin is closed: it ends after playback
+        _, stderr = proc.communicate(timeout=60)  # stdin is closed: it ends after playback
+        out_file.close()
+        stdout = (tmp_path / "stdout.json").read_text()
     finally:
         if proc.poll() is None:
             proc.kill()

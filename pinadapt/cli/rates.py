@@ -113,7 +113,8 @@ def _print_table(sweep: Any) -> None:
                 if rows and not (rows[0].get("actuator_limits") or {}).get("enforced")
                 else "enforced (effort, 10 × effort per second)"
             )
-            + "; 'rule' says the rate rule's verdict (necessary, not sufficient: a run decides)"
+            + "; 'rule' is the rate rule's verdict (a guide, neither sufficient nor necessary"
+            " under the limits: the run decides)"
         )
     elif sweep.design == "rule":
         print(

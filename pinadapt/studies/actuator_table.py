@@ -69,6 +69,7 @@ TABLE_DEFAULTS: dict[str, Any] = {
     "noise": (1e-4, 1e-3),
     "delay_samples": 1,
     "chatter_spec": 1e-3,
+    "perturbed_starts": 4,
 }
 
 
@@ -93,7 +94,8 @@ ARMS: tuple[ArmCase, ...] = (
 )
 
 LAWS = ("adaptive", "fixed_gain")
-VARIANTS = ("ideal", "delay_noise")
+_VARIANT_LABEL = {"ideal": "ideal", "delay_noise": "1-sample delay + noise", "perturbed": "payload + friction + step"}
+VARIANTS = ("ideal", "delay_noise", "perturbed")
 
 
 def actuated_controller(design: ConditionedDesign, law: str, m: int) -> Any:
@@ -122,13 +124,22 @@ def run_case(
     delay: int = 0,
     noise: tuple[float, float] | None = None,
     enforced: bool = True,
+    perturbed: bool = False,
 ) -> dict[str, Any]:
     """One run of the table: max |e| per joint [deg] and the torque figures (:mod:`pinadapt.sim.torque`)."""
     rng = np.random.default_rng(seed)
     q0 = np.asarray(setup.q0, dtype=np.float64) + rng.normal(0.0, sigma, robot.m)
     act = actuator_model(robot.effort_limit, enforced=enforced)
+    plant: Any = robot
+    disturbance = None
+    if perturbed:
+        from pinadapt.studies.compare_runs import default_perturbation
+
+        pert, _ = default_perturbation(robot, setup.window)
+        plant, disturbance = pert.plant(robot), pert.disturbance(robot.m)
     res = simulate(
-        plant=robot,
+        plant=plant,
+        disturbance=disturbance,
         controller=actuated_controller(design, law, robot.m),
         trajectory=setup.trajectory,
         t_final=setup.t_final,
@@ -163,9 +174,11 @@ _WORK: dict[str, Any] = {}
 def _worker(job: tuple[str, str, int, str]) -> tuple[str, str, str, int, dict[str, Any]]:
     key, law, seed, variant = job
     robot, setup, design = _WORK[key]
-    extra: dict[str, Any] = (
-        {"delay": TABLE_DEFAULTS["delay_samples"], "noise": TABLE_DEFAULTS["noise"]} if variant == "delay_noise" else {}
-    )
+    extra: dict[str, Any] = {}
+    if variant == "delay_noise":
+        extra = {"delay": TABLE_DEFAULTS["delay_samples"], "noise": TABLE_DEFAULTS["noise"]}
+    elif variant == "perturbed":
+        extra = {"perturbed": True}
     return key, law, variant, seed, run_case(robot, setup, design, law=law, seed=seed, **extra)
 
 
@@ -248,11 +261,16 @@ class ActuatorTable:
             f"N(0, {st['sigma_rad']:g}²) rad per joint, blended start {st['blend_s']:g} s, command low-pass "
             f"{1e3 * st['filter_s']:g} ms, conditioned design (congruence scaling, bound rule "
             f"`{st['bound_rule']}`). Delay + noise: {st['delay_samples']} sample, σ_q = {st['noise'][0]:g} rad, "
-            f"σ_q̇ = {st['noise'][1]:g} rad/s. Worst / median over the starts; a miss is marked ✗.",
+            f"σ_q̇ = {st['noise'][1]:g} rad/s. Perturbed: the controller designed for the nominal arm drives an arm "
+            "with a payload of 30 % of the last link's mass at the tool, viscous friction of 1 % of each joint's "
+            "effort per rad/s and a step torque of 10 % of effort from a quarter into the window "
+            f"({st['perturbed_starts']} starts). "
+            "Worst / median over the starts; a miss is marked ✗. "
+            "'adapting': share of samples with ‖S‖ > Φ, where the weights move.",
             "",
             "| arm | law | loop | bound | max \\|e\\| worst / median [°] | met | peak \\|τ\\|/E | "
-            "peak \\|Δτ\\|/T / rate limit | chatter/E worst / median |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "peak \\|Δτ\\|/T / rate limit | chatter/E worst / median | adapting |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in self.rows:
             e, p, q, c = (
@@ -266,10 +284,10 @@ class ActuatorTable:
             ok_p = "" if p["worst"] <= 1 + 1e-9 else " ✗"
             ok_q = "" if q["worst"] <= 1 + 1e-9 else " ✗"
             out.append(
-                f"| {r['label']} | {r['law'].replace('_', ' ')} | {r['variant'].replace('_', ' + ')} | "
+                f"| {r['label']} | {r['law'].replace('_', ' ')} | {_VARIANT_LABEL.get(r['variant'], r['variant'])} | "
                 f"±{r['bound_deg']:g}° | {e['worst']:.3f} / {e['median']:.3f}{ok_e} | {r['met']}/{r['starts']} | "
                 f"{p['worst']:.3f}{ok_p} | {q['worst']:.3f}{ok_q} | "
-                f"{100 * c['worst']:.4f} % / {100 * c['median']:.4f} %{ok_c} |"
+                f"{100 * c['worst']:.4f} % / {100 * c['median']:.4f} %{ok_c} | {_adapting(r)} |"
             )
         out += [
             "",
@@ -306,6 +324,19 @@ class ActuatorTable:
         return "\n".join(out) + "\n"
 
 
+def _adapting(row: dict[str, Any]) -> str:
+    """How much of the run the weights moved (‖S‖ > Φ), for the adaptive law."""
+    frac = row.get("adaptation_active_fraction")
+    if frac is None:
+        return "-"
+    return f"{100 * frac:.1f} % of samples, last at {row['adaptation_last_active_s'] or 0.0:.2f} s"
+
+
+def from_json(data: dict[str, Any]) -> ActuatorTable:
+    """An :class:`ActuatorTable` back from its ``to_dict()`` (to re-render without re-measuring)."""
+    return ActuatorTable(data["rows"], data["settings"], data["designs"], data["continuous"], data["wall_s"])
+
+
 def actuator_table(
     arms: tuple[ArmCase, ...] | list[ArmCase] = ARMS,
     *,
@@ -334,7 +365,12 @@ def actuator_table(
         )
         designs[case.key] = design.to_dict()
         _WORK[case.key] = (robot, setup, design)
-        jobs = [(case.key, law, s, v) for v in variants for law in laws for s in range(int(starts))]
+        jobs = [
+            (case.key, law, s, v)
+            for v in variants
+            for law in laws
+            for s in range(min(int(starts), TABLE_DEFAULTS["perturbed_starts"]) if v == "perturbed" else int(starts))
+        ]
         if processes > 1:
             with mp.get_context("fork").Pool(processes) as pool:
                 results = pool.map(_worker, jobs)
@@ -358,6 +394,16 @@ def actuator_table(
     return ActuatorTable(rows, settings, designs, cont, time.perf_counter() - started)
 
 
+BEGIN, END = "<!-- BEGIN GENERATED: python -m pinadapt.studies.actuator_table -->", "<!-- END GENERATED -->"
+
+
+def embed(page: Path, markdown: str) -> None:
+    """Replace the text between the BEGIN/END GENERATED markers of ``page`` by ``markdown``."""
+    text = page.read_text()
+    i, j = text.index(BEGIN) + len(BEGIN), text.index(END)
+    page.write_text(text[:i] + "\n" + markdown + text[j:])
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m pinadapt.studies.actuator_table --out FILE.md``."""
     ap = argparse.ArgumentParser(prog="python -m pinadapt.studies.actuator_table", description=__doc__.split("\n")[0])
@@ -366,6 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--arms", nargs="+", choices=[a.key for a in ARMS], help="a subset of the arms")
     ap.add_argument("--no-continuous", action="store_true", help="skip the continuous-time table")
+    ap.add_argument("--embed", metavar="PAGE.md", help="also replace the generated block of this page")
     args = ap.parse_args(argv)
     arms = [a for a in ARMS if args.arms is None or a.key in args.arms]
     table = actuator_table(
@@ -379,6 +426,8 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(table.markdown())
     out.with_suffix(".json").write_text(json.dumps(table.to_dict(), indent=1, default=float))
+    if args.embed:
+        embed(Path(args.embed), table.markdown())
     print(table.markdown())
     return 0
 
