@@ -176,3 +176,17 @@ def test_the_table_function_measures_rows_and_renders_markdown():
     assert a["peak_torque_rate_over_limit"]["worst"] <= 1.0 + 1e-9 and a["chatter_over_effort"]["worst"] <= 1e-3
     md = table.markdown()
     assert "two-link, paper's case 1" in md and "| arm | law | loop |" in md
+
+
+def test_compare_runs_every_law_behind_the_same_drive_with_the_conditioned_pair():
+    from pinadapt.studies.compare import compare_controllers
+
+    cmp = compare_controllers(mode="sampled", controllers=("pd",), demo=False)
+    keys = {r["controller"] for r in cmp.rows}
+    assert keys == {"pd", "robust_adaptive_z", "fixed_gain_z"}
+    assert cmp.settings["loop"]["actuator_limits"]["enforced"] is True
+    for r in cmp.rows:  # no law gets a torque the drive cannot give
+        assert max(r["peak_torque_over_effort"]) <= 1.0 + 1e-9
+        assert max(r["peak_torque_rate_over_limit"]) <= 1.0 + 1e-9
+    nominal = {r["controller"]: r for r in cmp.rows if r["condition"] == "nominal"}
+    assert nominal["robust_adaptive_z"]["met"] and nominal["fixed_gain_z"]["met"]
