@@ -42,7 +42,7 @@ def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypat
     assert c["allocations"]["kernel"]["in_kernel_body"] == 0  # the kernel's arithmetic allocates nothing
     assert c["simulate_over_bare"] > 0 and c["run"]["wall_time_s"] > 0 and c["import"]["wall_s"] > 0
     gaps = c["clock_gaps"]  # the machine's stall floor, printed beside the step's max
-    assert gaps["reads"] > 1000 and 0 < gaps["max_gap_us"] and gaps["gaps_over_threshold"] >= 0
+    assert gaps["reads"] > 1000 and gaps["max_gap_us"] > 0 and gaps["gaps_over_threshold"] >= 0
     for phrase in ("step-time contract", "bare loop", "wall_time_s", "import pinadapt", "stall floor"):
         assert phrase in text
     modes = [(r["mode"], r["kernel"]) for r in report["simulation"]]

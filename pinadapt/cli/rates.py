@@ -44,9 +44,13 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--design",
         choices=DESIGNS,
-        default="rule",
-        help="rule: constants adapted to each rate by the ZOH boundary-layer rule (default); "
-        "paper: the continuous-time constants",
+        default="conditioned",
+        help="conditioned: the congruence-scaled design at each rate behind the actuator limits, blended start and "
+        "command filter (default); rule: the law (51) in joint coordinates adapted to each rate by the ZOH "
+        "boundary-layer rule; paper: the continuous-time constants",
+    )
+    p.add_argument(
+        "--no-actuator-limits", action="store_true", help="the unlimited arm (default: effort and 10 × effort/s)"
     )
     p.add_argument(
         "--noise",
@@ -85,6 +89,7 @@ def rates_command(args: argparse.Namespace) -> int:
         substeps=args.substeps,
         lock=args.lock,
         plant=plant_choice(args),
+        actuators=False if args.no_actuator_limits else None,
     )
     if args.json:
         print(json_text(sweep.rows))
@@ -123,7 +128,19 @@ def _print_table(sweep: Any) -> None:
             )
         )
     print(f"  tube bounds: b̲={b.b_lower:.4g}, b̄={b.b_upper:.4g} 1/(kg·m²), F̄={b.f_max:.4g}, Q̄={b.qdd_max:.4g} rad/s²")
-    if sweep.design == "rule":
+    if sweep.design == "conditioned":
+        print(
+            "  design: conditioned (pinadapt.design.conditioned): the procedure and the rate rule in z = D^(1/2) q at "
+            "each rate; actuator limits "
+            + (
+                "NOT enforced (unlimited arm)"
+                if rows and not (rows[0].get("actuator_limits") or {}).get("enforced")
+                else "enforced (effort, 10 × effort per second)"
+            )
+            + "; 'rule' is the rate rule's verdict (a guide, neither sufficient nor necessary"
+            " under the limits: the run decides)"
+        )
+    elif sweep.design == "rule":
         print(
             "  design: rule (pinadapt.setup at each rate, as `pinadapt run --mode sampled --rate R`): "
             f"Φ >= Φ_min = T·Ṡ_max/κ_Φ (R1, κ_Φ = {SETUP_DEFAULTS['kappa_layer']:g}), keeping the base design's "
@@ -133,12 +150,16 @@ def _print_table(sweep: Any) -> None:
     else:
         print("  design: paper (the continuous-time constants at every rate)")
     common = {k: v for k, v in sweep.base_constants.to_dict().items() if k not in ("Phi", "lambdas", "k_s")}
-    print("  other constants: " + ", ".join(f"{k}={v}" for k, v in common.items()))
+    if sweep.design != "conditioned":
+        print("  other constants: " + ", ".join(f"{k}={v}" for k, v in common.items()))
     print(
         f"  {'rate Hz':>8} {'λ':>7} {'Φ':>7} {'k_s':>6} {'T·K_BL':>7}  {'max |e| deg':<18} "
-        f"{'peak |τ| N·m':<16} {'in window':<14} met"
+        f"{'peak |τ| N·m':<16} {'in window':<14} {'|τ|/E':>6} {'rate/R':>6} {'chat/E':>8} rule met"
     )
     for r in rows:
+        if r.get("constants") is None:
+            print(f"  {r['rate_hz']:>8g}  failed: {r['reason']}")
+            continue
         c = r["constants"]
         lam = c["lambdas"] if isinstance(c["lambdas"], float) else max(c["lambdas"])
         err = _vec(r["max_abs_error_deg"], 3)
@@ -148,10 +169,24 @@ def _print_table(sweep: Any) -> None:
         note = "; ".join(
             ([_short(r["reason"])] if r["reason"] else []) + ([f"violates {', '.join(tags)}"] if tags else [])
         )
+        gain_t = r["loop_gain_T"] if r.get("loop_gain_T") is not None else float("nan")
+        feas = r.get("rule_feasible")
+        rule = "  -  " if feas is None else (" ok  " if feas else "infea")
+        if feas and not r["met"]:
+            note = (note + "; " if note else "") + "rule said feasible, run missed"
         print(
-            f"  {r['rate_hz']:>8g} {lam:>7.1f} {c['Phi']:>7.3f} {c['k_s']:>6.2f} {r['loop_gain_T']:>7.2f}  "
-            f"{err:<18} {pk:<16} {pkw:<14} {'yes' if r['met'] else 'no '}  {note}".rstrip()
+            f"  {r['rate_hz']:>8g} {lam:>7.1f} {c['Phi']:>7.3f} {c['k_s']:>6.2f} {gain_t:>7.2f}  "
+            f"{err:<18} {pk:<16} {pkw:<14} {_worst(r.get('peak_torque_over_effort')):>6} "
+            f"{_worst(r.get('peak_torque_rate_over_limit')):>6} {_worst(r.get('chatter_over_effort'), pct=True):>8} "
+            f"{rule} {'yes' if r['met'] else 'no '}  {note}".rstrip()
         )
+
+
+def _worst(values: Any, *, pct: bool = False) -> str:
+    vals = [v for v in (values or []) if v is not None]
+    if not vals:
+        return "n/a"
+    return f"{100 * max(vals):.3f}%" if pct else f"{max(vals):.3f}"
 
 
 def _short(reason: str) -> str:

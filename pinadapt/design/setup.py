@@ -63,6 +63,7 @@ from pinadapt.control.digital import DigitalController
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks
 from pinadapt.design.auto import ChosenDesign, choose_design
+from pinadapt.design.conditioned import ConditionedDesign, conditioned_design
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks
 from pinadapt.design.procedure import DesignReport, Inequality, check_design
@@ -316,6 +317,11 @@ class Setup:
         design_kind: ``"paper"`` or ``"auto"``. base: the continuous-time design (step 2).
         robot_setup: the robot's default set-up (:class:`RobotSetup`).
         tube: b̲, b̄, F̄, Q̄ on the trajectory tube (the rate rule's inputs).
+        conditioned: at a loop rate, by default, the congruence-conditioned design
+            (:mod:`pinadapt.design.conditioned`): the law in z = D^{1/2} q with its own
+            constants and networks, which is what ``pinadapt run --mode sampled`` and
+            :func:`~pinadapt.studies.ensemble.run_setup` run behind the actuator limits;
+            None in continuous time or with ``conditioning="none"``.
     """
 
     robot: RobotModel
@@ -335,6 +341,7 @@ class Setup:
     robot_setup: RobotSetup
     tube: TubeBounds
     rate_rule: bool = True
+    conditioned: ConditionedDesign | None = None
 
     @property
     def bound_status(self) -> str:
@@ -428,6 +435,7 @@ def setup(
     window: tuple[float, float] | None = None,
     acceleration_limit: ArrayLike | None = None,
     plant: Any = None,
+    conditioning: str | None = None,
 ) -> Setup:
     """Set up the robust adaptive controller for ``robot`` at ``rate_hz`` for |e_i| <= ``bound_deg``.
 
@@ -454,6 +462,10 @@ def setup(
         plant: the engine that will simulate the arm (``"pinocchio"``, ``"mujoco"`` or a
             :class:`~pinadapt.plant.engines.PlantChoice`); only used to load an MJCF file's
             offline model. The design always uses the offline model.
+
+        conditioning: ``"congruence"`` (default at a loop rate when the design is the
+            robot's default and nothing is overridden): also make the conditioned design
+            (``Setup.conditioned``); ``"none"``: the paper's law (51) in joint coordinates only.
 
     Returns:
         A :class:`Setup` (``controller``, ``digital``, ``trajectory``, ``q0``, ``constants``,
@@ -510,9 +522,31 @@ def setup(
             _DESIGNS[key] = (chosen, fitted, tube)
             while len(_DESIGNS) > _DESIGN_CACHE_SIZE:
                 _DESIGNS.popitem(last=False)
-    return _finish(
+    out = _finish(
         plant, rs, traj, chosen, networks, bound, rate, rate_rule, tube, fitted, q0=q0, t_final=t_final, window=window
     )
+    if conditioning not in (None, "congruence", "none"):
+        raise DesignConstantError("conditioning", conditioning, "'congruence', 'none' or None")
+    if conditioning is None:
+        plain = rate is not None and rate_rule and design is None and not overrides
+        conditioning = "congruence" if plain else "none"
+    if conditioning == "congruence":
+        if rate is None:
+            raise DesignConstantError("conditioning", conditioning, "'none' in continuous time (a loop rate is needed)")
+        ckey = None if key is None else (*key, rate, "conditioned")
+        cd = _CONDITIONED.get(ckey) if ckey is not None else None
+        if cd is None:
+            cd = conditioned_design(robot=plant, trajectory=traj, bound_deg=bound, rate_hz=rate, mu_kind=mu_kind)
+            if ckey is not None:
+                _CONDITIONED[ckey] = cd
+                while len(_CONDITIONED) > _DESIGN_CACHE_SIZE:
+                    _CONDITIONED.popitem(last=False)
+        out = replace(out, conditioned=cd)
+    return out
+
+
+#: Conditioned designs already made in this process: key -> ConditionedDesign.
+_CONDITIONED: OrderedDict[tuple[Any, ...], ConditionedDesign] = OrderedDict()
 
 
 #: Designs already made in this process (steps 1-2 are deterministic): key -> (chosen, fitted, tube).

@@ -42,6 +42,7 @@ from pinadapt.plant.engines import PlantChoice, load_robot
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.result import SimulationResult
 from pinadapt.sim.summary import summarize
+from pinadapt.sim.torque import torque_metrics
 from pinadapt.studies.compare_runs import (
     PERTURBATION_DEFAULTS,
     LoopSettings,
@@ -95,6 +96,10 @@ def compare_controllers(
     demo: bool = True,
     lock: list[str] | None = None,
     plant: str | PlantChoice | None = None,
+    actuators: bool | None = None,
+    blend_s: float | None = None,
+    filter_s: float | None = None,
+    conditioned: bool = True,
 ) -> Comparison:
     """Run every controller nominal and perturbed, and tabulate the results.
 
@@ -116,6 +121,12 @@ def compare_controllers(
         plant: the engine that simulates the arm, nominal and perturbed (``"pinocchio"``,
             ``"mujoco"`` or a :class:`~pinadapt.plant.engines.PlantChoice`); the designs and the
             model-based baselines use the robot's model (knobs make every run a model mismatch).
+        actuators: sampled mode: None/True: every law behind the same drive (the URDF's
+            effort limits, 10 × effort per second); False: the unlimited arm.
+        blend_s: every law's reference blends from the start (default 0.8 s; 0: none).
+        filter_s: sampled mode: command low-pass for every law (default 5 ms with actuators, else 0).
+        conditioned: sampled mode: add the conditioned design's law (51) and the fixed-gain
+            (k_s/b̲)·S feedback alone, both in z = D^(1/2) q (:mod:`pinadapt.design.conditioned`).
 
     Raises:
         RobotModelError: the robot has no default trajectory.
@@ -164,7 +175,15 @@ def compare_controllers(
         )
         constants, sampled = sd.constants, sd.to_dict()
     limit = default_input_limit(arm) if input_limit is None else positive(input_limit, "input_limit")
-    loop = LoopSettings(mode, positive(rate_hz, "rate_hz"), t_final, limit)
+    drive = None
+    if mode == "sampled" and actuators is not False:
+        from pinadapt.plant.actuators import actuator_model
+        from pinadapt.studies.compare_runs import effort_or_fallback
+
+        drive = actuator_model(effort_or_fallback(arm))
+    blend = 0.8 if blend_s is None else float(blend_s)
+    filt = (0.005 if drive is not None else 0.0) if filter_s is None else float(filter_s)
+    loop = LoopSettings(mode, positive(rate_hz, "rate_hz"), t_final, limit, drive, blend, filt)
     pert, pert_info = default_perturbation(
         arm, win, payload_fraction=payload_fraction, friction=friction, step_torque=step_torque, step_time=step_time
     )
@@ -172,16 +191,25 @@ def compare_controllers(
     entries = build_entries(
         robot=arm, trajectory=traj, constants=constants, networks=networks, keys=controllers, gamma=gamma
     )
+    scales: dict[str, Any] = {}
+    cond_info = None
+    if mode == "sampled" and conditioned:
+        cond_entries, scale, cond_info = _conditioned_entries(arm, traj, bound_deg, rate_hz)
+        entries = [*entries, *cond_entries]
+        scales = {e.key: scale for e in cond_entries}
     nominal, heavy, step = choice.build(arm), choice.build(arm, pert), pert.disturbance(arm.m)
     cmp = Comparison(arm.name, {}, entries, [])
     for entry in entries:
         for condition in CONDITIONS:
+            sc = scales.get(entry.key)
             if condition == "nominal":
-                res = loop.run(nominal, entry.controller, traj)
+                res = loop.run(nominal, entry.controller, traj, scale=sc)
             else:
-                res = loop.run(heavy, entry.controller, traj, disturbance=step)
+                res = loop.run(heavy, entry.controller, traj, disturbance=step, scale=sc)
             cmp.results[(entry.key, condition)] = res
-            cmp.rows.append(_row(entry.key, entry.label, condition, res, bound_deg, win, limit, constants.mu_sign))
+            cmp.rows.append(
+                _row(entry.key, entry.label, condition, res, bound_deg, win, limit, constants.mu_sign, loop.actuators)
+            )
     if demo:
         cmp.demo, cmp.demo_results = ce_demonstration(
             robot=nominal, trajectory=traj, constants=constants, bound_deg=bound_deg, window=win, loop=loop
@@ -197,6 +225,7 @@ def compare_controllers(
         "constants_51": constants.to_dict(),
         "networks": networks.describe(),
         "sampled_design": sampled,
+        "conditioned_design": cond_info,
         "perturbation": pert_info,
         "loop": loop.describe(),
         "defaults": dict(PERTURBATION_DEFAULTS),
@@ -249,8 +278,17 @@ def _row(
     win: tuple[float, float],
     limit: float,
     mu_sign: int,
+    drive: Any = None,
 ) -> dict[str, Any]:
     s = summarize(res, bound_deg=bound_deg, window=win)
+    tq = torque_metrics(
+        res.t,
+        res.u,
+        window=win,
+        effort=None if drive is None else drive.effort,
+        rate=None if drive is None else drive.rate,
+        enforced=drive is not None and drive.enforced,
+    )
     return {
         "controller": key,
         "label": label,
@@ -266,7 +304,27 @@ def _row(
         "t_end_s": float(res.t[-1]),
         "wall_time_s": s["wall_time_s"],
         "nfev": res.info.get("nfev"),
+        **{k: tq[k] for k in ("peak_torque_over_effort", "peak_torque_rate_over_limit", "chatter_over_effort")},
+        "actuator_limits": tq["actuator_limits"],
     }
+
+
+def _conditioned_entries(
+    plant: RobotModel, traj: Trajectory, bound_deg: float, rate_hz: float
+) -> tuple[list[Entry], Any, dict[str, Any]]:
+    """(51) and the fixed-gain (k_s/b̲)·S feedback, both designed in z = D^(1/2) q at ``rate_hz``."""
+    from pinadapt.design.conditioned import conditioned_design
+    from pinadapt.studies.actuator_table import actuated_controller
+
+    cd = conditioned_design(robot=plant, trajectory=traj, bound_deg=bound_deg, rate_hz=rate_hz)
+    out = []
+    for key, law, label in (
+        ("robust_adaptive_z", "adaptive", "(51)-(56) in z = D^(1/2) q (conditioned design)"),
+        ("fixed_gain_z", "fixed_gain", "fixed-gain (k_s/b̲)·S alone in z (same scaling, start, filter)"),
+    ):
+        ctl = actuated_controller(cd, law, plant.m)
+        out.append(Entry(key, label, ctl, ctl.describe(), "conditioned design (pinadapt.design.conditioned)"))
+    return out, cd.scale, cd.to_dict()
 
 
 def finite_or_none(values: Any) -> Any:

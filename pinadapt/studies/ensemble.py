@@ -155,6 +155,9 @@ def run_setup(s: Setup, *, q0: FloatArray | None = None, **options: Any) -> Trac
     if s.rate_hz is not None:
         kw["rate_hz"] = s.rate_hz
     own = s.trajectory is s.robot_setup.trajectory
+    if s.conditioned is not None and options.get("conditioning", "congruence") == "congruence":
+        options = {**options, "conditioned": s.conditioned}  # the law in z behind the actuator limits
+        options.pop("conditioning", None)
     return run_tracking(
         robot=s.robot,
         bound_deg=s.bound_deg,
