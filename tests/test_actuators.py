@@ -148,7 +148,10 @@ def test_run_json_reports_torque_figures_and_limits(tmp_path, capsys):
     assert max(s["peak_torque_over_effort"]) <= 1.0 and max(s["peak_torque_rate_over_limit"]) <= 1.0 + 1e-9
     assert max(s["chatter_over_effort"]) <= 1e-3  # ≤ 0.1 % of effort in the window
     act = s["params"]["actuated"]
-    assert act["conditioning"] == "congruence" and act["perturb_start_rad"] == 1e-6 and act["start_seed"] == 4
+    assert act["conditioning"] == "congruence"
+    start = s["start_perturbation"]
+    assert start["perturb_start_rad"] == 1e-6 and start["seed"] == 4
+    assert act["q0_rad"] == start["q0_rad"] and start["q0_rad"] != [0.0, 0.0]  # the run started from the drawn q0
     assert json.loads((out / "summary.json").read_text())["chatter_over_effort"] == s["chatter_over_effort"]
 
 

@@ -71,7 +71,7 @@ def test_the_docs_example_meets_one_degree_at_1khz_on_every_arm(tmp_path):
         results = dict(pool.map(_example_worst_of_starts, [(r, 5) for r in robots], chunksize=1))
     worst = {r: max(max(run) for run in results[r]) for r in robots}
     missed = {r: round(w, 3) for r, w in worst.items() if not w <= 1.0}
-    known = {urdf}  # the 3-link arm's light third link: the sampled loop misses at 1 kHz today (1.16°)
+    known = {urdf}  # the 3-link arm's light third link: the actuated 1 kHz loop misses today (1.81° measured)
     assert set(missed) <= known, f"worst max |e| of 5 starts: {worst}"
     print({r: round(w, 3) for r, w in worst.items()})
     for r in robots:
@@ -88,11 +88,13 @@ def test_design_and_run_use_the_same_constants_at_1khz(tmp_path, capsys):
     used = s["params"]["controller"]["constants"]
     assert {k: v["value"] for k, v in d["constants"].items()} == used
     assert used["Phi"] > 0.3  # the rate rule widened the paper's layer
-    assert d["bound_status"] == s["bound_status"] == "conditions-fail"
+    # at a rate, the constants in use are the conditioned design's (the law in z), labelled as such
+    assert d["bound_status"] == s["bound_status"] == "rate-rule-only"
+    assert d["joint_space_constants"]["k_s"]["value"] != used["k_s"]
     # and `rates` gives the same row constants for the same question
     assert main(["rates", "--rates", "1000", "--t-final", "0.3", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert rows[0]["constants"] == used and rows[0]["bound_status"] == "conditions-fail"
+    assert rows[0]["constants"] == used and rows[0]["bound_status"] == "rate-rule-only"
 
 
 def test_design_verify_simulates_perturbed_starts_and_says_what_feasible_means(capsys):

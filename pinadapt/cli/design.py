@@ -226,6 +226,13 @@ def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
         )
         if s.robot.locked:
             print(f"  locked joints: {', '.join(s.robot.locked)}")
+        if s.conditioned is not None:
+            rec = s.describe()
+            c = s.conditioned.constants.to_dict()
+            print("  constants in use (the law in z = D^(1/2) q, as `pinadapt run --mode sampled`): ")
+            print("    " + ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}" for k, v in c.items()))
+            print(f"  {rec['bound_text']}")
+            print("  the paper's law (51) in joint coordinates (`--conditioning none` in run) would use:")
         print("  constants: " + ", ".join(f"{k}={v}" for k, v in s.constants.to_dict().items()))
         for name, src in s.sources.items():
             print(f"    {name}: {src}")

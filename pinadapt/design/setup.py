@@ -51,7 +51,7 @@ from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -71,6 +71,7 @@ from pinadapt.design.sampled import SampledDesign, TubeBounds, check_sampled, sa
 from pinadapt.errors import DesignConstantError
 from pinadapt.plant.robot import RobotModel
 from pinadapt.trajectories.base import Sinusoid, Trajectory
+from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 from pinadapt.trajectories.limits import JointLimits, check_trajectory
 from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
 
@@ -80,6 +81,12 @@ FloatArray = NDArray[np.float64]
 B_LOWER_RTOL = 1e-3
 
 #: The labels of a bound (:func:`bound_status`).
+if TYPE_CHECKING:
+    from pinadapt.control.actuated import ActuatedLoop
+
+#: The command low-pass of the actuated loop [s] (the same default as ``pinadapt run``).
+COMMAND_FILTER_S = 0.005
+
 BOUND_STATUSES = ("guaranteed", "conditions-fail", "rate-rule-only")
 
 #: Defaults of :func:`setup` (printed with every result).
@@ -345,8 +352,12 @@ class Setup:
 
     @property
     def bound_status(self) -> str:
-        """``guaranteed`` | ``conditions-fail`` | ``rate-rule-only`` (:class:`SetupReport`)."""
-        return self.report.bound_status
+        """``guaranteed`` | ``conditions-fail`` | ``rate-rule-only`` of the constants in use.
+
+        With a conditioned design (the law in z behind actuator limits) it is
+        ``rate-rule-only``; otherwise the label of :class:`SetupReport`.
+        """
+        return "rate-rule-only" if self.conditioned is not None else self.report.bound_status
 
     @property
     def networks(self) -> Networks:
@@ -364,6 +375,53 @@ class Setup:
         if self.rate_hz is None:
             raise DesignConstantError("rate_hz", None, "a loop rate [Hz] (this set-up is for continuous time)")
         return DigitalController(self.controller, 1.0 / self.rate_hz, **options)
+
+    def actuated_loop(
+        self,
+        *,
+        q0: ArrayLike | None = None,
+        qdot0: ArrayLike | None = None,
+        rate_limit: ArrayLike | None = None,
+        filter_s: float = COMMAND_FILTER_S,
+        blend_s: float = DEFAULT_BLEND_S,
+    ) -> tuple[ActuatedLoop, Trajectory]:
+        """Your own loop as ``pinadapt run --mode sampled`` runs it: ``(loop, reference)``.
+
+        ``loop`` is the conditioned law in z = D^{1/2} q (a fresh
+        :class:`DigitalController`, weights at zero) behind a command low-pass of
+        ``filter_s`` and the arm's actuator limits (URDF effort E_i [N·m]; rate
+        ``rate_limit`` [N·m/s], default 10·E_i per second); ``reference`` is y_d
+        blended from the measured start (``q0`` [rad], default ``self.q0``; ``qdot0``
+        [rad/s], default at rest) over ``blend_s`` s. Each sample, call
+        ``loop.step(t, x, reference.sample(t))`` with x = [q_1, q̇_1, ..., q_m, q̇_m]
+        (shape (2m,)): it returns the torque to send [N·m], shape (m,), one the drive
+        can give, and the adaptation learns from that torque.
+        """
+        from pinadapt.control.actuated import ActuatedLoop
+        from pinadapt.plant.actuators import actuator_model
+        from pinadapt.trajectories.blend import blended
+
+        if self.conditioned is None or self.rate_hz is None:
+            raise DesignConstantError(
+                "conditioned", None, "a set-up at a loop rate with conditioning (setup(..., rate_hz=R))"
+            )
+        m = self.robot.m
+        drive = actuator_model(self.robot.effort_limit, rate=rate_limit)
+        cd = self.conditioned
+        law = RobustAdaptiveController(cd.constants, cd.networks, OutputLayout.manipulator(m))
+        T = 1.0 / self.rate_hz
+        loop = ActuatedLoop(
+            DigitalController(law, T),
+            sample_time=T,
+            effort=drive.effort,
+            rate=drive.rate,
+            enforced=drive.enforced,
+            scale=cd.scale,
+            filter_time=filter_s,
+        )
+        start = self.q0 if q0 is None else as_array(q0, (m,), "q0")
+        v0 = np.zeros(m) if qdot0 is None else as_array(qdot0, (m,), "qdot0")
+        return loop, blended(self.trajectory, start, v0, blend_s)
 
     def at_rate(self, rate_hz: float | None, *, rate_rule: bool = True) -> Setup:
         """The same robot, trajectory and continuous-time design at another loop rate (step 3 only)."""
@@ -399,6 +457,24 @@ class Setup:
             "window_s": list(self.window),
             "tube_bounds": self.tube.to_dict(),
             **self.report.to_dict(),
+            **self._conditioned_record(),
+        }
+
+    def _conditioned_record(self) -> dict[str, Any]:
+        """With a conditioned design, the constants in use are its own (the law in z): they lead."""
+        if self.conditioned is None:
+            return {}
+        source = "conditioned design in z = D^(1/2) q (pinadapt.design.conditioned)"
+        return {
+            "constants": {n: {"value": v, "source": source} for n, v in self.conditioned.constants.to_dict().items()},
+            "bound_status": "rate-rule-only",
+            "bound_text": (
+                "conditioned design in z: per-joint design bound c_i·Φ/λ = "
+                + ", ".join(f"{v:.3g}" for v in self.conditioned.guaranteed_bound_deg)
+                + " deg; NOT guaranteed in the sampled loop with actuator limits (checked by simulation)"
+            ),
+            "conditioned": self.conditioned.to_dict(),
+            "joint_space_constants": self.provenance(),
         }
 
 

@@ -284,6 +284,9 @@ def _conditioned_row(
             "loop_gain_T": sd.get("loop_gain_T"),
             "design_warnings": sd.get("warnings", []),
             "rule_feasible": feasible,
+            "bound_status": s["bound_status"],
+            "plant": s["plant"],
+            "model_mismatch": s["model_mismatch"],
             "rule_checked": "consistent"
             if feasible == bool(s["met"]) or not feasible
             else "rule said feasible, run missed",
