@@ -67,6 +67,7 @@ nav:
   - The control law: control-law.md
   - Bounds and design: bounds-and-design.md
   - Sampled-data control: sampled-data.md
+  - Actuators and conditioning: actuators.md
   - Other arms: other-arms.md
   - Gallery: gallery.md
   - MuJoCo as the plant: mujoco.md

@@ -1350,6 +1350,35 @@ def section_engines(ctx: Context) -> None:
     ctx.write_md("engines", body)
 
 
+def _module_section(ctx: Context, argv: list[str], shown: str) -> None:
+    """Run ``python -m MODULE ARGS`` from the repository (it writes its own outputs) and record the command."""
+    env = dict(os.environ, MPLBACKEND="Agg")
+    if not ctx.installed:
+        env["PYTHONPATH"] = os.pathsep.join([str(REPO), *filter(None, [env.get("PYTHONPATH")])])
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", *argv], cwd=REPO, env=env, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{shown} exited {proc.returncode}:\n{proc.stderr[-3000:]}")
+    if ctx.verbose:
+        print(f"  [{time.perf_counter() - t0:6.1f} s] {shown}", file=sys.stderr)
+    ctx.commands.append(shown)
+
+
+def section_actuators(ctx: Context) -> None:
+    """The actuator table: every arm at 1 kHz behind effort and rate limits, 20 perturbed starts (docs/actuators.md)."""
+    if ctx.quick:
+        return
+    argv = ["pinadapt.studies.actuator_table", "--out", "docs/generated/actuators.md", "--embed", "docs/actuators.md"]
+    _module_section(ctx, argv, "python -m " + " ".join(argv))
+
+
+def section_gallery(ctx: Context) -> None:
+    """The set-up call on two_link, UR5, Panda, Z1 and a user URDF: figures and numbers (docs/gallery.md)."""
+    if ctx.quick:
+        return
+    _module_section(ctx, ["pinadapt.studies.gallery"], "python -m pinadapt.studies.gallery")
+
+
 SECTIONS: dict[str, Callable[[Context], None]] = {
     "run": section_run,
     "design": section_design,
@@ -1362,6 +1391,8 @@ SECTIONS: dict[str, Callable[[Context], None]] = {
     "bench": section_bench,
     "decisions": section_decisions,
     "engines": section_engines,
+    "actuators": section_actuators,
+    "gallery": section_gallery,
 }
 
 
