@@ -292,9 +292,10 @@ class ActuatorTable:
         out += [
             "",
             "Design in z per arm (condition number of ½(B+Bᵀ) over the operating tube before and after the scaling; "
-            "guaranteed bound c_i Φ/λ per joint):",
+            "design bound c_i Φ/λ per joint, which Theorem 2 guarantees in continuous time without actuator "
+            "limits only):",
             "",
-            "| arm | cond. before | cond. after | b̲_z | ψ_μ,z | 3ψ_μ < b̲ | Φ | λ | k_s | guaranteed per joint [°] |",
+            "| arm | cond. before | cond. after | b̲_z | ψ_μ,z | 3ψ_μ < b̲ | Φ | λ | k_s | design bound per joint [°] |",
             "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for key, d in self.designs.items():

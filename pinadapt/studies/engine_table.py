@@ -43,35 +43,27 @@ KNOBS: dict[str, tuple[float, float, float]] = {
 }
 
 
-def _design(robot: RobotModel, rate_hz: float) -> tuple[Any, Any]:
-    """The robot's default design adapted to the rate by (R1)-(R2), as ``pinadapt run --mode sampled``."""
-    from pinadapt.design.auto import choose_design
-    from pinadapt.design.sampled import sampled_design, tube_bounds
-    from pinadapt.trajectories.robot_defaults import default_setup
-
-    setup = default_setup(robot)
-    given = choose_design(robot=robot, trajectory=setup.trajectory, kind=setup.design, bound_deg=1.0).constants
-    sd = sampled_design(given, m=robot.m, rate_hz=rate_hz, bounds=tube_bounds(robot, setup.trajectory))
-    return setup, sd.constants
-
-
 def engine_rows(
     arms: tuple[str, ...] = ARMS, *, rate_hz: float = 1000.0, knobs: dict[str, tuple[float, float, float]] = KNOBS
 ) -> list[dict[str, Any]]:
-    """One row per (arm, plant): max |e| [deg] in the window, met, peak |τ| [N·m], wall time per simulated second."""
-    from pinadapt.studies.experiment import run_tracking
+    """One row per (arm, plant): max |e| [deg] in the window, met, peak |τ| [N·m], wall time per simulated second.
+
+    Each arm's set-up is :func:`pinadapt.setup` at ``rate_hz`` (the conditioned law in z behind the
+    actuator limits, as ``pinadapt run --mode sampled``), made once on the Pinocchio model and run
+    on every plant.
+    """
+    from pinadapt.design.setup import setup as make_setup
+    from pinadapt.studies.ensemble import run_setup
 
     rows = []
     for name in arms:
         robot = RobotModel.load(name)
-        setup, constants = _design(robot, rate_hz)
+        s_arm = make_setup(robot, bound_deg=1.0, rate_hz=rate_hz)
         plants: list[tuple[str, PlantChoice]] = [("pinocchio", PlantChoice())]
         for label, (a, d, f) in knobs.items():
             plants.append((f"mujoco, {label}", PlantChoice(kind="mujoco", armature=a, damping=d, friction_loss=f)))
         for label, choice in plants:
-            run = run_tracking(
-                robot=robot, constants=constants, setup=setup, mode="sampled", rate_hz=rate_hz, plant=choice
-            )
+            run = run_setup(s_arm, plant=choice)
             s = run.summary
             rows.append(
                 {
@@ -141,8 +133,9 @@ def markdown(rows: list[dict[str, Any]], cost: list[dict[str, Any]], *, rate_hz:
         "",
         f"Sampled loop at {rate_hz:g} Hz, zero-order hold, 4 substeps per hold (Pinocchio: RK4 on ABA; "
         f"MuJoCo: its RK4, timestep {1e3 / rate_hz / 4:g} ms); each robot's default trajectory, start and "
-        "window; the design is the robot's default (two_link: the paper's case 1; UR5, Panda: bounds → ψ fit "
-        "→ procedure) adapted to the rate by (R1)-(R2), made once on the Pinocchio model of the URDF and used "
+        "window; the set-up is `pinadapt.setup(arm, rate_hz)` as `pinadapt run --mode sampled` makes it (the "
+        "conditioned law in z = D^(1/2) q behind the actuator limits: effort, 10 × effort per second; the "
+        "reference blended from the start), made once on the Pinocchio model of the URDF and used "
         "for every row of the arm. Knobs on every joint: armature 0.1 kg·m², damping 1 N·m·s/rad, friction "
         "loss 0.5 N·m; a knobbed row is a model-mismatch experiment (the design has none of them). Spec ±1°.",
         "",

@@ -90,7 +90,7 @@ def gallery_row(label: str, spec: str, *, starts: int, seed: int, out: Path) -> 
     _figure(first, s, label, figure)
     effort = s.robot.effort_limit
     peak = np.array([np.inf if v is None else v for v in ens.stats("peak_torque_Nm")["worst"]])
-    c = s.constants
+    c = s.conditioned.constants if s.conditioned is not None else s.constants  # the constants in use
     row.update(
         {
             "joints": list(s.robot.joint_names),
@@ -156,8 +156,9 @@ def _page(rows: list[dict[str, Any]], *, starts: int, seed: int, out: Path, page
     lines += [
         "",
         "`bound_status` is the honest label of the bound (see [the set-up call](setup.md)): at a loop rate it "
-        "is at best `rate-rule-only`, since the theorem is for continuous time. Peak torques are those of the "
-        "unlimited actuator model, against the URDF's effort limits.",
+        "is at best `rate-rule-only`, since the theorem is for continuous time. The constants are those in use: "
+        "the conditioned design in z = D^(1/2) q. The runs apply the actuator limits (URDF effort, 10 × effort "
+        "per second); peak torques are against the effort limits.",
         "",
     ]
     for r in rows:

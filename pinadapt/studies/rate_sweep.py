@@ -99,7 +99,15 @@ def rate_sweep(
     arm: RobotModel = load_robot(robot, lock=lock, choice=choice)  # the offline model (the design's)
     rule = design == "rule"
     # the same chain as pinadapt.setup / `pinadapt run --mode sampled --rate R` (steps 1-2 once, step 3 per rate)
-    first = setup(arm, bound_deg=bound_deg, rate_hz=float(rates[0]), rate_rule=rule, t_final=t_final, window=window)
+    first = setup(
+        arm,
+        bound_deg=bound_deg,
+        rate_hz=float(rates[0]),
+        rate_rule=rule,
+        t_final=t_final,
+        window=window,
+        conditioning="none",  # the conditioned rows design in z themselves, per rate
+    )
     t_final, window = first.t_final, first.window
     rs = first.robot_setup
     bounds = first.tube
@@ -114,6 +122,7 @@ def rate_sweep(
                     arm, rs, float(rate), bound_deg, loop, gain_limit, t_final, window, substeps, actuators, choice
                 )
             )
+            rows[-1]["tube_bounds"] = bounds.to_dict()  # joint coordinates, as the other designs' rows
             continue
         s = first.at_rate(float(rate), rate_rule=rule)
         if s.report.sampled is not None:
