@@ -102,3 +102,24 @@ class CallablePlant:
 
     def forward_dynamics(self, q: FloatArray, qdot: FloatArray, tau: FloatArray) -> FloatArray:
         return np.asarray(self._f(q, qdot)) + np.asarray(self._B(q, qdot)) @ tau
+
+
+def describe_arm(arm: Any) -> dict[str, Any]:
+    """Plain-data description of an arm model for summaries: names, limits and units.
+
+    ``arm`` is a :class:`~pinadapt.plant.robot.RobotModel` or a
+    :class:`~pinadapt.plant.mujoco_plant.MujocoPlant` (any model with these attributes).
+    """
+    return {
+        "name": arm.name,
+        "source": arm.source,
+        "dof": arm.m,
+        "joint_names": list(arm.joint_names),
+        "locked_joints": list(arm.locked),
+        "gravity_m_s2": arm.gravity.tolist(),
+        "continuous": list(arm.continuous),
+        "lower_limit_rad": arm.lower_limit.tolist(),
+        "upper_limit_rad": arm.upper_limit.tolist(),
+        "velocity_limit_rad_s": arm.velocity_limit.tolist(),
+        "effort_limit_Nm": arm.effort_limit.tolist(),
+    }

@@ -56,6 +56,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pinadapt._validate import as_array
 from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.plant.base import describe_arm
 
 FloatArray = NDArray[np.float64]
 Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
@@ -579,19 +580,7 @@ class MujocoPlant:
 
     def describe(self) -> dict[str, Any]:
         """Plain-data description for summaries (as :meth:`RobotModel.describe`)."""
-        return {
-            "name": self.name,
-            "source": self.source,
-            "dof": self.m,
-            "joint_names": list(self.joint_names),
-            "locked_joints": list(self.locked),
-            "gravity_m_s2": self.gravity.tolist(),
-            "continuous": list(self.continuous),
-            "lower_limit_rad": self.lower_limit.tolist(),
-            "upper_limit_rad": self.upper_limit.tolist(),
-            "velocity_limit_rad_s": self.velocity_limit.tolist(),
-            "effort_limit_Nm": self.effort_limit.tolist(),
-        }
+        return describe_arm(self)
 
     def limit_sources(self) -> list[str]:
         """Where each joint's range comes from (for the workspace of :func:`~pinadapt.plant.bounds.robot_b_bounds`)."""

@@ -160,6 +160,44 @@ def rate_sweep(
     return RateSweep(arm.name, float(bound_deg), design, base, bounds, min_rate, settings, rows)
 
 
+def _run_at_rate(
+    plant: RobotModel,
+    setup: RobotSetup,
+    rate: float,
+    bound_deg: float,
+    loop: Any,
+    gain_limit: bool,
+    t_final: float,
+    window: tuple[float, float] | None,
+    substeps: int,
+    actuators: bool | None,
+    choice: PlantChoice | None,
+    *,
+    conditioning: str,
+    constants: DesignConstants | None = None,
+) -> Any:
+    """One sampled run at ``rate`` [Hz] under the sweep's loop conditions (a diverging run is reported, not warned)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return run_tracking(
+            robot=plant,
+            bound_deg=bound_deg,
+            constants=constants,
+            setup=setup,
+            t_final=t_final,
+            window=window,
+            mode="sampled",
+            rate_hz=rate,
+            substeps=substeps,
+            noise=loop.noise,
+            delay_samples=loop.delay,
+            seed=loop.seed,
+            gain_limit=gain_limit,
+            plant=choice,
+            actuators=actuators,
+            conditioning=conditioning,
+        )
+
+
 def _row(
     plant: RobotModel,
     setup: RobotSetup,
@@ -187,25 +225,10 @@ def _row(
         "tube_bounds": bounds.to_dict(),
     }
     try:
-        with np.errstate(over="ignore", invalid="ignore"):  # a diverging rate is reported, not warned about
-            run = run_tracking(
-                robot=plant,
-                bound_deg=bound_deg,
-                constants=c,
-                setup=setup,
-                t_final=t_final,
-                window=window,
-                mode="sampled",
-                rate_hz=rate,
-                substeps=substeps,
-                noise=loop.noise,
-                delay_samples=loop.delay,
-                seed=loop.seed,
-                gain_limit=gain_limit,
-                plant=choice,
-                actuators=actuators,
-                conditioning="none",
-            )
+        run = _run_at_rate(
+            plant, setup, rate, bound_deg, loop, gain_limit, t_final, window, substeps, actuators, choice,
+            constants=c, conditioning="none",
+        )  # fmt: skip
     except PinadaptError as exc:
         failed = {"max_abs_error_deg": None, "peak_torque_Nm": None, "peak_torque_window_Nm": None}
         return {**row, **failed, "met": False, "reason": str(exc)}
@@ -258,24 +281,10 @@ def _conditioned_row(
     """One rate with the conditioned design; the rule's verdict is checked against the run."""
     row: dict[str, Any] = {"rate_hz": rate, "design": "conditioned"}
     try:
-        with np.errstate(over="ignore", invalid="ignore"):
-            run = run_tracking(
-                robot=plant,
-                bound_deg=bound_deg,
-                setup=setup,
-                t_final=t_final,
-                window=window,
-                mode="sampled",
-                rate_hz=rate,
-                substeps=substeps,
-                noise=loop.noise,
-                delay_samples=loop.delay,
-                seed=loop.seed,
-                gain_limit=gain_limit,
-                actuators=actuators,
-                conditioning="congruence",
-                plant=choice,
-            )
+        run = _run_at_rate(
+            plant, setup, rate, bound_deg, loop, gain_limit, t_final, window, substeps, actuators, choice,
+            conditioning="congruence",
+        )  # fmt: skip
     except PinadaptError as exc:
         failed = {"max_abs_error_deg": None, "peak_torque_Nm": None, "peak_torque_window_Nm": None}
         return {**row, **failed, "met": False, "reason": str(exc), "design_warnings": [], "rule_feasible": None}
