@@ -1,8 +1,9 @@
 """UR5 with your own trajectories: a quintic point-to-point move, a user callable, and a limit check.
 
-Each run takes the design chain bounds → ψ fit → procedure (the default for
-every arm but the paper's), starts at rest at q_d(0) with zero weights and
-gravity on, and refuses to start if y_d leaves the URDF's limits.
+Each run is the default loop: 1 kHz behind the URDF's effort and torque-rate
+limits, the law conditioned and designed in z = D^(1/2) q for the trajectory
+given (bounds → ψ fit → procedure → the rate rule), from rest at q_d(0) with
+zero weights and gravity on; it refuses to start if y_d leaves the URDF's limits.
 
 Run:  python examples/other_arms.py        (about 30 s)
 """

@@ -193,3 +193,30 @@ def test_compare_runs_every_law_behind_the_same_drive_with_the_conditioned_pair(
         assert max(r["peak_torque_rate_over_limit"]) <= 1.0 + 1e-9
     nominal = {r["controller"]: r for r in cmp.rows if r["condition"] == "nominal"}
     assert nominal["robust_adaptive_z"]["met"] and nominal["fixed_gain_z"]["met"]
+
+
+def test_every_loop_is_limited_unless_the_limits_are_removed_by_name(two_link, closed_form_plant):
+    """simulate() and run_tracking() apply the arm's effort and rate limits by default; unlimited only when asked."""
+    from pinadapt.control.controller import RobustAdaptiveController
+    from pinadapt.control.layout import OutputLayout
+    from pinadapt.design.paper import paper_constants
+    from pinadapt.design.placement import default_networks
+    from pinadapt.errors import ConfigError
+    from pinadapt.sim.simulate import simulate
+    from pinadapt.studies.experiment import run_tracking
+
+    traj = paper_trajectory()
+    ctl = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
+    kw = {"controller": ctl, "trajectory": traj, "t_final": 0.05, "mode": "sampled", "rate_hz": 1000.0}
+    limited = simulate(plant=two_link, blend_s=0.0, **kw)  # from q = 0, 30° and 45° off q_d(0): the law asks kN·m
+    assert limited.info["actuator_limits"]["enforced"] is True
+    assert limited.info["actuator_limits"]["effort_Nm"] == two_link.effort_limit.tolist()
+    du = np.abs(np.diff(np.vstack([np.zeros(2), limited.u]), axis=0))
+    assert du.max() <= 5000.0 * 1e-3 * (1 + 1e-9)  # 10 × 500 N·m per second, one 1 ms sample
+    free = simulate(plant=two_link, blend_s=0.0, actuators=False, **kw)
+    assert free.info["actuator_limits"]["enforced"] is False and np.abs(np.diff(free.u, axis=0)).max() > 100.0
+    with pytest.raises(ConfigError, match="has no effort_limit"):
+        simulate(plant=closed_form_plant, **kw)  # a plant without limits: say which drive, or False
+    with pytest.raises(DesignConstantError, match="False in continuous mode"):
+        run_tracking(robot=two_link, mode="continuous", t_final=0.05)
+    assert run_tracking(robot=two_link, t_final=0.05).summary["actuator_limits"]["enforced"] is True

@@ -113,12 +113,13 @@ def test_known_approximation_is_the_ce_effort_at_the_fixed_fit():
 def test_sampled_mode_runs_a_baseline_by_forward_euler_and_stops_a_nonfinite_output(two_link):
     pd = PDController(LAYOUT, 20.0, pd_gain_from_design(C.k_s, C.b_lower))
     cont = simulate(plant=two_link, controller=pd, trajectory=TRAJ, t_final=0.5)
-    samp = simulate(plant=two_link, controller=pd, trajectory=TRAJ, t_final=0.5, mode="sampled", rate_hz=2000.0)
+    free = {"mode": "sampled", "actuators": False}  # the forward-Euler loop itself, on the unlimited arm
+    samp = simulate(plant=two_link, controller=pd, trajectory=TRAJ, t_final=0.5, rate_hz=2000.0, **free)
     assert samp.info["digital"]["weight_update"].startswith("forward Euler")
     e_c, e_s = (np.degrees(np.abs(r.e[r.window(0.3, 0.5)]).max()) for r in (cont, samp))
     assert abs(e_s - e_c) < 0.05 * e_c
     ce = CertaintyEquivalenceController(C, NETS, LAYOUT)
     with pytest.raises(NonFiniteError, match="not finite"):
         ForwardEulerLoop(ce, 1e-3).step(0.0, manipulator_state([0.0, 0.0], [0.0, 0.0]), TRAJ.sample(0.0))
-    blown = simulate(plant=two_link, controller=ce, trajectory=TRAJ, t_final=0.1, mode="sampled", rate_hz=1000.0)
+    blown = simulate(plant=two_link, controller=ce, trajectory=TRAJ, t_final=0.1, rate_hz=1000.0, **free)
     assert not blown.completed and blown.info["input_nonfinite_s"] == 0.0 and np.all(blown.u == 0.0)

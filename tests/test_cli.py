@@ -30,11 +30,15 @@ def test_run_writes_summary_timeseries_and_figures(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "spec MET" in text and "k_s=20.0" in text and "RK45" in text
+    # the default run: the sampled 1 kHz loop behind the URDF's effort and torque-rate limits
+    assert "spec MET" in text and "sampled at 1000 Hz" in text and "actuator limits ENFORCED" in text
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) >= SUMMARY_KEYS
     assert summary["robot"] == "two_link" and summary["dof"] == 2 and summary["met"] is True
-    assert summary["params"]["controller"]["constants"]["Phi"] == 0.3
+    assert summary["actuator_limits"]["enforced"] is True and summary["actuator_limits"]["effort_Nm"] == [500.0, 500.0]
+    assert max(summary["peak_torque_over_effort"]) <= 1.0
+    assert max(summary["peak_torque_rate_over_limit"]) <= 1.0 + 1e-9  # the rate limit acts at the start, exactly
+    assert summary["params"]["simulation"]["mode"] == "sampled" and summary["params"]["simulation"]["rate_hz"] == 1000
     for name in ("timeseries.npz", "tracking_error.png", "rho.png", "torque.png", "norm_S.png", "mu.png"):
         assert (out / name).stat().st_size > 0
     assert not list(out.glob("*.part*"))
@@ -44,6 +48,9 @@ def test_run_json_prints_the_summary(tmp_path, capsys):
     code = main(
         [
             "run",
+            "--mode",
+            "continuous",
+            "--no-actuator-limits",
             "--bound",
             "0.5",
             "--t-final",
@@ -71,6 +78,10 @@ def test_run_json_prints_the_summary(tmp_path, capsys):
         (["run", "--bound", "-1"], "expected a number > 0"),
         (["run", "--k-s", "-3"], "k_s"),
         (["run", "--mode", "fast"], "invalid choice"),
+        (["run", "--mode", "continuous"], "--mode continuous is the paper's idealised arm, without actuators"),
+        (["run", "--mode", "continuous", "--rate-limit", "100"], "add --no-actuator-limits"),
+        (["run", "--mode", "continuous", "--no-actuator-limits", "--rate", "500"], "--mode continuous has no rate"),
+        (["run", "--no-actuator-limits", "--rate-limit", "100"], "--rate-limit sets a limit"),
         (["run", "--robot", "ur5", "--amplitude", "200"], "limits of joint 'elbow_joint' (joint 3): desired position"),
         (["run", "--robot", "ur5", "--home", "0", "1"], "home: expected shape (6,), got (2,)"),
         (["fly"], "invalid choice"),

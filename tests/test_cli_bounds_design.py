@@ -123,7 +123,22 @@ def test_design_check_of_invalid_json(tmp_path, capsys):
 
 def test_run_design_auto_records_where_each_constant_came_from(tmp_path, capsys):
     out = tmp_path / "o"
-    argv = ["run", "--design", "auto", "--psi-f", "1", "--psi-mu", "0.01", "--t-final", "0.4", "--window", "0.3"]
+    argv = [
+        "run",
+        "--mode",
+        "continuous",
+        "--no-actuator-limits",
+        "--design",
+        "auto",
+        "--psi-f",
+        "1",
+        "--psi-mu",
+        "0.01",
+        "--t-final",
+        "0.4",
+        "--window",
+        "0.3",
+    ]
     argv += ["0.4", "--no-figures", "--json", "--out", str(out)]
     code = main(argv)
     s = json.loads((out / "summary.json").read_text())
@@ -140,7 +155,22 @@ def test_run_design_auto_records_where_each_constant_came_from(tmp_path, capsys)
 def test_run_design_auto_with_the_estimated_psi_meets_the_spec(tmp_path):
     # bounds -> design -> run with every constant from the tools: b̲ and ψ's estimated, the rest designed
     out = tmp_path / "o"
-    assert main(["run", "--design", "auto", "--no-figures", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--mode",
+                "continuous",
+                "--no-actuator-limits",
+                "--design",
+                "auto",
+                "--no-figures",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     s = json.loads((out / "summary.json").read_text())
     assert s["met"] and max(s["params"]["guaranteed_bound_deg"]) <= 1.0
     src = s["params"]["constants_source"]
@@ -158,7 +188,22 @@ def test_run_design_auto_with_too_large_psi_mu_names_step_1(tmp_path, capsys):
 
 def test_run_records_paper_and_option_sources(tmp_path):
     out = tmp_path / "o"
-    argv = ["run", "--k-s", "25", "--t-final", "0.2", "--window", "0.1", "0.2", "--no-figures", "--out", str(out)]
+    argv = [
+        "run",
+        "--mode",
+        "continuous",
+        "--no-actuator-limits",
+        "--k-s",
+        "25",
+        "--t-final",
+        "0.2",
+        "--window",
+        "0.1",
+        "0.2",
+        "--no-figures",
+        "--out",
+        str(out),
+    ]
     code = main(argv)
     s = json.loads((out / "summary.json").read_text())
     assert code == (0 if s["met"] else 1)

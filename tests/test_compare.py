@@ -82,7 +82,8 @@ def test_default_perturbation_scales_with_the_robot(two_link):
 
 def test_compare_writes_the_table_the_json_and_both_figures(tmp_path, capsys):
     out = tmp_path / "cmp"
-    args = ["compare", "--controllers", "ce_zero", "pd", "--t-final", "0.3", "--out", str(out)]
+    ideal = ["--mode", "continuous", "--no-actuator-limits"]  # the paper's setting: (50) against (51), unlimited
+    args = ["compare", *ideal, "--controllers", "ce_zero", "pd", "--t-final", "0.3", "--out", str(out)]
     assert main(args) == 0
     text = capsys.readouterr().out
     assert "## Nominal plant" in text and "## Perturbed plant" in text and "K_D = k_s/b̲ = 20/0.152" in text
@@ -110,6 +111,8 @@ def test_compare_writes_the_table_the_json_and_both_figures(tmp_path, capsys):
         (["--controllers", "lqr"], "invalid choice"),
         (["--friction", "-1"], "expected a number >= 0"),
         (["--window", "1", "5"], "window"),
+        (["--mode", "continuous"], "add --no-actuator-limits"),
+        (["--mode", "continuous", "--no-actuator-limits", "--rate", "500"], "has no rate"),
     ],
 )
 def test_compare_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, extra, needle):

@@ -138,7 +138,9 @@ def test_simulate_never_applies_a_nonfinite_torque(mode, closed_form_plant):
     weights = np.zeros(CTL.n_weights)
     weights[:N_F] = 1e300  # f̂ overflows as soon as the arm moves off the centres' span
     with np.errstate(over="ignore", invalid="ignore"):
-        res = simulate(plant=spy, controller=CTL, trajectory=TRAJ, t_final=0.2, mode=mode, weights0=weights)
+        res = simulate(
+            plant=spy, controller=CTL, trajectory=TRAJ, t_final=0.2, mode=mode, weights0=weights, actuators=False
+        )
     assert not res.completed and ("not finite" in res.failure or "overflow" in res.failure)
     assert all(np.all(np.isfinite(tau)) for tau in spy.received)
     if mode == "sampled":
@@ -163,6 +165,8 @@ def test_a_payload_far_beyond_the_assumptions_leaves_omega_and_ends_the_run_with
 
 
 def test_the_wall_time_guard_ends_a_run_that_takes_too_long(two_link):
-    run = run_tracking(robot=two_link, t_final=2.0, guard=RunGuard(max_wall_s=0.3))  # continuous: ~2 s of wall
+    run = run_tracking(  # continuous: ~2 s of wall
+        robot=two_link, t_final=2.0, mode="continuous", actuators=False, guard=RunGuard(max_wall_s=0.3)
+    )
     s = run.summary
     assert not s["met"] and "wall time" in s["reason"] and "max_wall_s = 0.3" in s["reason"]

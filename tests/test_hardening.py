@@ -379,7 +379,15 @@ def test_a_run_of_absurd_length_is_refused_before_it_allocates(closed_form_plant
     with pytest.raises(DesignConstantError, match="recorded samples"):
         simulate(plant=closed_form_plant, controller=ctl, trajectory=traj, t_final=1e5)
     with pytest.raises(DesignConstantError, match="recorded samples"):
-        simulate(plant=closed_form_plant, controller=ctl, trajectory=traj, t_final=2.0, mode="sampled", rate_hz=1e7)
+        simulate(
+            plant=closed_form_plant,
+            controller=ctl,
+            trajectory=traj,
+            t_final=2.0,
+            mode="sampled",
+            rate_hz=1e7,
+            actuators=False,
+        )
     assert time.perf_counter() - started < 1.0
 
 
@@ -443,7 +451,21 @@ def test_the_viewer_closes_when_no_browser_opens_it_within_the_view_timeout(two_
 
 def test_run_ends_a_stiff_run_at_max_wall_and_says_so(tmp_path, capsys):
     started = time.perf_counter()
-    code = main(["run", "--k-mu", "1e6", "--max-wall", "0.5", "--no-figures", "--out", str(tmp_path / "o")])
+    code = main(
+        [
+            "run",
+            "--mode",
+            "continuous",
+            "--no-actuator-limits",
+            "--k-mu",
+            "1e6",
+            "--max-wall",
+            "0.5",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     text = capsys.readouterr().out
     assert code == 1 and "wall time" in text and "max_wall_s = 0.5 s" in text
     assert time.perf_counter() - started < 60.0

@@ -61,7 +61,10 @@ def test_a_three_link_urdf_goes_through_bounds_design_and_run(tmp_path, capsys):
     assert d["all_hold"]
     chosen = [str(v) for name, flag in DESIGN_OPTIONS.items() for v in (flag, d["constants"][name])]
     out = tmp_path / "run"
-    code = main(["run", "--robot", str(urdf), *estimates, *chosen, "--saturate", "--no-figures", "--out", str(out)])
+    ideal = ["--mode", "continuous", "--no-actuator-limits"]  # the design chain of the paper, in its own setting
+    code = main(
+        ["run", "--robot", str(urdf), *ideal, *estimates, *chosen, "--saturate", "--no-figures", "--out", str(out)]
+    )
     s = json.loads((out / "summary.json").read_text())
     assert code == 0 and s["met"] and s["robot"] == "planar3"
     assert s["window_s"] == [2.0, 4.0] and max(s["max_abs_error_deg"]) <= 1.0
@@ -93,7 +96,9 @@ def test_saturation_is_counted_per_joint(tmp_path):
     urdf = tmp_path / "planar3.urdf"
     urdf.write_text(planar_urdf())
     robot = RobotModel.load(urdf)
-    run = run_tracking(robot=robot, q0=np.zeros(3), t_final=0.4, saturate=True, blend_s=0.0)  # 0.3 rad off q_d(0)
+    run = run_tracking(  # 0.3 rad off q_d(0); continuous mode, clipped at the effort limits
+        robot=robot, q0=np.zeros(3), t_final=0.4, saturate=True, blend_s=0.0, mode="continuous", actuators=False
+    )
     sat = run.summary["torque"]["saturated_fraction"]
     assert sat[0] > 0.0  # the transient from rest pushes joint 1 onto its 40 N·m limit
     u = run.result.u
@@ -108,7 +113,7 @@ def test_saturation_is_counted_per_joint(tmp_path):
 def test_ur5_and_panda_track_from_zero_weights_with_gravity(name, dof):
     from pinadapt.studies.experiment import run_tracking
 
-    run = run_tracking(robot=name, t_final=0.5, window=(0.25, 0.5), blend_s=0.0)
+    run = run_tracking(robot=name, t_final=0.5, window=(0.25, 0.5), blend_s=0.0, mode="continuous", actuators=False)
     s = run.summary
     assert s["dof"] == dof and len(s["joints"]) == dof and s["params"]["controller"]["initial_weights"] == "zero"
     assert s["robot_model"]["gravity_m_s2"] == [0.0, 0.0, -9.81]

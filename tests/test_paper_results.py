@@ -24,7 +24,7 @@ def kernel(request, monkeypatch):
 def test_paper_case_meets_its_bound_in_continuous_time(bound, kernel):
     if kernel == "numpy" and bound == 0.5:
         pytest.skip("the numpy reference runs case 1 only (time)")
-    run = run_tracking(bound_deg=bound, guard=GUARD)
+    run = run_tracking(bound_deg=bound, mode="continuous", actuators=False, guard=GUARD)
     assert run.controller.compiled == (kernel == "auto")
     s = run.summary
     assert s["completed"], s["reason"]
@@ -46,7 +46,7 @@ def test_sampled_data_at_5khz_meets_the_bound(kernel):
 
 
 def test_result_round_trips_through_npz(tmp_path):
-    run = run_tracking(t_final=0.2, window=(0.1, 0.2))
+    run = run_tracking(t_final=0.2, window=(0.1, 0.2), mode="continuous", actuators=False)
     path = run.result.save_npz(tmp_path / "r.npz")
     back = SimulationResult.load_npz(path)
     for name in ("t", "q", "e", "S", "u", "rho", "mu_hat"):

@@ -90,6 +90,7 @@ def test_run_loop_is_the_sampled_simulation(two_link):
         t_final=1.0,
         mode="sampled",
         rate_hz=1000.0,
+        actuators=False,  # SimulatedRobot applies the torque as commanded
     )
     assert res.completed and robot.closed
     assert res.t.shape == ref.t.shape == (1001,)

@@ -70,7 +70,7 @@ def test_a_seed_is_drawn_and_recorded_when_noise_has_none(two_link):
     s = run_tracking(mode="sampled", rate_hz=1000.0, noise=(1e-4, 0.0), **short)
     assert isinstance(s.summary["params"]["simulation"]["seed"], int)
     with pytest.raises(DesignConstantError, match="sampled"):
-        run_tracking(noise=(1e-4, 1e-3), **short)
+        run_tracking(noise=(1e-4, 1e-3), mode="continuous", actuators=False, **short)
     with pytest.raises(DesignConstantError, match="delay_samples"):
         run_tracking(mode="sampled", delay_samples=-1, **short)
 

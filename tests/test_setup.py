@@ -106,8 +106,9 @@ def test_design_verify_simulates_perturbed_starts_and_says_what_feasible_means(c
 
 
 def test_the_papers_constants_are_not_guaranteed_and_auto_is(tmp_path, capsys):
+    ideal = ["--mode", "continuous", "--no-actuator-limits"]  # the only loop where Theorem 2 applies as stated
     out = tmp_path / "p"
-    main(["run", "--t-final", "0.2", "--no-figures", "--out", str(out)])
+    main(["run", *ideal, "--t-final", "0.2", "--no-figures", "--out", str(out)])
     text = capsys.readouterr().out
     s = json.loads((out / "summary.json").read_text())
     assert s["bound_status"] == "conditions-fail"
@@ -116,11 +117,15 @@ def test_the_papers_constants_are_not_guaranteed_and_auto_is(tmp_path, capsys):
     fitted = s["params"]["bound_conditions"]["fitted_bounds"]
     assert fitted["psi_f"] > 10 * s["params"]["controller"]["constants"]["psi_f"]  # fit, not the assumed 1
     out = tmp_path / "a"
-    main(["run", "--design", "auto", "--t-final", "0.2", "--no-figures", "--out", str(out)])
+    main(["run", *ideal, "--design", "auto", "--t-final", "0.2", "--no-figures", "--out", str(out)])
     text = capsys.readouterr().out
     s = json.loads((out / "summary.json").read_text())
     assert s["bound_status"] == "guaranteed" and s["params"]["bound_conditions"]["failing_conditions"] == []
     assert "guaranteed (every condition holds" in text
+    out = tmp_path / "d"  # the default run: sampled at 1 kHz behind the limits, where only the rate rule speaks
+    main(["run", "--t-final", "0.2", "--no-figures", "--out", str(out)])
+    s = json.loads((out / "summary.json").read_text())
+    assert s["bound_status"] == "rate-rule-only" and "guaranteed (every" not in capsys.readouterr().out
 
 
 def test_a_sampled_design_is_labelled_rate_rule_only(two_link):

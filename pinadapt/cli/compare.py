@@ -18,6 +18,7 @@ from pinadapt.cli._common import (
     t_final_type,
 )
 from pinadapt.cli._common import nonnegative_float as _nonneg_float
+from pinadapt.errors import ConfigError
 from pinadapt.studies.experiment import RUN_DEFAULTS
 
 OUTPUT_FILES = ("compare_error.png", "ce_vs_51.png", "compare.md", "compare.json")
@@ -30,8 +31,20 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("compare", help="run the paper's law and the baselines side by side, nominal and perturbed")
     p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
     p.add_argument("--bound", type=positive_float, default=1.0, metavar="DEG", help="spec |e_i| <= DEG (default 1)")
-    p.add_argument("--mode", choices=["continuous", "sampled"], default="continuous", help="default continuous")
-    p.add_argument("--rate", type=rate_type, default=1000.0, metavar="HZ", help="sampled mode (default 1000)")
+    p.add_argument(
+        "--mode",
+        choices=["continuous", "sampled"],
+        default="sampled",
+        help="default sampled (ZOH at --rate, every law behind the same actuator limits); continuous: the paper's "
+        "idealised loop, which has no actuator model and so needs --no-actuator-limits",
+    )
+    p.add_argument("--rate", type=rate_type, default=None, metavar="HZ", help="sampled mode (default 1000)")
+    p.add_argument(
+        "--no-actuator-limits",
+        action="store_true",
+        help="the unlimited arm for every law (every output says so); by default the URDF's effort limits and "
+        "10 × effort per second",
+    )
     p.add_argument("--no-rate-rule", action="store_true", help="sampled mode: keep the constants as given")
     p.add_argument("--t-final", type=t_final_type, default=RUN_DEFAULTS["t_final"], metavar="S")
     p.add_argument("--window", type=finite_float, nargs=2, metavar=("T0", "T1"), help="default: second half")
@@ -63,13 +76,22 @@ def compare_command(args: argparse.Namespace) -> int:
     from pinadapt.studies.compare import compare_controllers
     from pinadapt.studies.compare_report import markdown, to_json
 
+    if args.mode == "continuous":
+        if args.rate is not None:
+            raise ConfigError(f"--rate {args.rate:g} applies to the sampled loop; --mode continuous has no rate")
+        if not args.no_actuator_limits:
+            raise ConfigError(
+                "--mode continuous is the paper's idealised arm, without actuators: add --no-actuator-limits to say "
+                "so, or drop --mode for the default sampled loop behind the effort and torque-rate limits"
+            )
     out = _writable_dir(args.out)  # fail before the runs, not after them
     cmp = compare_controllers(
         robot=args.robot,
         bound_deg=float(args.bound),
         controllers=tuple(dict.fromkeys(args.controllers)),
         mode=args.mode,
-        rate_hz=args.rate,
+        rate_hz=1000.0 if args.rate is None else args.rate,
+        actuators=False if args.no_actuator_limits else None,
         rate_rule=not args.no_rate_rule,
         t_final=args.t_final,
         window=tuple(args.window) if args.window else None,

@@ -50,7 +50,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--no-limits",
         action="store_true",
-        help="apply the torque as commanded (no effort or rate limit): the plant of `run --mode sampled`",
+        help="apply the torque as commanded (no effort or rate limit): the unlimited arm of `run --no-actuator-limits`",
     )
     p.add_argument("--once", action="store_true", help="exit after the first session ends (BYE or watchdog)")
     p.add_argument("--timeout", type=positive_float, metavar="S", help="exit after S seconds of serving")

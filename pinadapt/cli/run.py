@@ -81,15 +81,15 @@ def add_parser(sub: Any) -> None:
         "--mode",
         choices=["continuous", "sampled"],
         default=None,
-        help=f"default {RUN_DEFAULTS['mode']}; sampled with --robot-server",
+        help=f"default {RUN_DEFAULTS['mode']} (a digital loop at --rate behind the actuator limits); continuous: "
+        "the paper's idealised continuous-time loop, which has no actuator model and so needs --no-actuator-limits",
     )
     run.add_argument(
         "--rate",
         type=rate_type,
         default=None,
         metavar="HZ",
-        help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g}; with --robot-server the server's, "
-        "1000)",
+        help=f"control rate in sampled mode (default {RUN_DEFAULTS['rate_hz']:g}; with --robot-server the server's)",
     )
     run.add_argument(
         "--robot-server",
@@ -153,15 +153,15 @@ def add_parser(sub: Any) -> None:
     run.add_argument(
         "--saturate",
         action="store_true",
-        help="clip torques at the URDF effort limits; the summary says how often. A long saturated transient makes "
-        "the continuous loop stiff (Panda from its home pose: 251 s wall); --mode sampled runs it in seconds",
+        help="continuous mode: clip torques at the URDF effort limits (no rate limit); the summary says how often. "
+        "A long saturated transient makes the continuous loop stiff (Panda from its home pose: 251 s wall)",
     )
     act = run.add_argument_group("actuators and conditioning (sampled mode)")
     act.add_argument(
         "--no-actuator-limits",
         action="store_true",
-        help="the paper's unlimited arm: no effort clip, no torque-rate limit (every output says so); by default "
-        "sampled runs apply the URDF's effort limits and a rate limit of 10 × effort per second",
+        help="the paper's unlimited arm: no effort clip, no torque-rate limit (every output says so; needed by "
+        "--mode continuous); by default runs apply the URDF's effort limits and a rate limit of 10 × effort per second",
     )
     act.add_argument(
         "--rate-limit",
@@ -295,6 +295,8 @@ def run_command(args: argparse.Namespace) -> int:
         raise ConfigError("--conditioning congruence needs --mode sampled")
     drive: Any = None
     if args.no_actuator_limits:
+        if args.rate_limit is not None:
+            raise ConfigError("--rate-limit sets a limit and --no-actuator-limits removes them all: give one")
         drive = False
     elif args.rate_limit is not None:
         from pinadapt.plant.actuators import actuator_model
@@ -427,7 +429,14 @@ def _resolve_robot_server(args: argparse.Namespace) -> None:
         if args.max_misses is not None:
             raise ConfigError("--max-misses applies with --robot-server only")
         args.mode = args.mode or RUN_DEFAULTS["mode"]
+        if args.mode == "continuous" and args.rate is not None:
+            raise ConfigError(f"--rate {args.rate:g} applies to the sampled loop; --mode continuous has no rate")
         args.rate = args.rate or RUN_DEFAULTS["rate_hz"]
+        if args.mode == "continuous" and not args.no_actuator_limits:
+            raise ConfigError(
+                "--mode continuous is the paper's idealised arm, without actuators: add --no-actuator-limits to say "
+                "so, or drop --mode for the default sampled loop behind the effort and torque-rate limits"
+            )
         return
     from pinadapt.realtime.interface import loopback_address
 

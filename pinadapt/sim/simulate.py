@@ -52,8 +52,8 @@ from pinadapt.control.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
 from pinadapt.control.interface import Controller, ForwardEulerLoop
 from pinadapt.control.layout import manipulator_state
-from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptError
-from pinadapt.plant.actuators import ActuatorModel
+from pinadapt.errors import ConfigError, DesignConstantError, NonFiniteError, PinadaptError
+from pinadapt.plant.actuators import ActuatorModel, actuator_model
 from pinadapt.plant.base import Plant, plant_engine
 from pinadapt.sim.guard import GuardTrippedError, RunGuard
 from pinadapt.sim.loop_conditions import LoopConditions, loop_conditions
@@ -71,6 +71,23 @@ MODES = ("continuous", "sampled")
 #: sampled); a run above it is refused before any work. A recorded sample costs about
 #: 400 + 500·m bytes (the law's terms at it): 1e6 samples of the two-link arm are ~1.4 GB.
 MAX_SAMPLES = 1_000_000
+
+
+def _drive_of(plant: Plant, actuators: ActuatorModel | bool | None) -> ActuatorModel | None:
+    """The sampled loop's drive: the one given, the plant's default (None/True), or none (False)."""
+    if isinstance(actuators, ActuatorModel):
+        return actuators
+    if actuators is False:
+        return None
+
+    effort = getattr(plant, "effort_limit", None)
+    if effort is None:
+        raise ConfigError(
+            f"simulate: the default actuator model takes the plant's effort limits, and this "
+            f"{type(plant).__name__} has no effort_limit: pass actuators=ActuatorModel(...) "
+            "(pinadapt.plant.actuators.actuator_model), or actuators=False for the unlimited arm"
+        )
+    return actuator_model(effort)
 
 
 def simulate(
@@ -98,7 +115,7 @@ def simulate(
     gain_limit: bool = True,
     input_limit: float | None = None,
     guard: RunGuard | None = None,
-    actuators: ActuatorModel | None = None,
+    actuators: ActuatorModel | bool | None = None,
     blend_s: float | None = None,
     scale: ArrayLike | None = None,
     filter_time: float = 0.0,
@@ -137,8 +154,11 @@ def simulate(
         guard: end the run when the state leaves Ω or the wall time runs out
             (:class:`~pinadapt.sim.guard.RunGuard`); None = no guard.
         actuators: sampled mode: the arm's drive (:class:`~pinadapt.plant.actuators.ActuatorModel`,
-            effort and torque-rate limits) applied to every command; None = none. In
-            continuous mode only ``enforced=False`` is accepted (the paper's idealised arm).
+            effort and torque-rate limits) applied to every command. None (default) or True:
+            the plant's own, its ``effort_limit`` [N·m] and 10 × effort per second (a plant
+            without effort limits is refused: give a model, or False); False: the unlimited
+            arm. Continuous mode has no actuator model: None, False or ``enforced=False``
+            (the paper's idealised arm).
         blend_s: the controller's reference starts at the initial state and blends into
             the trajectory over this many seconds (:class:`~pinadapt.trajectories.blend.BlendedStart`);
             None or 0 = the unblended start. The recorded error is against the trajectory.
@@ -162,13 +182,15 @@ def simulate(
         raise DesignConstantError("trajectory", f"m={trajectory.m}, order={trajectory.order}", f"m={m}, order>=2")
     if mode not in MODES:
         raise DesignConstantError("mode", mode, f"one of {MODES}")
-    if mode == "continuous" and ((actuators is not None and actuators.enforced) or scale is not None):
+    limited = actuators is True or (isinstance(actuators, ActuatorModel) and actuators.enforced)
+    if mode == "continuous" and (limited or scale is not None):
         raise DesignConstantError(
             "actuators/scale",
             "continuous mode",
             "sampled mode (the drive is a sampled device); continuous mode "
-            "is the paper's idealised arm: actuators=None or enforced=False",
+            "is the paper's idealised arm: actuators None, False or enforced=False",
         )
+    actuators = _drive_of(plant, actuators) if mode == "sampled" else None
     t_final = positive(t_final, "t_final")
     check_sample_count(t_final=t_final, mode=mode, rate_hz=rate_hz, output_dt=output_dt, m=m)
     q_init = np.zeros(m) if q0 is None else as_array(q0, (m,), "q0")

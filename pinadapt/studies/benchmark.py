@@ -437,7 +437,14 @@ def simulation_times(*, mode: str, kernel: str, repeats: int, t_final: float = 2
     for _ in range(repeats):
         cpu = time.process_time()
         result = simulate(
-            plant=plant, controller=ctl, trajectory=traj, mode=mode, rate_hz=RATE_HZ, t_final=t_final, **settings
+            plant=plant,
+            controller=ctl,
+            trajectory=traj,
+            mode=mode,
+            rate_hz=RATE_HZ,
+            t_final=t_final,
+            actuators=False,  # the paper's law on the unlimited arm: the bare loop it is compared with has no drive
+            **settings,
         )
         cpus.append(time.process_time() - cpu)
         walls.append(result.info["wall_time_s"])
@@ -528,6 +535,7 @@ def peer_times(*, peers: Sequence[str], repeats: int, t_final: float = 2.0) -> l
                 mode="sampled",
                 rate_hz=RATE_HZ,
                 substeps=sub,
+                actuators=False,  # as the bare loop
             )
             cpus.append(time.process_time() - cpu)
             walls.append(result.info["wall_time_s"])

@@ -82,7 +82,7 @@ def compare_controllers(
     constants: DesignConstants | None = None,
     trajectory: Trajectory | None = None,
     controllers: tuple[str, ...] = CONTROLLER_KEYS,
-    mode: str = "continuous",
+    mode: str = "sampled",
     rate_hz: float = 1000.0,
     rate_rule: bool = True,
     t_final: float = RUN_DEFAULTS["t_final"],
@@ -109,8 +109,9 @@ def compare_controllers(
         constants: design constants of (51); default the paper's case (as ``pinadapt run``).
         trajectory: y_d(t); default :func:`~pinadapt.studies.experiment.default_trajectory`.
         controllers: keys of :data:`~pinadapt.studies.compare_setup.CONTROLLER_KEYS`.
-        mode: ``"continuous"`` or ``"sampled"`` (ZOH at ``rate_hz`` [Hz]; with
-            ``rate_rule`` the constants are adapted to the rate as by ``pinadapt run``).
+        mode: ``"sampled"`` (default: ZOH at ``rate_hz`` [Hz] behind the actuator limits; with
+            ``rate_rule`` the constants are adapted to the rate as by ``pinadapt run``) or
+            ``"continuous"`` (the paper's idealised loop; needs ``actuators=False``).
         t_final, window: duration and steady-state window [s] (default the second half).
         gamma: Slotine-Li's Γ = γI.
         payload_fraction, friction, step_torque, step_time: override the perturbation
@@ -121,8 +122,8 @@ def compare_controllers(
         plant: the engine that simulates the arm, nominal and perturbed (``"pinocchio"``,
             ``"mujoco"`` or a :class:`~pinadapt.plant.engines.PlantChoice`); the designs and the
             model-based baselines use the robot's model (knobs make every run a model mismatch).
-        actuators: sampled mode: None/True: every law behind the same drive (the URDF's
-            effort limits, 10 × effort per second); False: the unlimited arm.
+        actuators: None/True: every law behind the same drive (the URDF's effort limits,
+            10 × effort per second); False: the unlimited arm (required in continuous mode).
         blend_s: every law's reference blends from the start (default 0.8 s; 0: none).
         filter_s: sampled mode: command low-pass for every law (default 5 ms with actuators, else 0).
         conditioned: sampled mode: add the conditioned design's law (51) and the fixed-gain
@@ -134,6 +135,10 @@ def compare_controllers(
     """
     if mode not in MODES:
         raise DesignConstantError("mode", mode, f"one of {MODES}")
+    if mode == "continuous" and actuators is not False:
+        raise DesignConstantError(
+            "actuators", actuators, "False in continuous mode (the paper's idealised arm, with no actuator model)"
+        )
     choice = PlantChoice.of(plant)
     arm: RobotModel = load_robot(robot, lock=lock, choice=choice)
     traj = trajectory or default_trajectory(arm)

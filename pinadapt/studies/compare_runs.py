@@ -87,7 +87,7 @@ class LoopSettings:
             input_limit=self.input_limit,
             disturbance=disturbance,
             weights0=weights0,
-            actuators=self.actuators if sampled else None,
+            actuators=self.actuators if sampled and self.actuators is not None else False,
             blend_s=self.blend_s,
             scale=scale if sampled else None,
             filter_time=self.filter_time if sampled else 0.0,

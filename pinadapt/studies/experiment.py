@@ -50,10 +50,12 @@ DEFAULT_FILTER_S = 0.005
 
 #: Solver settings of ``pinadapt run`` (printed with every result). ``t_final`` is the paper arm's;
 #: run_tracking and rate_sweep take each robot's (:func:`~pinadapt.trajectories.robot_defaults.default_setup`).
+#: The default loop is the sampled one at 1 kHz behind the actuator limits (a rate real torque-controlled
+#: arms run at); ``mode="continuous"`` is the paper's idealised loop, reachable only with the limits removed.
 RUN_DEFAULTS: dict[str, Any] = {
     "t_final": 2.0,
-    "mode": "continuous",
-    "rate_hz": 5000.0,
+    "mode": "sampled",
+    "rate_hz": 1000.0,
     "substeps": 4,
     "method": "RK45",
     "rtol": 1e-6,
@@ -167,7 +169,9 @@ def run_tracking(
         window: steady-state window [s]; default the robot's when t_final is
             default, else [t_final/2, t_final].
         mode, rate_hz, substeps, method, rtol, atol, max_step, output_dt: see
-            :func:`~pinadapt.sim.simulate.simulate`.
+            :func:`~pinadapt.sim.simulate.simulate`; default (:data:`RUN_DEFAULTS`) the
+            sampled loop at 1 kHz behind the actuator limits. ``mode="continuous"``
+            is the paper's idealised loop and needs ``actuators=False``.
         q0: initial joint positions, shape (m,) [rad], at rest; default the
             robot's start with its default trajectory (two-link: q = 0), else q_d(0).
         lock: joints to lock when loading by name.
@@ -212,9 +216,9 @@ def run_tracking(
             ``summary["bound_status"]`` (guaranteed | conditions-fail | rate-rule-only) with its
             conditions. Without it the bound is recorded as not checked (None).
         actuators: the arm's drive (:mod:`pinadapt.plant.actuators`): None (default)
-            = the URDF's effort limits and 10 × effort per second in sampled mode,
-            the paper's unlimited arm in continuous mode; False = unlimited; True =
-            the default drive; or an :class:`~pinadapt.plant.actuators.ActuatorModel`.
+            or True = the URDF's effort limits and 10 × effort per second; False = the
+            paper's unlimited arm (every output says so; required in continuous mode,
+            which has no actuator model); or an :class:`~pinadapt.plant.actuators.ActuatorModel`.
         conditioning: ``"congruence"`` (the law in z = D^{1/2} q, designed there by
             :func:`~pinadapt.design.conditioned.conditioned_design`) or ``"none"`` (the
             paper's law (51) in joint coordinates); default congruence in sampled mode
@@ -347,7 +351,7 @@ def run_tracking(
         delay_samples=delay_samples,
         seed=seed,
         gain_limit=gain_limit,
-        actuators=drive if mode == "sampled" else None,
+        actuators=drive if drive is not None else False,
         blend_s=blend,
         scale=None if conditioned is None else conditioned.scale,
         filter_time=filt,
@@ -488,8 +492,15 @@ def _drive(
     """The actuator model of a run (see run_tracking's ``actuators``)."""
     if isinstance(actuators, ActuatorModel):
         return actuators
-    if actuators is False or (actuators is None and mode == "continuous"):
+    if actuators is False:
         return None
+    if mode == "continuous":
+        raise DesignConstantError(
+            "actuators",
+            actuators,
+            "False in continuous mode (it is the paper's idealised arm, with no actuator model; say so with "
+            "actuators=False, or use mode='sampled', where the effort and torque-rate limits apply)",
+        )
     effort = np.asarray(plant.effort_limit, dtype=np.float64)
     if not (np.all(np.isfinite(effort)) and np.all(effort > 0)):
         if not required:
