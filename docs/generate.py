@@ -255,77 +255,103 @@ def quick_run(ctx: Context, two_link: bool = True) -> list[str]:
     )
 
 
+IDEAL = ["--mode", "continuous", "--no-actuator-limits"]  # the paper's idealised loop, limits removed by name
+
+
+def _run_row(label: str, loop: str, s: dict) -> list[str]:
+    """One row of the run tables: constants, design bound and its status, error, spec, torque against the limits."""
+    c = s["params"]["controller"]["constants"]
+    lim = s.get("actuator_limits") or {}
+    return [
+        label,
+        loop,
+        f"{g(c['lambdas'])}, {g(c['Phi'])}, {g(c['k_s'])}",
+        joints(s["params"]["guaranteed_bound_deg"]) + f"° ({s.get('bound_status') or 'not checked'})",
+        joints(s["max_abs_error_deg"]) + "°",
+        "met" if s["met"] else "NOT met",
+        joints(s["peak_torque_over_effort"], g),
+        joints(s["peak_torque_rate_over_limit"], g) if lim.get("enforced") else "no limit",
+        joints([100 * v for v in s["chatter_over_effort"]], lambda v: f"{v:.3f}%"),
+        f"{s['wall_time_s']:.2f} s",
+    ]
+
+
+RUN_HEADER = [
+    "case",
+    "loop",
+    "λ, Φ, k_s",
+    "design bound λ^(1−r)Φ per joint (status)",
+    "max \\|e\\| in the window",
+    "spec",
+    "peak \\|τ\\| / effort",
+    "peak \\|Δτ\\|/T / rate limit",
+    "chatter / effort",
+    "sim wall",
+]
+
+
 def section_run(ctx: Context) -> None:
-    """The paper's Section 4 with `pinadapt run`: cases 1 and 2, continuous and sampled; the figures of case 1."""
+    """The paper's Section 4 with `pinadapt run`: the default loop behind the actuator limits, and the paper's own."""
     qr = quick_run(ctx)
     report, case1 = run_report(ctx, qr, "case1", "case1", figures=True)
     ctx.write_txt("run-case1", "pinadapt " + shlex.join(["run", *qr, "--out", "case1"]), report)
     for png in ("tracking_error", "rho", "norm_S", "mu", "torque"):
         ctx.copy_png(f"case1/{png}.png", f"case1-{png.replace('_', '-')}.png")
-    runs: list[tuple[str, str, list[str], dict]] = [("1", "continuous (RK45)", [], case1)]
-    for label, mode, args in [
-        ("2", "continuous (RK45)", ["--bound", "0.5"]),
-        ("1", "sampled, 5 kHz (default rate)", ["--mode", "sampled"]),
-        ("1", "sampled, 1 kHz, rate rule", ["--mode", "sampled", "--rate", "1000"]),
+    _, paper1 = run_report(ctx, [*IDEAL, *qr], "paper-case1", "paper-case1", figures=True)
+    for png in ("tracking_error", "rho", "norm_S", "mu", "torque"):
+        ctx.copy_png(f"paper-case1/{png}.png", f"paper-case1-{png.replace('_', '-')}.png")
+    sampled: list[tuple[str, str, dict]] = [("1", "sampled 1 kHz, limits on, conditioned (the default)", case1)]
+    for label, loop, args in [
+        ("2", "sampled 1 kHz, limits on, conditioned (the default)", ["--bound", "0.5"]),
+        ("1", "sampled 5 kHz, limits on, conditioned", ["--rate", "5000"]),
         (
             "1",
-            "sampled, 1 kHz, paper's constants (`--no-rate-rule`)",
-            ["--mode", "sampled", "--rate", "1000", "--no-rate-rule"],
+            "sampled 1 kHz, limits on, law (51) with the paper's constants",
+            ["--conditioning", "none", "--no-rate-rule"],
         ),
     ]:
         key = "run-" + "-".join(a.strip("-") for a in args)
         _, s = run_report(ctx, [*args, *qr], key, key)
-        runs.append((label, mode, args, s))
-    rows = []
-    for label, mode, _args, s in runs:
-        c = s["params"]["controller"]["constants"]
-        rows.append(
-            [
-                label,
-                mode,
-                f"{g(c['lambdas'])}, {g(c['Phi'])}, {g(c['k_s'])}",
-                joints(s["params"]["guaranteed_bound_deg"][:1]) + "°",
-                joints(s["max_abs_error_deg"]) + "°",
-                "met" if s["met"] else "NOT met",
-                ints(s["peak_torque_Nm"]),
-                f"{s['wall_time_s']:.2f} s",
-            ]
-        )
-    header = [
-        "case",
-        "mode",
-        "λ, Φ, k_s",
-        "guaranteed λ^(1−r)Φ",
-        "max \\|e\\| in the window",
-        "spec",
-        "peak \\|τ\\| [N·m]",
-        "sim wall",
-    ]
-    ctx.write_md("run-cases", table(header, rows))
-    # what the paper does not show: adaptation, ρ, torque, operating region, per case
+        sampled.append((label, loop, s))
+    ctx.write_md("run-cases", table(RUN_HEADER, [_run_row(*r) for r in sampled]))
+    ideal: list[tuple[str, str, dict]] = [("1", "continuous (RK45), unlimited, blended start", paper1)]
+    for label, loop, args in [
+        ("2", "continuous (RK45), unlimited, blended start", ["--bound", "0.5"]),
+        ("1", "continuous (RK45), unlimited, unblended start (`--blend 0`): the paper exactly", ["--blend", "0"]),
+        (
+            "2",
+            "continuous (RK45), unlimited, unblended start (`--blend 0`): the paper exactly",
+            ["--bound", "0.5", "--blend", "0"],
+        ),
+    ]:
+        key = "run-continuous-" + "-".join(a.strip("-") for a in args)
+        _, s = run_report(ctx, [*IDEAL, *args, *qr], key, key)
+        ideal.append((label, loop, s))
+    ctx.write_md("run-cases-continuous", table(RUN_HEADER, [_run_row(*r) for r in ideal]))
+    # what the paper does not show: adaptation, ρ, torque, operating region, in the paper's own loop
     detail = []
-    for label, _mode, _args, s in runs[:2]:
+    for label, loop, s in ideal:
         t = s["torque"]
         r = s["operating_region"]
         detail.append(
             [
                 label,
+                loop,
                 g(s["adaptation_last_active_s"]) + " s",
                 str(s["rho_switches_in_window"]),
                 g(s["rho_mean_in_window"]),
                 ints(t["peak_Nm"]) + " (limit " + ints(t["effort_limit_Nm"]) + ")",
-                joints(t["peak_over_limit"], g),
                 f"{100 * r['fraction_outside']:.1f}%, last at {g(r['last_outside_s'])} s",
                 g(max(r["max_deviation_over_radius"])),
             ]
         )
     header = [
         "case",
+        "loop",
         "adaptation (S_Φ > 0) last active",
         "ρ switches in the window",
         "mean ρ in the window",
         "peak \\|τ\\| [N·m]",
-        "peak / effort limit",
         "x(t) outside the tube",
         "largest \\|x − x_d\\| / half-width",
     ]
@@ -518,7 +544,7 @@ def section_auto(ctx: Context) -> None:
         ("the same with the paper's ψ's", ["--design", "auto", "--psi-f", "1", "--psi-mu", "0.01"]),
     ]:
         key = "auto" if len(args) == 2 else "auto-paper-psi"
-        _, s = run_report(ctx, [*args, *qr], key, key)
+        _, s = run_report(ctx, [*IDEAL, *args, *qr], key, key)  # the procedure's own setting: Theorem 2 as stated
         src = s["params"]["constants_source"]
         c = {k: v["value"] for k, v in src.items()}
         rows.append(
@@ -526,7 +552,7 @@ def section_auto(ctx: Context) -> None:
                 label,
                 f"{g(c['b_lower'], 6)}, {g(c['psi_f'])}, {g(c['psi_mu'])}",
                 constants_text(c, 3),
-                f3(s["params"]["guaranteed_bound_deg"][0]) + "°",
+                f3(s["params"]["guaranteed_bound_deg"][0]) + f"° ({s['bound_status']})",
                 joints(s["max_abs_error_deg"]) + "°",
                 "met" if s["met"] else "NOT met",
                 ints(s["peak_torque_Nm"]),
@@ -571,7 +597,7 @@ def arm_row(label: str, s: dict) -> list[str]:
 
 
 def section_arms(ctx: Context) -> None:
-    """UR5 and Panda with their default set-up and design; torques, starts at home, refused trajectories."""
+    """UR5 and Panda with their default set-up (1 kHz, limits on); torques, starts at home, refused trajectories."""
     qr = quick_run(ctx, two_link=False)
     sums = {}
     for robot in ("ur5", "panda"):
@@ -615,8 +641,12 @@ def section_arms(ctx: Context) -> None:
                     for i, (p, q, lim) in enumerate(zip(t["peak_Nm"], t["rms_Nm"], t["effort_limit_Nm"], strict=False))
                 ),
                 g(max(t["peak_over_limit"])),
-                f"{100 * r['fraction_outside']:.1f}%, last at {g(r['last_outside_s'])} s, "
-                f"up to {g(max(r['max_deviation_over_radius']))}×",
+                (
+                    f"{100 * r['fraction_outside']:.1f}%, last at {g(r['last_outside_s'])} s, "
+                    f"up to {g(max(r['max_deviation_over_radius']))}×"
+                    if r
+                    else "n/a (the conditioned design's tube is in z)"
+                ),
                 g(s["adaptation_last_active_s"]) + " s",
                 f"{s['wall_time_s']:.1f} s",
                 f"{ctx.walls[robot]:.1f} s",
@@ -647,11 +677,19 @@ def section_arms(ctx: Context) -> None:
         home["panda"] = panda_home
     for robot, q0 in home.items():
         q0s = [f"{v:.6f}" for v in q0]
-        cases = [("", []), ("saturated", ["--saturate"])]
+        unblended = ["--blend", "0", "--conditioning", "none"]  # the paper's start and law (51)
+        cases = [
+            ("continuous, unlimited, law (51), unblended", [*IDEAL, *unblended]),
+            ("continuous, clipped at effort (`--saturate`), law (51), unblended", [*IDEAL, "--saturate", *unblended]),
+            ("the default: 1 kHz, limits on, conditioned, blended", []),
+        ]
         if robot == "panda":  # its transient from home is stiff in continuous time (minutes): the sampled loop
             cases = [
-                ("sampled 5 kHz", ["--mode", "sampled"]),
-                ("saturated, sampled 5 kHz", ["--saturate", "--mode", "sampled"]),
+                (
+                    "sampled 5 kHz, unlimited, law (51), unblended",
+                    ["--rate", "5000", "--no-actuator-limits", *unblended],
+                ),
+                ("the default: 1 kHz, limits on, conditioned, blended", []),
             ]
         for label, extra in cases:
             key = f"{robot}-home" + ("-" + "-".join(x.strip("-") for x in extra) if extra else "")
@@ -959,7 +997,9 @@ def compare_row(r: dict) -> list[str]:
 
 def section_compare(ctx: Context) -> None:
     """`pinadapt compare`: (51) against the baselines, nominal and perturbed; (50) vs (51); Slotine-Li's Γ."""
-    extra = ctx.q([], ["--t-final", "0.4", "--window", "0.2", "0.4", "--no-demo"])
+    # the paper's setting (continuous, unlimited), where every law runs exactly as written; the comparison behind
+    # the actuator limits, with the conditioned laws, is the actuator table's (section actuators)
+    extra = [*IDEAL, *ctx.q([], ["--t-final", "0.4", "--window", "0.2", "0.4", "--no-demo"])]
     args = ["compare", "--out", "compare", *extra]
     proc = ctx.cli(args, key="compare")
     ctx.write_txt("compare-report", "pinadapt " + shlex.join(args), proc.stdout)
