@@ -136,6 +136,27 @@ def test_the_conditioned_design_is_feasible_on_z1_and_conditions_the_gain():
     assert d.b_upper / d.b_lower < 0.05 * (d.b_upper_unscaled / d.b_lower_unscaled)
     np.testing.assert_allclose(d.scale @ d.scale, d.mean_mass, rtol=1e-10)
     assert d.guaranteed_bound_deg.shape == (6,)
+    # the bound rule "auto": the per-joint guarantee would ask the light wrist's drive for a torque rate
+    # beyond (R3), so the design falls back to "sqrt", whose torque rate the drive can give
+    assert d.bound_rule == "auto" and d.rule_used == "sqrt"
+    first = d.candidates[0]
+    assert first["rule"] == "guaranteed" and not first["drive_rate_holds"] and first["drive_rate_ratio_max"] > 0.5
+    assert d.drive_ratio is not None and d.drive_ratio.max() <= d.drive_kappa == 0.5
+    assert d.to_dict()["bound_rule_used"] == "sqrt" and d.to_dict()["drive_rate_holds"] is True
+
+
+def test_the_drive_rate_condition_is_the_k_s_torque_rate_of_the_lambda_edot_part():
+    from pinadapt.design.conditioned import drive_rate_ratio
+    from pinadapt.design.paper import paper_constants
+
+    c = paper_constants(1.0).replace(Phi=0.1, lambdas=(20.0, 40.0), k_s=50.0)
+    P = np.array([[2.0, 0.0], [0.0, 0.5]])
+    # ‖P_i‖ (k_s / b̲) max λ Φ / R_i with b̲ = 0.25, R = [400, 100] N·m/s
+    got = drive_rate_ratio(c, P, 0.25, [400.0, 100.0])
+    np.testing.assert_allclose(got, [2.0 * 200.0 * 40.0 * 0.1 / 400.0, 0.5 * 200.0 * 40.0 * 0.1 / 100.0])
+    assert drive_rate_ratio(c, P, 0.25, np.inf).tolist() == [0.0, 0.0]  # no rate limit, no demand on it
+    with pytest.raises(ValueError, match="rate_limit"):
+        drive_rate_ratio(c, P, 0.25, [400.0, 0.0])
 
 
 def test_run_json_reports_torque_figures_and_limits(tmp_path, capsys):

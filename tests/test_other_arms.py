@@ -116,3 +116,21 @@ def test_ur5_and_panda_track_from_zero_weights_with_gravity(name, dof):
     assert design["all_hold"] and s["params"]["constants_source"]["psi_mu"]["source"].startswith("least-squares")
     assert s["met"], s["max_abs_error_deg"]  # measured: UR5 0.85°, Panda 0.91° in [0.25, 0.5] s
     assert max(p or 0.0 for p in s["torque"]["peak_over_limit"]) < 1.0  # inside the effort limits
+
+
+def test_the_three_link_urdf_gets_the_per_joint_guarantee_within_the_drive_rate(tmp_path):
+    """The light third link: "auto" takes the tightest rule whose torque rate the drive can give (R3)."""
+    from pinadapt.design.conditioned import conditioned_design
+    from pinadapt.plant.robot import RobotModel
+    from pinadapt.trajectories.robot_defaults import default_setup
+
+    urdf = tmp_path / "planar3.urdf"
+    urdf.write_text(planar_urdf())
+    robot = RobotModel.load(urdf)
+    d = conditioned_design(robot=robot, trajectory=default_setup(robot).trajectory, bound_deg=1.0, rate_hz=1000)
+    assert d.rule_used == "guaranteed" and len(d.candidates) == 1
+    assert d.drive_ratio is not None and d.drive_ratio.max() <= d.drive_kappa  # (R3) holds on every joint
+    np.testing.assert_allclose(d.rate_limit, [400.0, 200.0, 80.0])  # 10 × the URDF's effort per second
+    assert d.error_gains.max() > 10.0  # the light third link: c_3 = √((D⁻¹)_33) is large
+    assert np.all(d.guaranteed_bound_deg <= 1.0 + 1e-9)  # c_i Φ/λ <= b on every joint (it was 4.8° on joint 3)
+    assert d.sampled is not None and d.sampled.feasible and d.report.all_hold

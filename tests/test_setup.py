@@ -71,8 +71,7 @@ def test_the_docs_example_meets_one_degree_at_1khz_on_every_arm(tmp_path):
         results = dict(pool.map(_example_worst_of_starts, [(r, 5) for r in robots], chunksize=1))
     worst = {r: max(max(run) for run in results[r]) for r in robots}
     missed = {r: round(w, 3) for r, w in worst.items() if not w <= 1.0}
-    known = {urdf}  # the 3-link arm's light third link: the actuated 1 kHz loop misses today (1.81° measured)
-    assert set(missed) <= known, f"worst max |e| of 5 starts: {worst}"
+    assert not missed, f"worst max |e| of 5 starts: {worst}"
     print({r: round(w, 3) for r, w in worst.items()})
     for r in robots:
         assert len(results[r]) == 5 and all(len(run) == len(results[r][0]) for run in results[r])

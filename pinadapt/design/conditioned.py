@@ -22,10 +22,40 @@ The bound in joint coordinates. Theorem 2 bounds ‖S_z‖ <= Φ, hence
     |e_q,i| <= c_i Φ/λ,    c_i = √((D⁻¹)_ii).
 
 ``bound_rule`` picks the design bound Φ/λ in z from the joint bound b:
-``"guaranteed"``: b / max c_i, so c_i Φ/λ <= b for every joint (measured: the
-gains this needs on light-wristed arms are too high for a rate-limited drive);
-``"sqrt"`` (default): b / √(max c_i), which guarantees c_i Φ/λ <= b only on
-joints with c_i <= √(max c_i), and is reported per joint as such; ``"nominal"``: b.
+``"guaranteed"``: b / max c_i, so c_i Φ/λ <= b for every joint;
+``"sqrt"``: b / √(max c_i), which guarantees c_i Φ/λ <= b only on joints with
+c_i <= √(max c_i), and is reported per joint as such; ``"nominal"``: b;
+``"auto"`` (default): ``"guaranteed"`` when its design passes the drive's
+torque-rate condition (R3) below, else ``"sqrt"``.
+
+The drive's torque-rate condition (R3). A drive cannot change its torque
+faster than R_i [N·m/s] (:mod:`pinadapt.plant.actuators`). The k_s term of
+(51) is -(k_s/μ̂) S (u = S_1 u_0 with u_0 <= ū/μ̂ (53), and ū carries -k_s‖S‖
+(61)), so its torque τ = P v changes at (k_s/μ̂) P Ṡ. In the layer ‖S‖ <= Φ
+the fast part of S sits in ė, ‖ė‖ ≲ Φ (the premise of (R2) of
+:mod:`pinadapt.design.sampled`), and the λė part of Ṡ = ë + λė then asks
+joint i for a torque rate up to
+
+    ‖P_i‖ (k_s/b̲_z) λ Φ <= κ_R R_i,        (R3)
+
+with P_i the i-th row of P, μ̂ >= b̲_z the gain along S, and κ_R = 1/2
+(:data:`CONDITIONING_DEFAULTS`, the same margin as κ_Φ in
+:mod:`pinadapt.design.setup`). A rate limiter in a loop whose gain asks for
+more adds phase lag the design does not know of. The per-joint guarantee
+needs λ as large as (max_i c_i / b) Φ, which is where light wrists fail (R3).
+Measured at 1 kHz with the limits on (``python -m pinadapt.studies.actuator_table
+--bound-rule guaranteed``; the table prints the ratio of each rule tried):
+with ``"guaranteed"`` the largest ‖P_i‖(k_s/b̲_z)λΦ/R_i is 0.11 on the 3-link
+URDF and 0.30 on UR5, which meet ±1° (0.65°, 0.39°), and 1.01 on Z1 and 1.19 on
+Panda, whose loops diverge behind the rate limit (without the limits,
+:func:`~pinadapt.studies.actuator_table.run_case` with ``enforced=False``, they
+meet). The paper's two-link arm breaks (R3) with either rule (its k_s Φ from
+(78a) is large) yet S never leaves its layer there; it keeps ``"sqrt"``, as do
+Panda and Z1. The price of the tighter bound is robustness to what the theorem
+leaves out: with one sample of delay and measurement noise the adaptive law
+diverges on UR5 and the 3-link URDF under ``"guaranteed"`` (the table's
+delay + noise rows). (R3) is a necessary-style rule like (R1)-(R2),
+not a proof, and the loop is checked by simulation.
 """
 
 from __future__ import annotations
@@ -44,7 +74,8 @@ from pinadapt.design.approximation import ApproximationFit, OperatingRegion, est
 from pinadapt.design.placement import default_networks, trajectory_span
 from pinadapt.design.procedure import DesignReport, design_constants
 from pinadapt.design.sampled import SampledDesign, sampled_design, tube_bounds
-from pinadapt.errors import DesignConstantError
+from pinadapt.errors import DesignConstantError, InfeasibleDesignError
+from pinadapt.plant.actuators import DEFAULT_RATE_PER_EFFORT
 from pinadapt.plant.scaled import ScaledPlant
 from pinadapt.trajectories.base import Trajectory, sample_many
 from pinadapt.trajectories.blend import MappedTrajectory
@@ -57,16 +88,22 @@ __all__ = [
     "ConditionedDesign",
     "conditioned_design",
     "congruence_scale",
+    "drive_rate_ratio",
     "joint_error_gains",
 ]
 
 #: Rules for the design bound in z (module docstring).
-BOUND_RULES = ("sqrt", "guaranteed", "nominal")
+BOUND_RULES = ("auto", "sqrt", "guaranteed", "nominal")
+
+#: The rules ``"auto"`` tries, tightest first; the last is taken when none passes (R3).
+AUTO_RULES = ("guaranteed", "sqrt")
 
 #: Defaults of :func:`conditioned_design` (printed with every result).
 CONDITIONING_DEFAULTS: dict[str, Any] = {
     "scale_samples": 200,
-    "bound_rule": "sqrt",
+    "bound_rule": "auto",
+    "drive_kappa": 0.5,
+    "rate_per_effort": DEFAULT_RATE_PER_EFFORT,
     "b_placement": "tube",
     "b_samples": 1500,
     "seed": 0,
@@ -99,6 +136,33 @@ def joint_error_gains(scale: ArrayLike) -> FloatArray:
     return out
 
 
+def drive_rate_ratio(constants: DesignConstants, scale: ArrayLike, b_lower: float, rate_limit: ArrayLike) -> FloatArray:
+    """(R3) per joint: ‖P_i‖ (k_s/b̲_z) λ Φ / R_i (module docstring); (R3) holds where it is <= κ_R.
+
+    Args:
+        constants: the constants in z (k_s, Φ, λ; the largest λ_i is used).
+        scale: P, shape (m, m).
+        b_lower: b̲_z over the tube [1/(kg·m²)].
+        rate_limit: R_i, shape (m,) [N·m/s]; an infinite R_i gives 0.
+    """
+    P = np.asarray(scale, dtype=np.float64)
+    m = P.shape[0]
+    R = np.broadcast_to(np.asarray(rate_limit, dtype=np.float64), (m,))
+    if np.any(~(R > 0)):
+        raise DesignConstantError("rate_limit", R.tolist(), "> 0 per joint [N·m/s]")
+    lam = float(np.max(constants.lambda_vector(m)))
+    demand = np.linalg.norm(P, axis=1) * constants.k_s * constants.Phi * lam / float(b_lower)
+    out: FloatArray = demand / R
+    return out
+
+
+def default_rate_limit(robot: Any) -> FloatArray:
+    """R_i = ``rate_per_effort`` × E_i [N·m/s] from the URDF's effort E_i, shape (m,); inf where E_i is missing."""
+    e = np.asarray(getattr(robot, "effort_limit", np.full(robot.m, np.inf)), dtype=np.float64)
+    out: FloatArray = np.where(np.isfinite(e) & (e > 0), CONDITIONING_DEFAULTS["rate_per_effort"] * e, np.inf)
+    return out
+
+
 @dataclass(frozen=True)
 class ConditionedDesign:
     """The design in z = P q: the constants, the networks in z, P, and the bound in joint coordinates."""
@@ -119,6 +183,11 @@ class ConditionedDesign:
     bound_deg: float
     design_bound_deg: float
     error_gains: FloatArray
+    rule_used: str = ""
+    drive_ratio: FloatArray | None = None
+    rate_limit: FloatArray | None = None
+    drive_kappa: float = CONDITIONING_DEFAULTS["drive_kappa"]
+    candidates: tuple[dict[str, Any], ...] = ()
 
     @property
     def guaranteed_bound_deg(self) -> FloatArray:
@@ -143,6 +212,15 @@ class ConditionedDesign:
             "psi_f_z": self.approximation.psi_f,
             "psi_mu_z": self.approximation.psi_mu,
             "bound_rule": self.bound_rule,
+            "bound_rule_used": self.rule_used or self.bound_rule,
+            "drive_rate_rule": "(R3) |P_i| (k_s/b_lower_z) lambda Phi <= kappa_R R_i per joint",
+            "drive_rate_ratio": None if self.drive_ratio is None else self.drive_ratio.tolist(),
+            "drive_kappa": self.drive_kappa,
+            "drive_rate_holds": None
+            if self.drive_ratio is None
+            else bool(np.all(self.drive_ratio <= self.drive_kappa)),
+            "rate_limit_Nm_per_s": None if self.rate_limit is None else self.rate_limit.tolist(),
+            "bound_rule_candidates": list(self.candidates),
             "bound_deg": self.bound_deg,
             "design_bound_z_deg": self.design_bound_deg,
             "error_gains_c": self.error_gains.tolist(),
@@ -179,6 +257,8 @@ def conditioned_design(
     kappa_layer: float = 1.0,
     seed: int = CONDITIONING_DEFAULTS["seed"],
     b_samples: int = CONDITIONING_DEFAULTS["b_samples"],
+    rate_limit: ArrayLike | None = None,
+    drive_kappa: float = CONDITIONING_DEFAULTS["drive_kappa"],
 ) -> ConditionedDesign:
     """The paper's procedure (and the sampled-data rule at ``rate_hz``; None: continuous) in z = P q.
 
@@ -192,6 +272,10 @@ def conditioned_design(
         kappa_layer: κ_Φ of the sampled-data rule.
         seed: sampling seed (ψ fit, b̲ over the tube).
         b_samples: tube samples for b̲_z.
+        rate_limit: the drive's torque-rate limit R_i, shape (m,) [N·m/s], for (R3); default
+            10 × the URDF's effort E_i per second (the default drive of
+            :func:`~pinadapt.plant.actuators.actuator_model`).
+        drive_kappa: κ_R of (R3).
 
     Raises:
         InfeasibleDesignError: a condition of the procedure cannot be met in z.
@@ -214,18 +298,39 @@ def conditioned_design(
     if b_lo <= 0:
         raise DesignConstantError("b_lower in z", b_lo, "> 0 (Assumption 1 fails over the tube)")
     c = joint_error_gains(P)
-    bound_z = {"guaranteed": bound_deg / c.max(), "sqrt": bound_deg / math.sqrt(c.max()), "nominal": bound_deg}[
-        bound_rule
-    ]
-    report = design_constants(
-        b_lower=b_lo, psi_f=approx.psi_f, psi_mu=approx.psi_mu, dof=robot.m, bound_deg=bound_z, mu_sign=1
+    rates = (
+        default_rate_limit(robot)
+        if rate_limit is None
+        else np.broadcast_to(np.asarray(rate_limit, dtype=np.float64), (robot.m,))
     )
-    constants, sd = report.constants, None
-    if rate_hz is not None:
-        sd = sampled_design(
-            constants, m=robot.m, rate_hz=rate_hz, bounds=tube_bounds(plant, traj_z), kappa_layer=kappa_layer
+    tube = tube_bounds(plant, traj_z) if rate_hz is not None else None
+
+    def design_for(rule: str) -> tuple[float, DesignReport, DesignConstants, SampledDesign | None, FloatArray]:
+        bz = {"guaranteed": bound_deg / c.max(), "sqrt": bound_deg / math.sqrt(c.max()), "nominal": bound_deg}[rule]
+        rep = design_constants(
+            b_lower=b_lo, psi_f=approx.psi_f, psi_mu=approx.psi_mu, dof=robot.m, bound_deg=bz, mu_sign=1
         )
-        constants = sd.constants
+        cons, sdr = rep.constants, None
+        if tube is not None and rate_hz is not None:
+            sdr = sampled_design(cons, m=robot.m, rate_hz=rate_hz, bounds=tube, kappa_layer=kappa_layer)
+            cons = sdr.constants
+        return bz, rep, cons, sdr, drive_rate_ratio(cons, P, b_lo, rates)
+
+    tried: list[dict[str, Any]] = []
+    rules = AUTO_RULES if bound_rule == "auto" else (bound_rule,)
+    for rule in rules:
+        try:
+            bound_z, report, constants, sd, ratio = design_for(rule)
+        except InfeasibleDesignError as exc:  # a tighter rule the procedure cannot meet: try the next
+            if rule == rules[-1]:
+                raise
+            tried.append({"rule": rule, "infeasible": str(exc), "drive_rate_holds": False})
+            continue
+        holds = bool(np.all(ratio <= drive_kappa))
+        tried.append({"rule": rule, "design_bound_z_deg": float(bound_z), "drive_rate_ratio_max": float(ratio.max())})
+        tried[-1]["drive_rate_holds"] = holds
+        if holds:
+            break
     return ConditionedDesign(
         scale=P,
         mean_mass=D,
@@ -243,4 +348,9 @@ def conditioned_design(
         bound_deg=float(bound_deg),
         design_bound_deg=float(bound_z),
         error_gains=c,
+        rule_used=rule,
+        drive_ratio=ratio,
+        rate_limit=np.array(rates, dtype=np.float64),
+        drive_kappa=float(drive_kappa),
+        candidates=tuple(tried),
     )

@@ -469,7 +469,8 @@ class Setup:
             "constants": {n: {"value": v, "source": source} for n, v in self.conditioned.constants.to_dict().items()},
             "bound_status": "rate-rule-only",
             "bound_text": (
-                "conditioned design in z: per-joint design bound c_i·Φ/λ = "
+                f"conditioned design in z (bound rule {self.conditioned.bound_rule} -> {self.conditioned.rule_used}): "
+                "per-joint design bound c_i·Φ/λ = "
                 + ", ".join(f"{v:.3g}" for v in self.conditioned.guaranteed_bound_deg)
                 + " deg; NOT guaranteed in the sampled loop with actuator limits (checked by simulation)"
             ),

@@ -38,7 +38,7 @@ import numpy as np
 from pinadapt.baselines.pd import PDController, pd_gain_from_design
 from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.layout import OutputLayout
-from pinadapt.design.conditioned import ConditionedDesign, conditioned_design
+from pinadapt.design.conditioned import BOUND_RULES, CONDITIONING_DEFAULTS, ConditionedDesign, conditioned_design
 from pinadapt.plant.actuators import DEFAULT_RATE_PER_EFFORT, actuator_model
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.simulate import simulate
@@ -84,6 +84,9 @@ class ArmCase:
     lock: tuple[str, ...] | None = None
 
 
+#: The repository (the user's URDF of the table is its ``examples/planar3.urdf``).
+ROOT = Path(__file__).resolve().parents[2]
+
 #: The arms of the table.
 ARMS: tuple[ArmCase, ...] = (
     ArmCase("two_link_case1", "two_link", 1.0, "two-link, paper's case 1 (from q = 0)"),
@@ -91,6 +94,7 @@ ARMS: tuple[ArmCase, ...] = (
     ArmCase("ur5", "ur5", 1.0, "UR5"),
     ArmCase("panda", "panda", 1.0, "Panda (fingers locked)"),
     ArmCase("z1", "z1", 1.0, "Z1 (gripper locked)", ("jointGripper",)),
+    ArmCase("planar3", str(ROOT / "examples" / "planar3.urdf"), 1.0, "a user's 3-link URDF (examples/planar3.urdf)"),
 )
 
 LAWS = ("adaptive", "fixed_gain")
@@ -293,19 +297,24 @@ class ActuatorTable:
             "",
             "Design in z per arm (condition number of ½(B+Bᵀ) over the operating tube before and after the scaling; "
             "design bound c_i Φ/λ per joint, which Theorem 2 guarantees in continuous time without actuator "
-            "limits only):",
+            "limits only; the bound rule used, and the largest ‖P_i‖(k_s/b̲_z)λΦ/R_i of the drive's torque-rate "
+            "condition (R3) of each rule tried, which holds at <= κ_R = 1/2):",
             "",
-            "| arm | cond. before | cond. after | b̲_z | ψ_μ,z | 3ψ_μ < b̲ | Φ | λ | k_s | design bound per joint [°] |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "| arm | cond. before | cond. after | b̲_z | ψ_μ,z | 3ψ_μ < b̲ | Φ | λ | k_s | "
+            "rule (R3 ratio per rule tried) | design bound per joint [°] |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for key, d in self.designs.items():
             c = d["constants"]
             lam = c["lambdas"] if isinstance(c["lambdas"], float) else max(c["lambdas"])
             g = ", ".join(f"{v:.2f}" for v in d["guaranteed_bound_deg_per_joint"])
+            cands = d.get("bound_rule_candidates", [])
+            tried = ", ".join(f"{t['rule']} {t.get('drive_rate_ratio_max', math.inf):.2f}" for t in cands)
+            rule = f"{d.get('bound_rule_used', d['bound_rule'])} ({tried})" if tried else d["bound_rule"]
             out.append(
                 f"| {key} | {d['condition_unscaled']:.0f} | {d['condition_z']:.2f} | {d['b_lower_z']:.3f} | "
                 f"{d['psi_mu_z']:.4f} | {'yes' if 3 * d['psi_mu_z'] < d['b_lower_z'] else 'no'} | "
-                f"{c['Phi']:.3g} | {lam:.3g} | {c['k_s']:.3g} | {g} |"
+                f"{c['Phi']:.3g} | {lam:.3g} | {c['k_s']:.3g} | {rule} | {g} |"
             )
         if self.continuous:
             out += [
@@ -346,7 +355,7 @@ def actuator_table(
     variants: tuple[str, ...] = VARIANTS,
     processes: int = 2,
     continuous: bool = True,
-    bound_rule: str = "sqrt",
+    bound_rule: str = CONDITIONING_DEFAULTS["bound_rule"],
     log: Any = None,
 ) -> ActuatorTable:
     """Measure the table (module docstring). ``log``: a callable for progress lines, or None."""
@@ -413,6 +422,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--arms", nargs="+", choices=[a.key for a in ARMS], help="a subset of the arms")
     ap.add_argument("--no-continuous", action="store_true", help="skip the continuous-time table")
+    ap.add_argument(
+        "--bound-rule",
+        choices=BOUND_RULES,
+        default=CONDITIONING_DEFAULTS["bound_rule"],
+        help="the conditioned design's bound rule (pinadapt.design.conditioned; default %(default)s)",
+    )
     ap.add_argument("--embed", metavar="PAGE.md", help="also replace the generated block of this page")
     args = ap.parse_args(argv)
     arms = [a for a in ARMS if args.arms is None or a.key in args.arms]
@@ -421,6 +436,7 @@ def main(argv: list[str] | None = None) -> int:
         starts=args.starts,
         processes=args.processes,
         continuous=not args.no_continuous,
+        bound_rule=args.bound_rule,
         log=lambda line: print(line, file=sys.stderr, flush=True),
     )
     out = Path(args.out)
