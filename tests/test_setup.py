@@ -174,3 +174,18 @@ def test_grippers_are_locked_by_default_and_lock_none_keeps_them(capsys):
     assert main(["run", "--help"]) == 0
     help_text = " ".join(capsys.readouterr().out.split()).replace("-- ", "--")  # argparse wraps at the hyphen
     assert "Z1's jointGripper" in help_text and "'--lock none' keeps them all" in help_text
+
+
+def test_the_bound_rule_is_the_users_choice_and_is_recorded(tmp_path, capsys):
+    from pinadapt.design.setup import setup
+    from pinadapt.errors import DesignConstantError
+
+    s = setup("two_link", bound_deg=1.0, rate_hz=1000, bound_rule="guaranteed")
+    assert s.conditioned.rule_used == "guaranteed" and max(s.conditioned.guaranteed_bound_deg) <= 1.0 + 1e-9
+    with pytest.raises(DesignConstantError, match="bound_rule"):
+        setup("two_link", bound_deg=1.0, rate_hz=1000, conditioning="none", bound_rule="sqrt")
+    out = tmp_path / "r"
+    code = main(["run", "--bound-rule", "sqrt", "--t-final", "0.2", "--no-figures", "--out", str(out)])
+    assert "bound rule sqrt -> sqrt" in capsys.readouterr().out
+    s = json.loads((out / "summary.json").read_text())
+    assert code == (0 if s["met"] else 1) and "bound rule sqrt -> sqrt" in s["bound_text"]

@@ -178,6 +178,13 @@ def add_parser(sub: Any) -> None:
         "law (51) in joint coordinates with the robot's design and the rate rule",
     )
     act.add_argument(
+        "--bound-rule",
+        choices=["auto", "sqrt", "guaranteed", "nominal"],
+        default=None,
+        help="the conditioned design's bound in z (default auto: the per-joint guarantee where the drive's torque "
+        "rate allows it, else sqrt; sqrt measured more robust to noise and delay; docs/actuators.md)",
+    )
+    act.add_argument(
         "--blend",
         type=finite_float,
         default=None,
@@ -323,6 +330,7 @@ def run_command(args: argparse.Namespace) -> int:
         acceleration_limit=args.accel_limit,
         plant=choice,
         conditioning=conditioning,
+        bound_rule=args.bound_rule,
     )
     for text in s.report.rate_warnings:
         print(f"pinadapt: warning: {text}", file=sys.stderr)

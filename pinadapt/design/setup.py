@@ -63,7 +63,7 @@ from pinadapt.control.digital import DigitalController
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks
 from pinadapt.design.auto import ChosenDesign, choose_design
-from pinadapt.design.conditioned import ConditionedDesign, conditioned_design
+from pinadapt.design.conditioned import CONDITIONING_DEFAULTS, ConditionedDesign, conditioned_design
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks
 from pinadapt.design.procedure import DesignReport, Inequality, check_design
@@ -513,6 +513,7 @@ def setup(
     acceleration_limit: ArrayLike | None = None,
     plant: Any = None,
     conditioning: str | None = None,
+    bound_rule: str | None = None,
 ) -> Setup:
     """Set up the robust adaptive controller for ``robot`` at ``rate_hz`` for |e_i| <= ``bound_deg``.
 
@@ -543,6 +544,10 @@ def setup(
         conditioning: ``"congruence"`` (default at a loop rate when the design is the
             robot's default and nothing is overridden): also make the conditioned design
             (``Setup.conditioned``); ``"none"``: the paper's law (51) in joint coordinates only.
+        bound_rule: the conditioned design's rule for its bound in z, one of
+            :data:`~pinadapt.design.conditioned.BOUND_RULES`; default ``"auto"`` (the per-joint
+            guarantee where the drive's torque rate allows it). ``"sqrt"`` keeps a wider layer,
+            which measured more robust to measurement noise and delay (docs/actuators.md).
 
     Returns:
         A :class:`Setup` (``controller``, ``digital``, ``trajectory``, ``q0``, ``constants``,
@@ -607,13 +612,18 @@ def setup(
     if conditioning is None:
         plain = rate is not None and rate_rule and design is None and not overrides
         conditioning = "congruence" if plain else "none"
+    if bound_rule is not None and conditioning != "congruence":
+        raise DesignConstantError("bound_rule", bound_rule, "None without the conditioned design (conditioning='none')")
     if conditioning == "congruence":
         if rate is None:
             raise DesignConstantError("conditioning", conditioning, "'none' in continuous time (a loop rate is needed)")
-        ckey = None if key is None else (*key, rate, "conditioned")
+        rule = CONDITIONING_DEFAULTS["bound_rule"] if bound_rule is None else bound_rule
+        ckey = None if key is None else (*key, rate, "conditioned", rule)
         cd = _CONDITIONED.get(ckey) if ckey is not None else None
         if cd is None:
-            cd = conditioned_design(robot=plant, trajectory=traj, bound_deg=bound, rate_hz=rate, mu_kind=mu_kind)
+            cd = conditioned_design(
+                robot=plant, trajectory=traj, bound_deg=bound, rate_hz=rate, mu_kind=mu_kind, bound_rule=rule
+            )
             if ckey is not None:
                 _CONDITIONED[ckey] = cd
                 while len(_CONDITIONED) > _DESIGN_CACHE_SIZE:

@@ -408,7 +408,8 @@ def run_tracking(
         summary["params"].pop("bound_conditions", None)
         summary["bound_status"] = "rate-rule-only"
         summary["bound_text"] = (
-            "conditioned design in z = D^(1/2) q: per-joint design bound c_i·Φ/λ = "
+            f"conditioned design in z = D^(1/2) q (bound rule {conditioned.bound_rule} -> {conditioned.rule_used}): "
+            "per-joint design bound c_i·Φ/λ = "
             + ", ".join(f"{v:.3g}" for v in conditioned.guaranteed_bound_deg)
             + " deg; NOT guaranteed in the sampled loop with actuator limits, blended start and command filter "
             "(checked by simulation, see docs/actuators.md)"
