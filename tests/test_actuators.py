@@ -143,6 +143,12 @@ def test_the_conditioned_design_is_feasible_on_z1_and_conditions_the_gain():
     assert first["rule"] == "guaranteed" and not first["drive_rate_holds"] and first["drive_rate_ratio_max"] > 0.5
     assert d.drive_ratio is not None and d.drive_ratio.max() <= d.drive_kappa == 0.5
     assert d.to_dict()["bound_rule_used"] == "sqrt" and d.to_dict()["drive_rate_holds"] is True
+    # at 5 kHz the rate rule shrinks Φ and grows k_s: (R3) passes the per-joint guarantee, the drive's
+    # bandwidth (R4) does not (measured: that design misses ±1° behind the drive), and "sqrt" is kept
+    d5 = conditioned_design(robot=robot, trajectory=default_setup(robot).trajectory, bound_deg=1.0, rate_hz=5000.0)
+    g5 = d5.candidates[0]
+    assert d5.rule_used == "sqrt" and g5["rule"] == "guaranteed" and not g5["drive_rate_holds"]
+    assert g5["drive_bandwidth_ratio_max"] > 0.5 == d5.drive_kappa
 
 
 def test_the_drive_rate_condition_is_the_k_s_torque_rate_of_the_lambda_edot_part():
@@ -157,6 +163,19 @@ def test_the_drive_rate_condition_is_the_k_s_torque_rate_of_the_lambda_edot_part
     assert drive_rate_ratio(c, P, 0.25, np.inf).tolist() == [0.0, 0.0]  # no rate limit, no demand on it
     with pytest.raises(ValueError, match="rate_limit"):
         drive_rate_ratio(c, P, 0.25, [400.0, 0.0])
+
+
+def test_the_drive_bandwidth_condition_compares_the_drive_slew_with_the_feedback():
+    from pinadapt.design.conditioned import drive_bandwidth_ratio
+    from pinadapt.design.paper import paper_constants
+
+    c = paper_constants(1.0).replace(k_s=50.0)
+    P = np.array([[2.0, 0.0], [0.0, 0.5]])
+    # k_s ‖P_i‖ ψ_f / (b̲ R_i) with ψ_f = 3 rad/s², b̲ = 0.25, R = [400, 100] N·m/s
+    got = drive_bandwidth_ratio(c, P, 0.25, 3.0, [400.0, 100.0])
+    np.testing.assert_allclose(got, [50.0 * 2.0 * 3.0 / 0.25 / 400.0, 50.0 * 0.5 * 3.0 / 0.25 / 100.0])
+    with pytest.raises(ValueError, match="rate_limit"):
+        drive_bandwidth_ratio(c, P, 0.25, 3.0, [400.0, -1.0])
 
 
 def test_run_json_reports_torque_figures_and_limits(tmp_path, capsys):

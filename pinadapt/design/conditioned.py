@@ -26,7 +26,7 @@ The bound in joint coordinates. Theorem 2 bounds ‖S_z‖ <= Φ, hence
 ``"sqrt"``: b / √(max c_i), which guarantees c_i Φ/λ <= b only on joints with
 c_i <= √(max c_i), and is reported per joint as such; ``"nominal"``: b;
 ``"auto"`` (default): ``"guaranteed"`` when its design passes the drive's
-torque-rate condition (R3) below, else ``"sqrt"``.
+conditions (R3) and (R4) below, else ``"sqrt"``.
 
 The drive's torque-rate condition (R3). A drive cannot change its torque
 faster than R_i [N·m/s] (:mod:`pinadapt.plant.actuators`). The k_s term of
@@ -54,8 +54,23 @@ meet). The paper's two-link arm breaks (R3) with either rule (its k_s Φ from
 Panda and Z1. The price of the tighter bound is robustness to what the theorem
 leaves out: with one sample of delay and measurement noise the adaptive law
 diverges on UR5 and the 3-link URDF under ``"guaranteed"`` (the table's
-delay + noise rows). (R3) is a necessary-style rule like (R1)-(R2),
-not a proof, and the loop is checked by simulation.
+delay + noise rows).
+
+The drive's bandwidth condition (R4). A rate limit R_i is a bandwidth limit
+that depends on the swing: the drive slews a torque of size A in A/R_i
+seconds. The torque the feedback must slew is that of the dynamics the
+networks have not learnt, ψ_f/b̲_z along S in z (ψ_f the fit's residual bound,
+(46)), ‖P_i‖ψ_f/b̲_z on joint i; the k_s feedback acts on the time scale 1/k_s.
+The drive must be faster than the feedback:
+
+    k_s ‖P_i‖ ψ_f / (b̲_z R_i) <= κ_R.        (R4)
+
+(R3) holds λ fixed and misses what the sampled-data rule does at a high rate:
+there Φ shrinks and k_s = (k_sΦ)/Φ grows, and (R4) catches it. Measured: at 5 kHz ``"guaranteed"`` on Z1 passes (R3)
+with k_s = 320 and misses ±1° behind the drive (``pinadapt run --robot z1
+--rate 5000 --bound-rule guaranteed``); (R4) rejects it.
+(R3) and (R4) are necessary-style rules like (R1)-(R2), not a proof, and the
+loop is checked by simulation.
 """
 
 from __future__ import annotations
@@ -88,6 +103,7 @@ __all__ = [
     "ConditionedDesign",
     "conditioned_design",
     "congruence_scale",
+    "drive_bandwidth_ratio",
     "drive_rate_ratio",
     "joint_error_gains",
 ]
@@ -156,6 +172,26 @@ def drive_rate_ratio(constants: DesignConstants, scale: ArrayLike, b_lower: floa
     return out
 
 
+def drive_bandwidth_ratio(
+    constants: DesignConstants, scale: ArrayLike, b_lower: float, psi_f: float, rate_limit: ArrayLike
+) -> FloatArray:
+    """(R4) per joint: k_s ‖P_i‖ ψ_f / (b̲_z R_i) (module docstring); (R4) holds where it is <= κ_R.
+
+    Args:
+        constants: the constants in z (k_s).
+        scale: P, shape (m, m).
+        b_lower: b̲_z over the tube [1/(kg·m²)].
+        psi_f: ψ_f of the fit in z [rad/s²].
+        rate_limit: R_i, shape (m,) [N·m/s]; an infinite R_i gives 0.
+    """
+    P = np.asarray(scale, dtype=np.float64)
+    R = np.broadcast_to(np.asarray(rate_limit, dtype=np.float64), (P.shape[0],))
+    if np.any(~(R > 0)):
+        raise DesignConstantError("rate_limit", R.tolist(), "> 0 per joint [N·m/s]")
+    out: FloatArray = constants.k_s * np.linalg.norm(P, axis=1) * float(psi_f) / float(b_lower) / R
+    return out
+
+
 def default_rate_limit(robot: Any) -> FloatArray:
     """R_i = ``rate_per_effort`` × E_i [N·m/s] from the URDF's effort E_i, shape (m,); inf where E_i is missing."""
     e = np.asarray(getattr(robot, "effort_limit", np.full(robot.m, np.inf)), dtype=np.float64)
@@ -213,7 +249,8 @@ class ConditionedDesign:
             "psi_mu_z": self.approximation.psi_mu,
             "bound_rule": self.bound_rule,
             "bound_rule_used": self.rule_used or self.bound_rule,
-            "drive_rate_rule": "(R3) |P_i| (k_s/b_lower_z) lambda Phi <= kappa_R R_i per joint",
+            "drive_rate_rule": "max of (R3) |P_i| (k_s/b_lower_z) lambda Phi / R_i and (R4) k_s |P_i| psi_f "
+            "/ (b_lower_z R_i), per joint, <= kappa_R",
             "drive_rate_ratio": None if self.drive_ratio is None else self.drive_ratio.tolist(),
             "drive_kappa": self.drive_kappa,
             "drive_rate_holds": None
@@ -314,8 +351,12 @@ def conditioned_design(
         if tube is not None and rate_hz is not None:
             sdr = sampled_design(cons, m=robot.m, rate_hz=rate_hz, bounds=tube, kappa_layer=kappa_layer)
             cons = sdr.constants
-        return bz, rep, cons, sdr, drive_rate_ratio(cons, P, b_lo, rates)
+        r3 = drive_rate_ratio(cons, P, b_lo, rates)
+        r4 = drive_bandwidth_ratio(cons, P, b_lo, approx.psi_f, rates)
+        bandwidth[rule] = r4
+        return bz, rep, cons, sdr, np.maximum(r3, r4)
 
+    bandwidth: dict[str, FloatArray] = {}
     tried: list[dict[str, Any]] = []
     rules = AUTO_RULES if bound_rule == "auto" else (bound_rule,)
     for rule in rules:
@@ -327,7 +368,14 @@ def conditioned_design(
             tried.append({"rule": rule, "infeasible": str(exc), "drive_rate_holds": False})
             continue
         holds = bool(np.all(ratio <= drive_kappa))
-        tried.append({"rule": rule, "design_bound_z_deg": float(bound_z), "drive_rate_ratio_max": float(ratio.max())})
+        tried.append(
+            {
+                "rule": rule,
+                "design_bound_z_deg": float(bound_z),
+                "drive_rate_ratio_max": float(ratio.max()),
+                "drive_bandwidth_ratio_max": float(bandwidth[rule].max()),
+            }
+        )
         tried[-1]["drive_rate_holds"] = holds
         if holds:
             break
