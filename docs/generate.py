@@ -167,7 +167,7 @@ class Context:
             print(f"  [{wall:6.1f} s] {shown} -> exit {proc.returncode}", file=sys.stderr)
         if proc.returncode not in ok:
             raise RuntimeError(f"{shown} exited {proc.returncode}:\n{proc.stderr[-3000:]}")
-        self.commands.append(shown)
+        self.commands.append(scrub(shown, self.scratch))  # a path in this checkout shows as relative
         if key is not None:
             self.records.setdefault("runs", {})[key] = {"command": shown, "exit_code": proc.returncode}
         return proc
@@ -763,16 +763,33 @@ def rates_table(rows: list[dict], with_constants: bool = True) -> str:
         line += [
             joints(r["max_abs_error_deg"]),
             ints(r["peak_torque_Nm"]) + " (" + ints(r.get("peak_torque_window_Nm")) + ")",
+            *_torque_cells(r),
             ("met" if r["met"] else "no")
+            + ("; rule said feasible, run missed" if r.get("rule_feasible") and not r["met"] else "")
             + ("; " + "; ".join(w.split(":")[0] for w in r["design_warnings"]) if r.get("design_warnings") else ""),
         ]
         out.append(line)
     header = (
         ["rate"]
         + (["λ", "Φ", "k_s"] if with_constants else [])
-        + ["max \\|e\\| per joint [deg]", "peak \\|τ\\| [N·m] (in the window)", "spec; rule's warning"]
+        + ["max \\|e\\| per joint [deg]", "peak \\|τ\\| [N·m] (in the window)", *TORQUE_HEADER, "spec; rule's warning"]
     )
     return table(header, out)
+
+
+#: The torque columns of a rates row: worst joint of peak |τ|/E, peak |Δτ|/T / R and the chatter / E in the window.
+TORQUE_HEADER = ["peak \\|τ\\|/E", "peak \\|Δτ\\|/T / R", "chatter/E"]
+
+
+def _torque_cells(r: dict) -> list[str]:
+    lim = r.get("actuator_limits") or {}
+    if not lim.get("enforced"):
+        return [g(worst(r.get("peak_torque_over_effort"))), "no limit", "-"]
+    return [
+        g(worst(r["peak_torque_over_effort"])),
+        g(worst(r["peak_torque_rate_over_limit"])),
+        f"{100 * worst(r['chatter_over_effort']):.3f}%",
+    ]
 
 
 def section_rates(ctx: Context) -> None:
@@ -835,8 +852,9 @@ def section_rates(ctx: Context) -> None:
         cmds,
     )
     # other arms
-    for robot in ("ur5", "panda"):
-        res = ctx.cli_json(["rates", "--robot", robot, *qa], robot)
+    for robot in ("ur5", "panda", "z1", "planar3"):
+        arm = str(REPO / "examples" / "planar3.urdf") if robot == "planar3" else robot
+        res = ctx.cli_json(["rates", "--robot", arm, *qa], robot)
         body = rates_table(res)
         tb = res[0]["tube_bounds"]
         body += "\n" + table(
@@ -1284,7 +1302,7 @@ def section_decisions(ctx: Context) -> None:
         ("k_f = 10", ["--k-f", "10"]),
     ]:
         key = "dec-" + ("-".join(a.strip("-") for a in args) or "default")
-        _, s = run_report(ctx, [*args, *qr], key, key)
+        _, s = run_report(ctx, [*IDEAL, *args, *qr], key, key)  # the paper's setting: RK45 counts its work
         rows.append(
             [
                 label,
@@ -1303,10 +1321,10 @@ def section_decisions(ctx: Context) -> None:
     rows = []
     cmds = []
     for label, args in [
-        ("continuous (RK45)", []),
-        ("sampled 1 kHz, the paper's constants", ["--mode", "sampled", "--rate", "1000", "--no-rate-rule"]),
-        ("sampled 1 kHz, rate rule", ["--mode", "sampled", "--rate", "1000"]),
-        ("sampled 5 kHz", ["--mode", "sampled"]),
+        ("continuous (RK45), unlimited", IDEAL),
+        ("sampled 1 kHz, the paper's constants, law (51), limits on", ["--rate", "1000", "--no-rate-rule"]),
+        ("sampled 1 kHz, the default (conditioned, limits on)", ["--rate", "1000"]),
+        ("sampled 5 kHz, the default (conditioned, limits on)", ["--rate", "5000"]),
     ]:
         res = {}
         for kernel in ("numpy", "compiled"):
