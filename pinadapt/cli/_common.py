@@ -11,6 +11,8 @@ import math
 from collections.abc import Callable
 from typing import Any, NoReturn
 
+from pinadapt.errors import ConfigError
+
 PROG = "pinadapt"
 
 
@@ -19,6 +21,23 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{PROG}: error: {message} (see '{self.prog} --help')\n")
+
+
+def check_continuous_mode(args: argparse.Namespace) -> None:
+    """--mode continuous: no --rate (it has none), and the limits removed by name (it has no actuator model).
+
+    Raises:
+        ConfigError: --rate given, or --no-actuator-limits missing.
+    """
+    if args.mode != "continuous":
+        return
+    if args.rate is not None:
+        raise ConfigError(f"--rate {args.rate:g} applies to the sampled loop; --mode continuous has no rate")
+    if not args.no_actuator_limits:
+        raise ConfigError(
+            "--mode continuous is the paper's idealised arm, without actuators: add --no-actuator-limits to say "
+            "so, or drop --mode for the default sampled loop behind the effort and torque-rate limits"
+        )
 
 
 def positive_float(text: str) -> float:

@@ -11,6 +11,7 @@ from pinadapt._atomic import atomic_write_text, json_text
 from pinadapt.cli._common import (
     add_lock_option,
     add_plant_arguments,
+    check_continuous_mode,
     finite_float,
     plant_choice,
     positive_float,
@@ -18,7 +19,6 @@ from pinadapt.cli._common import (
     t_final_type,
 )
 from pinadapt.cli._common import nonnegative_float as _nonneg_float
-from pinadapt.errors import ConfigError
 from pinadapt.studies.experiment import RUN_DEFAULTS
 
 OUTPUT_FILES = ("compare_error.png", "ce_vs_51.png", "compare.md", "compare.json")
@@ -76,14 +76,7 @@ def compare_command(args: argparse.Namespace) -> int:
     from pinadapt.studies.compare import compare_controllers
     from pinadapt.studies.compare_report import markdown, to_json
 
-    if args.mode == "continuous":
-        if args.rate is not None:
-            raise ConfigError(f"--rate {args.rate:g} applies to the sampled loop; --mode continuous has no rate")
-        if not args.no_actuator_limits:
-            raise ConfigError(
-                "--mode continuous is the paper's idealised arm, without actuators: add --no-actuator-limits to say "
-                "so, or drop --mode for the default sampled loop behind the effort and torque-rate limits"
-            )
+    check_continuous_mode(args)
     out = _writable_dir(args.out)  # fail before the runs, not after them
     cmp = compare_controllers(
         robot=args.robot,

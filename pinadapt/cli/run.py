@@ -16,6 +16,7 @@ from pinadapt.cli._common import (
     add_lock_option,
     add_plant_arguments,
     bounded_float,
+    check_continuous_mode,
     finite_float,
     nonnegative_float,
     plant_choice,
@@ -437,14 +438,8 @@ def _resolve_robot_server(args: argparse.Namespace) -> None:
         if args.max_misses is not None:
             raise ConfigError("--max-misses applies with --robot-server only")
         args.mode = args.mode or RUN_DEFAULTS["mode"]
-        if args.mode == "continuous" and args.rate is not None:
-            raise ConfigError(f"--rate {args.rate:g} applies to the sampled loop; --mode continuous has no rate")
+        check_continuous_mode(args)
         args.rate = args.rate or RUN_DEFAULTS["rate_hz"]
-        if args.mode == "continuous" and not args.no_actuator_limits:
-            raise ConfigError(
-                "--mode continuous is the paper's idealised arm, without actuators: add --no-actuator-limits to say "
-                "so, or drop --mode for the default sampled loop behind the effort and torque-rate limits"
-            )
         return
     from pinadapt.realtime.interface import loopback_address
 
