@@ -152,6 +152,14 @@ def joint_error_gains(scale: ArrayLike) -> FloatArray:
     return out
 
 
+def _rate_limits(rate_limit: ArrayLike, m: int) -> FloatArray:
+    """R_i, shape (m,) [N·m/s], from one value or one per joint; each > 0 (inf: no limit)."""
+    R = np.broadcast_to(np.asarray(rate_limit, dtype=np.float64), (m,))
+    if np.any(~(R > 0)):
+        raise DesignConstantError("rate_limit", R.tolist(), "> 0 per joint [N·m/s]")
+    return R
+
+
 def drive_rate_ratio(constants: DesignConstants, scale: ArrayLike, b_lower: float, rate_limit: ArrayLike) -> FloatArray:
     """(R3) per joint: ‖P_i‖ (k_s/b̲_z) λ Φ / R_i (module docstring); (R3) holds where it is <= κ_R.
 
@@ -163,9 +171,7 @@ def drive_rate_ratio(constants: DesignConstants, scale: ArrayLike, b_lower: floa
     """
     P = np.asarray(scale, dtype=np.float64)
     m = P.shape[0]
-    R = np.broadcast_to(np.asarray(rate_limit, dtype=np.float64), (m,))
-    if np.any(~(R > 0)):
-        raise DesignConstantError("rate_limit", R.tolist(), "> 0 per joint [N·m/s]")
+    R = _rate_limits(rate_limit, m)
     lam = float(np.max(constants.lambda_vector(m)))
     demand = np.linalg.norm(P, axis=1) * constants.k_s * constants.Phi * lam / float(b_lower)
     out: FloatArray = demand / R
@@ -185,9 +191,7 @@ def drive_bandwidth_ratio(
         rate_limit: R_i, shape (m,) [N·m/s]; an infinite R_i gives 0.
     """
     P = np.asarray(scale, dtype=np.float64)
-    R = np.broadcast_to(np.asarray(rate_limit, dtype=np.float64), (P.shape[0],))
-    if np.any(~(R > 0)):
-        raise DesignConstantError("rate_limit", R.tolist(), "> 0 per joint [N·m/s]")
+    R = _rate_limits(rate_limit, P.shape[0])
     out: FloatArray = constants.k_s * np.linalg.norm(P, axis=1) * float(psi_f) / float(b_lower) / R
     return out
 
