@@ -25,11 +25,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pinadapt._validate import as_array
-from pinadapt.errors import DesignConstantError
+from pinadapt.errors import ConfigError, DesignConstantError, RobotModelError
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["DEFAULT_RATE_PER_EFFORT", "ActuatorModel", "actuator_model"]
+__all__ = ["DEFAULT_RATE_PER_EFFORT", "ActuatorModel", "actuator_model", "default_drive"]
 
 #: Default torque-rate limit per unit effort [1/s]: R = 10 E per second.
 DEFAULT_RATE_PER_EFFORT = 10.0
@@ -101,3 +101,29 @@ def actuator_model(
         raise DesignConstantError("effort limits", e.tolist(), "finite and > 0 for every joint (the URDF's effort)")
     r = rate_per_effort * e if rate is None else np.broadcast_to(np.asarray(rate, dtype=np.float64), e.shape).copy()
     return ActuatorModel(effort=e, rate=r, enforced=enforced)
+
+
+def default_drive(plant: Any) -> ActuatorModel:
+    """A plant's default drive: its ``effort_limit`` E_i [N·m] and 10 × E_i per second.
+
+    Raises:
+        ConfigError: the plant has no ``effort_limit`` at all.
+        RobotModelError: some joints have no finite, positive effort limit (they are named).
+    """
+    effort = getattr(plant, "effort_limit", None)
+    if effort is None:
+        raise ConfigError(
+            f"the default actuator model takes the plant's effort limits, and this {type(plant).__name__} has no "
+            "effort_limit: pass actuators=ActuatorModel(...) (pinadapt.plant.actuators.actuator_model), or "
+            "actuators=False for the unlimited arm"
+        )
+    e = np.asarray(effort, dtype=np.float64)
+    bad = ~(np.isfinite(e) & (e > 0))
+    if np.any(bad):
+        names = getattr(plant, "joint_names", None) or [f"joint {i + 1}" for i in range(e.size)]
+        missing = [str(n) for n, b in zip(names, bad, strict=True) if b]
+        raise RobotModelError(
+            f"actuator limits: joint(s) {', '.join(missing)} have no effort limit in the URDF "
+            "(give an ActuatorModel, or run without actuator limits)"
+        )
+    return actuator_model(e)

@@ -52,8 +52,8 @@ from pinadapt.control.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
 from pinadapt.control.interface import Controller, ForwardEulerLoop
 from pinadapt.control.layout import manipulator_state
-from pinadapt.errors import ConfigError, DesignConstantError, NonFiniteError, PinadaptError
-from pinadapt.plant.actuators import ActuatorModel, actuator_model
+from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptError
+from pinadapt.plant.actuators import ActuatorModel, default_drive
 from pinadapt.plant.base import Plant, plant_engine
 from pinadapt.sim.guard import GuardTrippedError, RunGuard
 from pinadapt.sim.loop_conditions import LoopConditions, loop_conditions
@@ -79,15 +79,7 @@ def _drive_of(plant: Plant, actuators: ActuatorModel | bool | None) -> ActuatorM
         return actuators
     if actuators is False:
         return None
-
-    effort = getattr(plant, "effort_limit", None)
-    if effort is None:
-        raise ConfigError(
-            f"simulate: the default actuator model takes the plant's effort limits, and this "
-            f"{type(plant).__name__} has no effort_limit: pass actuators=ActuatorModel(...) "
-            "(pinadapt.plant.actuators.actuator_model), or actuators=False for the unlimited arm"
-        )
-    return actuator_model(effort)
+    return default_drive(plant)
 
 
 def simulate(

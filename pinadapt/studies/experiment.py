@@ -27,7 +27,7 @@ from pinadapt.design.conditioned import CONDITIONING_DEFAULTS, ConditionedDesign
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks, resolved_defaults
 from pinadapt.errors import DesignConstantError, RobotModelError
-from pinadapt.plant.actuators import ActuatorModel, actuator_model
+from pinadapt.plant.actuators import ActuatorModel, default_drive
 from pinadapt.plant.engines import PlantChoice, load_robot
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.arm_report import STATE_LAYOUT, joint_table, region_report, torque_report
@@ -502,16 +502,12 @@ def _drive(
             "False in continuous mode (it is the paper's idealised arm, with no actuator model; say so with "
             "actuators=False, or use mode='sampled', where the effort and torque-rate limits apply)",
         )
-    effort = np.asarray(plant.effort_limit, dtype=np.float64)
-    if not (np.all(np.isfinite(effort)) and np.all(effort > 0)):
-        if not required:
-            return None
-        missing = [n for n, e in zip(plant.joint_names, effort, strict=True) if not (np.isfinite(e) and e > 0)]
-        raise RobotModelError(
-            f"actuator limits: joint(s) {', '.join(missing)} have no effort limit in the URDF "
-            "(give an ActuatorModel, or run without actuator limits)"
-        )
-    return actuator_model(effort)
+    try:
+        return default_drive(plant)
+    except RobotModelError:
+        if required:
+            raise
+        return None
 
 
 def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True) -> list[Path]:
