@@ -106,6 +106,12 @@ __all__ = [
     "run_loop",
     "save_weights",
     "setup",
+    "simulate",
+    "load_controller",
+    "save_controller",
+    "ArmController",
+    "Sensing",
+    "SensorModel",
     "symmetric_part_eigenvalues",
 ]
 
@@ -126,6 +132,22 @@ def __getattr__(name: str):  # these import pinocchio: load them only when asked
         from pinadapt.design import auto as autodesign
 
         return getattr(autodesign, name)
+    if name == "simulate":  # the public closed loop (scipy, the plant's integrator)
+        from pinadapt.sim.closed_loop import simulate_controller
+
+        return simulate_controller
+    if name in ("ArmController", "load_controller", "save_controller"):  # the deploy side: no model library
+        from pinadapt import deploy
+
+        return getattr(deploy, name)
+    if name in ("Sensing", "SensorModel"):
+        if name == "Sensing":
+            from pinadapt.control.sensing import Sensing
+
+            return Sensing
+        from pinadapt.sim.sensors import SensorModel
+
+        return SensorModel
     if name in ("setup", "Setup"):  # the one-call set-up (imports pinocchio through the robot model)
         from pinadapt.design import setup as setup_module
 

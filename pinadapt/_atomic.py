@@ -80,6 +80,13 @@ def atomic_write_text(path: str | Path, text: str, *, encoding: str = "utf-8") -
     return Path(path)
 
 
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (:func:`atomic_file`); returns the path."""
+    with atomic_file(path, "wb") as fh:
+        fh.write(data)
+    return Path(path)
+
+
 def fsync_dir(directory: str | Path) -> None:
     """fsync a directory so that a rename in it survives a power cut (best effort)."""
     with contextlib.suppress(OSError):

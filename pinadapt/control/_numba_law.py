@@ -34,8 +34,8 @@ from numba import njit
 
 # prm indices (floats)
 P_PHI, P_KS, P_SIGV, P_SIGF, P_DMU, P_BLO, P_PSIMU, P_DELTA, P_KMU, P_SIGMU, P_SIGN, P_T, P_KAPPA = range(13)
-P_ESTEP, P_DUREF, P_MUKIND, P_LIMIT, P_HASEST, P_APPLY, P_BSAME = range(13, 20)
-N_PRM = 20
+P_ESTEP, P_DUREF, P_MUKIND, P_LIMIT, P_HASEST, P_APPLY, P_BSAME, P_GBAR = range(13, 21)
+N_PRM = 21
 # history rows of the gain estimator: y^(r-1)(t_{k-1}), a_{k-2}, u over the last and the one before
 H_TOP, H_A, H_U, H_U2 = range(4)
 

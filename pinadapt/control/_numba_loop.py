@@ -29,6 +29,7 @@ from pinadapt.control._numba_law import (
     P_DMU,
     P_DUREF,
     P_ESTEP,
+    P_GBAR,
     P_HASEST,
     P_KAPPA,
     P_KMU,
@@ -151,6 +152,7 @@ def digital_step(x, desired, weights, law, est, state, out, work):
     norm_S, sphi, mu_hat, ubar = out[o_s], out[o_s + 1], out[o_s + 2], out[o_s + 3]
     Phi, T, dmu, sign = prm[P_PHI], prm[P_T], prm[P_DMU], prm[P_SIGN]
     status = 0
+    zeta_b = zeta_b_own
     if prm[P_HASEST] != 0.0:
         # IncrementalGainEstimator.update(x)
         if prm[P_BSAME] != 0.0:  # the estimator shares μ̂'s layer: ζ(x) is already known
@@ -179,8 +181,9 @@ def digital_step(x, desired, weights, law, est, state, out, work):
         for j in range(l_b):
             zeta_prev[j] = zeta_b[j]
         flags[H_TOP] = 1
-        if prm[P_LIMIT] != 0.0:  # the ZOH gain limit (digital.py, item 2)
-            mu_b = 0.0
+    if prm[P_LIMIT] != 0.0 and (prm[P_HASEST] != 0.0 or prm[P_GBAR] > 0.0):  # the ZOH gain limit (digital.py, 2)
+        mu_b = 0.0
+        if prm[P_HASEST] != 0.0:  # the measured gain along S (the estimator's zeta_b is set above)
             for p in range(pairs.shape[0]):
                 acc = 0.0
                 for j in range(l_b):
@@ -190,16 +193,17 @@ def digital_step(x, desired, weights, law, est, state, out, work):
                     mu_b += pc[p] * (out[m + i0] / norm_S) * (out[m + j0] / norm_S) * acc
                 else:
                     mu_b += pc[p] * default_dir[i0] * default_dir[j0] * acc
-            mu_t = T * max(abs(mu_b), prm[P_BLO]) * abs(ubar) / (prm[P_KAPPA] * Phi)
-            if sign * mu_hat < mu_t:
-                mu_star = sign * mu_t
-                u0 = mu_star * ubar / (mu_star * mu_star + dmu)  # (53) with μ̂*
-                out[o_s + 4] = u0
-                out[o_s + 5] = ubar / (mu_star * mu_star + dmu)  # (55) with μ̂*
-                out[o_s + 7] = mu_star
-                s1_den = norm_S if norm_S > Phi else Phi
-                for i in range(m):
-                    out[i] = (out[m + i] / s1_den) * u0  # (52)
+        edge = norm_S if norm_S > Phi else Phi  # the loop gain of u = S_1 u_0 at max(‖S‖, Φ)
+        mu_t = T * max(max(abs(mu_b), prm[P_BLO]), prm[P_GBAR]) * abs(ubar) / (prm[P_KAPPA] * edge)
+        if sign * mu_hat < mu_t:
+            mu_star = sign * mu_t
+            u0 = mu_star * ubar / (mu_star * mu_star + dmu)  # (53) with μ̂*
+            out[o_s + 4] = u0
+            out[o_s + 5] = ubar / (mu_star * mu_star + dmu)  # (55) with μ̂*
+            out[o_s + 7] = mu_star
+            s1_den = norm_S if norm_S > Phi else Phi
+            for i in range(m):
+                out[i] = (out[m + i] / s1_den) * u0  # (52)
     for i in range(m):
         if not math.isfinite(out[i]):  # before the weights move; the caller applies on_nonfinite
             return status | ST_U_NONFINITE

@@ -28,6 +28,12 @@ side; this module gets the same limits as plain arrays). Per sample:
    to the parameter part of the Lyapunov function; it enters the error
    dynamics only, as a bounded input S_1ᵀ B (v_a - v) (docs/actuators.md).
    ``adaptation="free"`` keeps the law's update from the unclipped command.
+5. **Learned feedforward** (optional, ``feedforward`` = c_ff > 0): the torque in z gets
+   v_ff = -c_ff (f̂(x) - z̈_d), with z̈_d = P q̈_d the desired acceleration and f̂ the
+   network's estimate of f (47a) (the feedback part λė of v (10) stays with the law). In z the input gain B_z = P M⁻¹ P is I at the mean mass
+   matrix D, so c_ff = 1 is the certainty-equivalence feedforward with the nominal gain ĝ = 1:
+   what the networks learn reaches the arm in every direction, not only along S as in (51).
+   The derivation and what it costs the theorem: docs/real-loop.md.
 
 The wrapped law's recorded terms (S, f̂, μ̂, ...) are in z.
 """
@@ -75,6 +81,8 @@ class ActuatedLoop:
         scale: P = D^{1/2}, shape (m, m), symmetric positive definite; None = identity.
         filter_time: τ_c [s] of the command low-pass; 0 = none.
         adaptation: ``"frozen"`` or ``"free"`` while a limit acts.
+        feedforward: c_ff >= 0 of the learned feedforward v_ff = -c_ff (f̂ - z̈_d) (item 5 of the
+            module docstring; c_ff = 1/ĝ with ĝ = 1 the nominal input gain in z); 0 = none.
     """
 
     def __init__(
@@ -88,6 +96,7 @@ class ActuatedLoop:
         scale: ArrayLike | None = None,
         filter_time: float = 0.0,
         adaptation: str = "frozen",
+        feedforward: float = 0.0,
     ) -> None:
         self.law = law
         self.sample_time = positive(sample_time, "sample_time")
@@ -107,6 +116,10 @@ class ActuatedLoop:
         if adaptation not in ADAPTATION_MODES:
             raise DesignConstantError("adaptation", adaptation, f"one of {ADAPTATION_MODES}")
         self.adaptation = adaptation
+        ff = float(feedforward)
+        if not (math.isfinite(ff) and ff >= 0.0):
+            raise DesignConstantError("feedforward", feedforward, ">= 0 (1/ĝ, the nominal input gain's inverse)")
+        self.feedforward = ff
         self._tau = np.zeros(m)
         self.limited_samples = 0
         self.samples = 0
@@ -142,6 +155,10 @@ class ActuatedLoop:
         dz = P @ desired
         frozen = self.law.weights.copy() if self.adaptation == "frozen" else None
         v = self.law._step(z, dz)
+        if self.feedforward:
+            terms = self.law.last
+            if terms is not None:
+                v = v - self.feedforward * (terms.f_hat - dz[:, -1])  # -c_ff (f̂ - ÿ_d) in z
         tau_v = P @ v
         command = tau_v if self._alpha == 1.0 else self._tau + self._alpha * (tau_v - self._tau)
         tau = self.apply_limits(command, self._tau)
@@ -190,6 +207,10 @@ class ActuatedLoop:
                 "applied_torque_feedback": "the gain estimator learns from the torque the actuator applies",
                 "adaptation_while_limited": self.adaptation,
                 "command_filter_s": self.filter_time,
+                "feedforward": "none"
+                if not self.feedforward
+                else f"v_ff = -{self.feedforward:g} (f_hat - zdd_d): the learned f_hat and the desired acceleration "
+                "through the nominal input gain in z",
                 "scaling": "none" if np.allclose(self.scale, np.eye(self.effort.size)) else "congruence z = P q",
                 "scale_P": self.scale.tolist(),
                 "limits_enforced": self.enforced,

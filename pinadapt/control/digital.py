@@ -134,6 +134,7 @@ class DigitalController:
         estimator: IncrementalGainEstimator | None = None,
         input_delay: int = 0,
         kernel: str | None = None,
+        gain_bound: float | None = None,
     ) -> None:
         self.controller = controller
         self.sample_time = positive(sample_time, "sample_time")
@@ -147,7 +148,8 @@ class DigitalController:
         if isinstance(input_delay, bool) or int(input_delay) != input_delay or input_delay < 0:
             raise DesignConstantError("input_delay", input_delay, "an integer >= 0 (samples)")
         self.input_delay = int(input_delay)
-        if estimator is None and self.gain_limit:
+        self.gain_bound = 0.0 if gain_bound is None else positive(gain_bound, "gain_bound")
+        if estimator is None and self.gain_limit and gain_bound is None:
             estimator = IncrementalGainEstimator(
                 default_estimator_layer(controller.networks), controller.layout, self.sample_time
             )
@@ -177,6 +179,7 @@ class DigitalController:
                 gain_limit=self.gain_limit,
                 estimator=estimator,
                 apply_in_kernel=self.input_delay == 0,
+                gain_bound=self.gain_bound,
             )
             self._kernel_args = (pack.law, kernels.estimator_layer_arrays(estimator, pack.m))
             self._no_estimator = kernels.estimator_state(None, pack.m)
@@ -283,10 +286,9 @@ class DigitalController:
         c = ctl.constants
         T = self.sample_time
         terms, zeta_f, zeta_0 = ctl._evaluate(x, desired, self.weights)
-        if self.estimator is not None:
-            zeta_b = self.estimator.update(x)
-            if self.gain_limit:
-                terms = self._limit_gain(terms, x, zeta_b)
+        zeta_b = None if self.estimator is None else self.estimator.update(x)
+        if self.gain_limit:
+            terms = self._limit_gain(terms, x, zeta_b)
         self.last = terms
         if not np.all(np.isfinite(terms.u)):  # before the weights move
             return self._nonfinite(f"controller output not finite: u={terms.u.tolist()} for x={x.tolist()}")
@@ -322,14 +324,17 @@ class DigitalController:
         else:
             self._pending.popleft()
 
-    def _limit_gain(self, terms: ControlTerms, x: FloatArray, zeta_b: FloatArray) -> ControlTerms:
+    def _limit_gain(self, terms: ControlTerms, x: FloatArray, zeta_b: FloatArray | None) -> ControlTerms:
         """μ̂ → μ̂* in (53), (55), (52) so that T K <= κ (module docstring, item 2)."""
         c = self.controller.constants
-        if self.estimator is None:
+        if self.estimator is None and self.gain_bound == 0.0:
             return terms
-        S_e = terms.S / terms.norm_S if terms.norm_S > 0.0 else self.controller._default_dir
-        mu_b = abs(self.estimator.mu(x, S_e, zeta_b))
-        mu_t = zoh_mu_floor(self.sample_time, max(mu_b, c.b_lower), terms.u_bar, c.Phi, self.kappa)
+        mu_b = 0.0
+        if self.estimator is not None and zeta_b is not None:
+            S_e = terms.S / terms.norm_S if terms.norm_S > 0.0 else self.controller._default_dir
+            mu_b = abs(self.estimator.mu(x, S_e, zeta_b))
+        gain = max(mu_b, c.b_lower, self.gain_bound)
+        mu_t = zoh_mu_floor(self.sample_time, gain, terms.u_bar, max(c.Phi, terms.norm_S), self.kappa)
         if c.mu_sign * terms.mu_hat >= mu_t:
             return terms
         mu_star = c.mu_sign * mu_t
@@ -346,6 +351,7 @@ class DigitalController:
             "gain_limit": self.gain_limit,
             "kappa": self.kappa if self.gain_limit else None,
             "input_delay_samples": self.input_delay,
+            "gain_bound": self.gain_bound or None,
             "kernel": "compiled (numba)" if self.compiled else "numpy",
             "estimator": None if self.estimator is None else self.estimator.describe(),
         }

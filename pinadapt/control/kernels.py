@@ -195,6 +195,7 @@ def law_arrays(
     gain_limit: bool = False,
     estimator: IncrementalGainEstimator | None = None,
     apply_in_kernel: bool = False,
+    gain_bound: float = 0.0,
 ) -> LawArrays:
     """Pack a controller's constants (and the sampled-data settings) for the kernel."""
     from pinadapt.control.gain_estimator import ESTIMATOR_DEFAULTS
@@ -234,6 +235,7 @@ def law_arrays(
             1.0
             if estimator is not None and estimator.layer is nets.mu.layer and isinstance(nets.mu, StructuredMu)
             else 0.0,
+            float(gain_bound),
         ]
     )
     law = (

@@ -300,6 +300,7 @@ def conditioned_design(
     b_samples: int = CONDITIONING_DEFAULTS["b_samples"],
     rate_limit: ArrayLike | None = None,
     drive_kappa: float = CONDITIONING_DEFAULTS["drive_kappa"],
+    drive_rules: bool = True,
 ) -> ConditionedDesign:
     """The paper's procedure (and the sampled-data rule at ``rate_hz``; None: continuous) in z = P q.
 
@@ -317,6 +318,9 @@ def conditioned_design(
             10 × the URDF's effort E_i per second (the default drive of
             :func:`~pinadapt.plant.actuators.actuator_model`).
         drive_kappa: κ_R of (R3).
+        drive_rules: ``"auto"`` passes over a rule whose design fails (R3)/(R4); False: it takes the
+            first rule the procedure can meet (the margin design of :mod:`pinadapt.design.margins`
+            sets the loop's gain instead of k_s, so (R3)/(R4) are reported, not applied).
 
     Raises:
         InfeasibleDesignError: a condition of the procedure cannot be met in z.
@@ -371,7 +375,8 @@ def conditioned_design(
                 raise
             tried.append({"rule": rule, "infeasible": str(exc), "drive_rate_holds": False})
             continue
-        holds = bool(np.all(ratio <= drive_kappa))
+        drive_ok = bool(np.all(ratio <= drive_kappa))
+        holds = drive_ok or not drive_rules
         tried.append(
             {
                 "rule": rule,
@@ -380,7 +385,8 @@ def conditioned_design(
                 "drive_bandwidth_ratio_max": float(bandwidth[rule].max()),
             }
         )
-        tried[-1]["drive_rate_holds"] = holds
+        tried[-1]["drive_rate_holds"] = drive_ok
+        tried[-1]["drive_rules_applied"] = bool(drive_rules)
         if holds:
             break
     return ConditionedDesign(

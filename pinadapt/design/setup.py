@@ -62,8 +62,10 @@ from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks
+from pinadapt.control.sensing import Sensing
 from pinadapt.design.auto import ChosenDesign, choose_design
 from pinadapt.design.conditioned import CONDITIONING_DEFAULTS, ConditionedDesign, conditioned_design
+from pinadapt.design.margins import LoopMargins, loop_margins
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks
 from pinadapt.design.procedure import DesignReport, Inequality, check_design
@@ -83,6 +85,7 @@ B_LOWER_RTOL = 1e-3
 #: The labels of a bound (:func:`bound_status`).
 if TYPE_CHECKING:
     from pinadapt.control.actuated import ActuatedLoop
+    from pinadapt.deploy.controller import ArmController
 
 #: The command low-pass of the actuated loop [s] (the same default as ``pinadapt run``).
 COMMAND_FILTER_S = 0.005
@@ -349,6 +352,10 @@ class Setup:
     tube: TubeBounds
     rate_rule: bool = True
     conditioned: ConditionedDesign | None = None
+    sensing: Sensing = field(default_factory=Sensing)
+    margins: LoopMargins | None = None
+    command_filter_s: float = 0.0
+    feedforward: float = 0.0
 
     @property
     def bound_status(self) -> str:
@@ -422,6 +429,81 @@ class Setup:
         start = self.q0 if q0 is None else as_array(q0, (m,), "q0")
         v0 = np.zeros(m) if qdot0 is None else as_array(qdot0, (m,), "qdot0")
         return loop, blended(self.trajectory, start, v0, blend_s)
+
+    def make_controller(
+        self,
+        *,
+        rate_limit: ArrayLike | None = None,
+        blend_s: float = DEFAULT_BLEND_S,
+        adaptation: str = "frozen",
+        actuators: bool = True,
+    ) -> ArmController:
+        """The controller ``pinadapt run`` runs, for your own loop: ``tau = ctrl.step(t, q, qdot)``.
+
+        The conditioned law in z = P q (:attr:`conditioned`) with the margin design's κ, ḡ and
+        k_f (:attr:`margins`), the learned feedforward, the command filter
+        (:attr:`command_filter_s`), the model of the drive (the URDF's effort E_i [N·m] and
+        ``rate_limit`` [N·m/s], default 10·E_i per second; ``actuators=False``: none), the
+        velocity filter of :attr:`sensing`, and the reference y_d blended from the first measured
+        state over ``blend_s`` seconds. Weights start at zero.
+
+        Raises:
+            DesignConstantError: the set-up has no loop rate or no conditioned design.
+        """
+        from pinadapt.deploy.controller import ArmController
+        from pinadapt.plant.actuators import actuator_model
+
+        if self.conditioned is None or self.rate_hz is None or self.margins is None:
+            raise DesignConstantError(
+                "conditioned", None, "a set-up at a loop rate with conditioning (setup(..., rate_hz=R))"
+            )
+        m = self.robot.m
+        if actuators:
+            drive = actuator_model(self.robot.effort_limit, rate=rate_limit)
+            effort, rate, enforced = drive.effort, drive.rate, drive.enforced
+        else:
+            effort, rate, enforced = np.full(m, np.inf), np.full(m, np.inf), False
+        cd = self.conditioned
+        law = RobustAdaptiveController(cd.constants, cd.networks, OutputLayout.manipulator(m))
+        return ArmController(
+            law,
+            sample_time=1.0 / self.rate_hz,
+            trajectory=self.trajectory,
+            effort=effort,
+            rate=rate,
+            enforced=enforced,
+            scale=cd.scale,
+            command_filter_s=self.command_filter_s,
+            blend_s=blend_s,
+            adaptation=adaptation,
+            feedforward=self.feedforward,
+            sensing=self.sensing,
+            kappa=self.margins.kappa,
+            gain_bound=self.margins.gain_bound,
+            joint_names=tuple(self.robot.joint_names),
+            info=self.controller_info(),
+        )
+
+    def controller_info(self) -> dict[str, Any]:
+        """What a saved controller keeps of its design: the robot, the model's hash, the label, the margins."""
+        rec = self._conditioned_record()
+        return {
+            "robot": self.robot.name,
+            "model_sha256": model_hash(self.robot),
+            "bound_deg": self.bound_deg,
+            "rate_hz": self.rate_hz,
+            "bound_status": rec.get("bound_status", self.report.bound_status),
+            "bound_text": rec.get("bound_text", self.report.bound_text),
+            "failing_conditions": list(rec.get("failing_conditions", self.report.failing)),
+            "margins": None if self.margins is None else self.margins.to_dict(),
+            "window_s": list(self.window),
+            "t_final_s": self.t_final,
+            "q0_rad": self.q0.tolist(),
+            "offline_model_constants": (
+                "P = D^(1/2) (D the mean mass matrix along y_d), the gain bound and lower bound of P M^-1 P over the "
+                "tube, psi_f, psi_mu and b_lower of the fit: computed offline from the model by the design"
+            ),
+        }
 
     def at_rate(self, rate_hz: float | None, *, rate_rule: bool = True) -> Setup:
         """The same robot, trajectory and continuous-time design at another loop rate (step 3 only)."""
@@ -514,6 +596,10 @@ def setup(
     plant: Any = None,
     conditioning: str | None = None,
     bound_rule: str | None = None,
+    sensing: Sensing | None = None,
+    command_filter_s: float | None = None,
+    feedforward: float | None = None,
+    rate_limit: ArrayLike | None = None,
 ) -> Setup:
     """Set up the robust adaptive controller for ``robot`` at ``rate_hz`` for |e_i| <= ``bound_deg``.
 
@@ -548,6 +634,14 @@ def setup(
             :data:`~pinadapt.design.conditioned.BOUND_RULES`; default ``"auto"`` (the per-joint
             guarantee where the drive's torque rate allows it). ``"sqrt"`` keeps a wider layer,
             which measured more robust to measurement noise and delay (docs/actuators.md).
+        sensing: the loop's sensing (:class:`~pinadapt.control.sensing.Sensing`; default one
+            sample of delay, an 18-bit encoder with noise, velocity low-passed at 100 Hz); the
+            margin design (:mod:`pinadapt.design.margins`) chooses the gain for it.
+        command_filter_s: τ_c [s] of the command low-pass (default :data:`COMMAND_FILTER_S`).
+        feedforward: c_ff of the learned feedforward (default 1: the nominal gain in z; 0: the
+            paper's torque along S only).
+        rate_limit: the drive's torque-rate limit R_i [N·m/s], shape (m,) or scalar, for the
+            margins (default 10 × the URDF's effort per second).
 
     Returns:
         A :class:`Setup` (``controller``, ``digital``, ``trajectory``, ``q0``, ``constants``,
@@ -618,18 +712,127 @@ def setup(
         if rate is None:
             raise DesignConstantError("conditioning", conditioning, "'none' in continuous time (a loop rate is needed)")
         rule = CONDITIONING_DEFAULTS["bound_rule"] if bound_rule is None else bound_rule
-        ckey = None if key is None else (*key, rate, "conditioned", rule)
+        c_ff_asked = MARGIN_FEEDFORWARD if feedforward is None else float(feedforward)
+        margin_design = c_ff_asked > 0  # the margins set the gain: (R3)/(R4) are reported, not applied
+        ckey = None if key is None else (*key, rate, "conditioned", rule, margin_design)
         cd = _CONDITIONED.get(ckey) if ckey is not None else None
         if cd is None:
             cd = conditioned_design(
-                robot=plant, trajectory=traj, bound_deg=bound, rate_hz=rate, mu_kind=mu_kind, bound_rule=rule
+                robot=plant,
+                trajectory=traj,
+                bound_deg=bound,
+                rate_hz=rate,
+                mu_kind=mu_kind,
+                bound_rule=rule,
+                drive_rules=not margin_design,
             )
             if ckey is not None:
                 _CONDITIONED[ckey] = cd
                 while len(_CONDITIONED) > _DESIGN_CACHE_SIZE:
                     _CONDITIONED.popitem(last=False)
-        out = replace(out, conditioned=cd)
+        sens = Sensing() if sensing is None else sensing
+        tau_c = COMMAND_FILTER_S if command_filter_s is None else float(command_filter_s)
+        if not (math.isfinite(tau_c) and 0.0 <= tau_c <= 1.0):
+            raise DesignConstantError("command_filter_s", command_filter_s, "in [0, 1] s")
+        c_ff = MARGIN_FEEDFORWARD if feedforward is None else float(feedforward)
+        if not (math.isfinite(c_ff) and 0.0 <= c_ff <= 10.0):
+            raise DesignConstantError("feedforward", feedforward, "in [0, 10] (1/ĝ; 1 = the nominal gain in z)")
+        margins = design_margins(
+            cd,
+            robot=plant,
+            rate_hz=rate,
+            sensing=sens,
+            command_filter_s=tau_c,
+            feedforward=c_ff,
+            rate_limit=rate_limit,
+            trajectory=traj,
+            q0=out.q0,
+        )
+        if c_ff > 0:  # the learning gain of (54a) is the margin design's
+            cd = replace(cd, constants=cd.constants.replace(k_f=margins.k_f))
+        out = replace(out, conditioned=cd, sensing=sens, margins=margins, command_filter_s=tau_c, feedforward=c_ff)
     return out
+
+
+#: Half-width [rad] of the neighbourhood of the reference over which the margin rules take the gain range.
+MARGIN_NEIGHBOURHOOD_RAD = 0.1
+
+#: c_ff of the learned feedforward by default (1/ĝ with ĝ = 1, the input gain in z at the mean mass matrix).
+MARGIN_FEEDFORWARD = 1.0
+
+
+def design_margins(
+    cd: ConditionedDesign,
+    *,
+    robot: Any,
+    rate_hz: float,
+    sensing: Sensing,
+    command_filter_s: float,
+    feedforward: float,
+    rate_limit: ArrayLike | None = None,
+    trajectory: Trajectory,
+    q0: ArrayLike,
+) -> LoopMargins:
+    """The margin design (:func:`~pinadapt.design.margins.loop_margins`) for a conditioned design.
+
+    ḡ and b̲_z are the range of the eigenvalues of the input gain in z, P M⁻¹(q) P, along the
+    reference (the blended start from ``q0`` and one period of ``trajectory``, 240 instants, and the
+    same configurations perturbed by up to :data:`MARGIN_NEIGHBOURHOOD_RAD` per joint, seed 11):
+    the gains the loop meets near the reference, which is the premise of the rules. ζ̄² is the largest
+    ‖ζ_f(x)‖² of f̂'s layer over 4,000 samples of the networks' tube (seed 7).
+    """
+    from pinadapt.design.approximation import OperatingRegion
+    from pinadapt.design.conditioned import _gain_range, default_rate_limit
+    from pinadapt.plant.scaled import ScaledPlant
+    from pinadapt.trajectories.base import sample_many
+    from pinadapt.trajectories.blend import blended
+
+    xs, _ = OperatingRegion.around(cd.trajectory_z, cd.networks).sample(4000, np.random.default_rng(7))
+    zeta_sq = float(np.max(np.sum(cd.networks.f_layer.features_batch(xs) ** 2, axis=1)))
+    m = robot.m
+    R = (
+        default_rate_limit(robot)
+        if rate_limit is None
+        else np.broadcast_to(np.asarray(rate_limit, dtype=np.float64), (m,))
+    )
+    # the gain range along the reference: the blended start from q0 and one period of y_d, each
+    # configuration perturbed by up to MARGIN_NEIGHBOURHOOD_RAD per joint (the premise of the rules)
+    span = float(getattr(trajectory, "period", None) or 1.0)
+    ref = blended(trajectory, q0, np.zeros(m), DEFAULT_BLEND_S)
+    ts = np.linspace(0.0, DEFAULT_BLEND_S + span, 240)
+    qs = sample_many(ref, ts)[:, :, 0]
+    rng = np.random.default_rng(11)
+    qs = np.vstack([qs, qs + rng.uniform(-1, 1, qs.shape) * MARGIN_NEIGHBOURHOOD_RAD])
+    P = cd.scale
+    xz = np.zeros((qs.shape[0], 2 * m))
+    xz[:, 0::2] = qs @ P.T
+    g_lo, g_hi = _gain_range(ScaledPlant(robot, P), xz)
+    return loop_margins(
+        sample_time=1.0 / rate_hz,
+        gain_bound=g_hi,
+        gain_lower=g_lo,
+        lambda_=float(np.max(cd.constants.lambda_vector(m))),
+        scale=cd.scale,
+        rate_limit=R,
+        sensing=sensing,
+        command_filter_s=command_filter_s,
+        feedforward=feedforward,
+        zeta_sq_max=zeta_sq,
+    )
+
+
+def model_hash(robot: Any) -> str | None:
+    """sha256 of the robot's model file (URDF or MJCF), or None when it has no file."""
+    import hashlib
+
+    for attr in ("urdf_path", "mjcf_path", "source_path"):
+        path = getattr(robot, attr, None)
+        if path is not None:
+            try:
+                return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            except OSError:
+                return None
+    return None
 
 
 #: Conditioned designs already made in this process: key -> ConditionedDesign.

@@ -46,6 +46,10 @@ __all__ = [
 ]
 
 
+#: v_s [rad/s] of the smoothed Coulomb friction C tanh(q̇/v_s).
+COULOMB_VELOCITY_RAD_S = 0.01
+
+
 @dataclass(frozen=True)
 class Payload:
     """Mass carried by the last link.
@@ -104,18 +108,24 @@ class Perturbation:
         payload: mass on the last link, or None.
         friction_Nms_rad: viscous friction D per joint, shape (m,) [N·m·s/rad], >= 0, or None.
         step: a step torque disturbance, or None.
+        coulomb_Nm: Coulomb friction C per joint, shape (m,) [N·m], >= 0, or None: the joint
+            torque loses C tanh(q̇/v_s), v_s = :data:`COULOMB_VELOCITY_RAD_S` (a sign function
+            smoothed over 0.01 rad/s, so the plant stays an ODE the RK4 hold can integrate).
     """
 
     payload: Payload | None = None
     friction_Nms_rad: tuple[float, ...] | None = None
     step: StepDisturbance | None = field(default=None)
+    coulomb_Nm: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
-        if self.friction_Nms_rad is not None:
-            d = np.atleast_1d(np.asarray(self.friction_Nms_rad, dtype=np.float64))
-            for i, v in enumerate(d):
-                nonnegative(v, f"friction_Nms_rad[{i}]")
-            object.__setattr__(self, "friction_Nms_rad", tuple(d.tolist()))
+        for name in ("friction_Nms_rad", "coulomb_Nm"):
+            val = getattr(self, name)
+            if val is not None:
+                d = np.atleast_1d(np.asarray(val, dtype=np.float64))
+                for i, v in enumerate(d):
+                    nonnegative(v, f"{name}[{i}]")
+                object.__setattr__(self, name, tuple(d.tolist()))
 
     def plant(self, robot: RobotModel) -> PerturbedPlant:
         """The perturbed plant for ``robot`` (payload and friction; the robot itself is not changed)."""
@@ -136,6 +146,8 @@ class Perturbation:
             if p is None
             else {"mass_kg": p.mass_kg, "position_m": p.position_m or "tool", "radius_m": p.radius_m},
             "friction_Nms_rad": None if self.friction_Nms_rad is None else list(self.friction_Nms_rad),
+            "coulomb_Nm": None if self.coulomb_Nm is None else list(self.coulomb_Nm),
+            "coulomb_smoothing_rad_s": COULOMB_VELOCITY_RAD_S if self.coulomb_Nm is not None else None,
             "step": None if s is None else {"t0_s": s.t0_s, "torque_Nm": list(s.torque_Nm)},
         }
 
@@ -161,7 +173,17 @@ class PerturbedPlant:
         if d is not None and len(d) not in (1, robot.m):
             raise DesignConstantError("friction_Nms_rad", list(d), f"1 or {robot.m} values (one per joint)")
         self.friction = np.zeros(robot.m) if d is None else np.broadcast_to(np.asarray(d), (robot.m,)).copy()
-        self._damped = bool(np.any(self.friction))
+        c = perturbation.coulomb_Nm
+        if c is not None and len(c) not in (1, robot.m):
+            raise DesignConstantError("coulomb_Nm", list(c), f"1 or {robot.m} values (one per joint)")
+        self.coulomb = np.zeros(robot.m) if c is None else np.broadcast_to(np.asarray(c), (robot.m,)).copy()
+        self._damped = bool(np.any(self.friction)) or bool(np.any(self.coulomb))
+
+    @property
+    def effort_limit(self) -> FloatArray:
+        """The nominal arm's effort limits [N·m] (the perturbation does not change the drive)."""
+        out: FloatArray = self.nominal.effort_limit
+        return out
 
     @property
     def m(self) -> int:
@@ -173,7 +195,10 @@ class PerturbedPlant:
 
     def forward_dynamics(self, q: FloatArray, qdot: FloatArray, tau: FloatArray) -> FloatArray:
         """q̈, shape (m,) [rad/s²], for τ at the joints before friction [N·m]. No checks (fast path)."""
-        return self.robot.forward_dynamics(q, qdot, tau - self.friction * qdot if self._damped else tau)
+        if not self._damped:
+            return self.robot.forward_dynamics(q, qdot, tau)
+        loss = self.friction * qdot + self.coulomb * np.tanh(qdot / COULOMB_VELOCITY_RAD_S)
+        return self.robot.forward_dynamics(q, qdot, tau - loss)
 
     def B(self, q: ArrayLike) -> FloatArray:
         """The perturbed plant's B = M⁻¹(q) with the payload, shape (m, m) (for plots only)."""

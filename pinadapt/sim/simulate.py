@@ -47,17 +47,19 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from pinadapt._validate import as_array, positive
-from pinadapt.control.actuated import ActuatedLoop
 from pinadapt.control.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
 from pinadapt.control.interface import Controller, ForwardEulerLoop
 from pinadapt.control.layout import manipulator_state
+from pinadapt.control.sensing import Sensing
+from pinadapt.deploy.controller import ArmController
 from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptError
 from pinadapt.plant.actuators import ActuatorModel, default_drive
 from pinadapt.plant.base import Plant, plant_engine
 from pinadapt.sim.guard import GuardTrippedError, RunGuard
 from pinadapt.sim.loop_conditions import LoopConditions, loop_conditions
 from pinadapt.sim.result import SimulationResult
+from pinadapt.sim.sensors import SensorModel
 from pinadapt.sim.zoh import HoldIntegrator, acceleration_function
 from pinadapt.trajectories.base import Trajectory
 from pinadapt.trajectories.blend import blended
@@ -102,7 +104,7 @@ def simulate(
     disturbance: Disturbance | None = None,
     weights0: ArrayLike | None = None,
     noise: tuple[float, float] | None = None,
-    delay_samples: int = 0,
+    delay_samples: int | None = None,
     seed: int | None = None,
     gain_limit: bool = True,
     input_limit: float | None = None,
@@ -113,6 +115,11 @@ def simulate(
     filter_time: float = 0.0,
     adaptation: str = "frozen",
     wrap_digital: bool | None = None,
+    sensing: Sensing | None = None,
+    arm_controller: ArmController | None = None,
+    feedforward: float = 0.0,
+    kappa: float | None = None,
+    gain_bound: float | None = None,
 ) -> SimulationResult:
     """Run the closed loop from rest (or q0, q̇0) for t_final seconds.
 
@@ -160,6 +167,17 @@ def simulate(
             the controller must then have been designed in z.
         wrap_digital: use :class:`~pinadapt.control.actuated.ActuatedLoop`; default:
             when ``actuators`` or ``scale`` is given.
+        sensing: sampled mode: the loop's sensing (:class:`~pinadapt.control.sensing.Sensing`):
+            the plant's measurements (:mod:`pinadapt.sim.sensors`), the latency and the
+            controller's velocity filter. Default ``Sensing()`` (one sample of delay, an 18-bit
+            encoder with noise, the finite-difference velocity low-passed at 100 Hz);
+            ``Sensing.exact()`` is the ideal loop. ``delay_samples`` and ``noise``, when given,
+            change the delay and add white Gaussian noise on top.
+        arm_controller: sampled mode: the controller object to run
+            (:class:`~pinadapt.deploy.controller.ArmController`, e.g. ``Setup.make_controller()``);
+            ``controller`` must then be its law. Default: one is built from the arguments above.
+        feedforward, kappa, gain_bound: sampled mode, for the controller built here: the learned
+            feedforward c_ff, the gain limit's κ and its gain bound ḡ (:mod:`pinadapt.design.margins`).
 
     Returns:
         A :class:`SimulationResult`; ``completed`` is False (with ``failure``)
@@ -191,7 +209,18 @@ def simulate(
         controller.initial_weights() if weights0 is None else as_array(weights0, (controller.n_weights,), "weights0")
     )
     limit = None if torque_limit is None else as_array(torque_limit, (m,), "torque_limit")
-    loop = loop_conditions(mode=mode, noise=noise, delay_samples=delay_samples, seed=seed)
+    if mode == "sampled":
+        sensing = Sensing() if sensing is None else sensing
+        if arm_controller is not None:
+            sensing = arm_controller.sensing
+        if delay_samples is not None and arm_controller is None:
+            sensing = sensing.with_delay(delay_samples)
+    loop = loop_conditions(
+        mode=mode,
+        noise=noise,
+        delay_samples=(sensing.delay_samples if sensing is not None else (delay_samples or 0)),
+        seed=seed,
+    )
     u_stop = None if input_limit is None else positive(input_limit, "input_limit")
     warm = _warm_kernels(controller) if mode == "sampled" else 0.0  # not part of the run's wall time
     started, cpu_started = time.perf_counter(), time.process_time()
@@ -240,6 +269,11 @@ def simulate(
             float(filter_time),
             adaptation,
             (actuators is not None or scale is not None) if wrap_digital is None else bool(wrap_digital),
+            sensing if sensing is not None else Sensing(),
+            arm_controller,
+            float(feedforward),
+            kappa,
+            gain_bound,
         )
     out.info["wall_time_s"] = time.perf_counter() - started
     out.info["cpu_time_s"] = time.process_time() - cpu_started  # wall minus what other load took
@@ -486,28 +520,53 @@ def _sampled(
     filter_time: float = 0.0,
     adaptation: str = "frozen",
     wrap: bool = False,
+    sensing: Sensing | None = None,
+    arm: ArmController | None = None,
+    feedforward: float = 0.0,
+    kappa: float | None = None,
+    gain_bound: float | None = None,
 ) -> SimulationResult:
     T = 1.0 / rate_hz
     n = math.floor(t_final * rate_hz + 1e-9) + 1
-    digital: DigitalController | ForwardEulerLoop
-    if isinstance(ctl, RobustAdaptiveController):  # its kernel (pinadapt.control.kernels) is the controller's
-        digital = DigitalController(ctl, T, weights=w0, gain_limit=gain_limit, input_delay=loop.delay)
-    else:
-        digital = ForwardEulerLoop(ctl, T, weights=w0)
-    if wrap:
-        E = actuators.effort if actuators is not None else np.full(plant.m, np.inf)
-        R = actuators.rate if actuators is not None else np.full(plant.m, np.inf)
-        digital = ActuatedLoop(  # type: ignore[assignment]
-            digital,
+    sensing = Sensing() if sensing is None else sensing
+    if arm is None:  # the one controller object, built from the arguments (every route runs one)
+        law_loop: DigitalController | ForwardEulerLoop
+        is_law = isinstance(ctl, RobustAdaptiveController)
+        if is_law:  # its kernel (pinadapt.control.kernels) is the controller's
+            law_loop = DigitalController(
+                ctl,  # type: ignore[arg-type]
+                T,
+                weights=w0,
+                gain_limit=gain_limit,
+                input_delay=loop.delay,
+                **({} if kappa is None else {"kappa": kappa}),
+                gain_bound=gain_bound,
+            )
+        else:
+            law_loop = ForwardEulerLoop(ctl, T, weights=w0)
+        E = actuators.effort if (wrap and actuators is not None) else np.full(plant.m, np.inf)
+        R = actuators.rate if (wrap and actuators is not None) else np.full(plant.m, np.inf)
+        arm = ArmController(
+            ctl,  # type: ignore[arg-type]
             sample_time=T,
+            trajectory=traj,
             effort=E,
             rate=R,
-            enforced=actuators is not None and actuators.enforced,
-            scale=scale,
-            filter_time=filter_time,
+            enforced=bool(wrap and actuators is not None and actuators.enforced),
+            scale=scale if wrap else None,
+            command_filter_s=filter_time if wrap else 0.0,
+            blend_s=blend_s or 0.0,
             adaptation=adaptation,
+            feedforward=feedforward if (wrap and is_law) else 0.0,
+            sensing=sensing,
+            law_loop=law_loop,
         )
-    ref = blended(traj, q0, v0, blend_s)
+    elif arm.sample_time != T:
+        raise DesignConstantError("arm_controller.sample_time", arm.sample_time, f"= 1/rate_hz = {T}")
+    arm.reset()
+    digital = arm
+    sensors = SensorModel(arm.sensing, T, seed=loop.seed if loop.seed is not None else None)
+    sensors.reset(q0, v0)
     tau_prev = np.zeros(plant.m)
     rng = loop.generator()
     pending = deque(np.zeros(plant.m) for _ in range(loop.delay))
@@ -541,16 +600,16 @@ def _sampled(
     for k in range(n):
         t = ts[k]
         d = traj.sample(t)
-        r = d if ref is traj else ref.sample(t)
         if k and guard is not None and (reason := guard.check(t, q, v, d[:, 0], started)):
             failure = reason
             n = k
             break
         qs[k], vs[k] = q, v
         desired[k] = d
-        q_m, v_m = loop.measure(q, v, rng)
+        q_m, v_m = sensors.measure(q, v)
+        q_m, v_m = loop.measure(q_m, v_m, rng)  # the optional white noise on top (``noise``)
         try:
-            pending.append(digital._step(manipulator_state(q_m, v_m), r))
+            pending.append(arm.step(t, q_m, v_m))
         except NonFiniteError as exc:  # never apply it: the run ends here, with no torque
             failure = f"at t={t:.6g} s: {exc}; not applied"
             t_nonfinite = float(t)
@@ -579,7 +638,7 @@ def _sampled(
             break
     # u: the torque the plant received (delayed, clipped, rate-limited)
     result = _assemble(ts[:n], qs[:n], vs[:n], desired[:n], terms[:n], digital.weights.copy(), limit, applied[:n])
-    inner = getattr(digital, "law", digital)
+    inner = arm.digital
     limited = [tm.mu_law != tm.mu_hat for tm in terms[:n]] if isinstance(inner, DigitalController) else []
     result.info.update(
         {
@@ -587,7 +646,9 @@ def _sampled(
             "rate_hz": rate_hz,
             "sample_time_s": T,
             "plant_integrator": integrator,
-            "digital": digital.describe(),
+            "digital": arm.loop.describe(),
+            "controller_object": "pinadapt.ArmController (the object Setup.make_controller() returns)",
+            "sensing": {**sensors.describe(), "seed": sensors.seed},
             "gain_limit_active_fraction": float(np.mean(limited)) if limited else 0.0,
             "input_limit_hit_s": t_hit,
             "input_nonfinite_s": t_nonfinite,

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pinadapt.design.setup import Setup
+from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 from pinadapt.errors import DesignConstantError, PinadaptError
 from pinadapt.studies.experiment import TrackingRun, run_tracking
 
@@ -158,6 +159,16 @@ def run_setup(s: Setup, *, q0: FloatArray | None = None, **options: Any) -> Trac
     if s.conditioned is not None and options.get("conditioning", "congruence") == "congruence":
         options = {**options, "conditioned": s.conditioned}  # the law in z behind the actuator limits
         options.pop("conditioning", None)
+        if s.margins is not None and options.get("robot_server") is None:  # the one controller object
+            drive = options.get("actuators")
+            rate_limit = getattr(drive, "rate", None) if drive not in (None, True, False) else None
+            options["arm_controller"] = s.make_controller(
+                rate_limit=rate_limit,
+                blend_s=DEFAULT_BLEND_S if options.get("blend_s") is None else float(options["blend_s"]),
+                adaptation=options.get("adaptation", "frozen"),
+                actuators=drive is not False,
+            )
+            options["margins"] = s.margins
     return run_tracking(
         robot=s.robot,
         bound_deg=s.bound_deg,

@@ -40,7 +40,11 @@ from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 from pinadapt.trajectories.limits import JointLimits, check_trajectory
 from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
 
+from pinadapt.control.sensing import Sensing
+
 if TYPE_CHECKING:
+    from pinadapt.deploy.controller import ArmController
+    from pinadapt.design.margins import LoopMargins
     from pinadapt.design.setup import SetupReport
     from pinadapt.plant.perturbation import Perturbation
     from pinadapt.sim.guard import RunGuard
@@ -147,6 +151,9 @@ def run_tracking(
     start_seed: int = 0,
     bound_rule: str = CONDITIONING_DEFAULTS["bound_rule"],
     conditioned: ConditionedDesign | None = None,
+    sensing: Sensing | None = None,
+    arm_controller: ArmController | None = None,
+    margins: LoopMargins | None = None,
 ) -> TrackingRun:
     """Run the robust adaptive controller on a robot and check the spec.
 
@@ -232,6 +239,10 @@ def run_tracking(
         bound_rule: the conditioned design's bound rule (:data:`~pinadapt.design.conditioned.BOUND_RULES`).
         conditioned: a conditioned design made beforehand (:attr:`pinadapt.design.setup.Setup.conditioned`);
             its constants and networks replace ``constants``/``networks`` and the law runs in z.
+        sensing: sampled mode: the loop's sensing (:class:`~pinadapt.control.sensing.Sensing`, default
+            one sample of delay, 18-bit encoder with noise, velocity low-passed at 100 Hz).
+        arm_controller: sampled mode: the controller object to run (``Setup.make_controller()``); its
+            sensing is the run's. margins: the margin design of that controller, for the summary.
 
     Raises:
         RobotModelError: the robot cannot be loaded, or ``saturate`` without effort limits.
@@ -357,6 +368,7 @@ def run_tracking(
         filter_time=filt,
         adaptation=adaptation,
         wrap_digital=mode == "sampled" and (drive is not None or conditioned is not None or filt > 0),
+        **({"sensing": sensing, "arm_controller": arm_controller} if robot_server is None else {}),
     )
     params = {
         "controller": controller.describe(),
@@ -414,6 +426,13 @@ def run_tracking(
             + " deg; NOT guaranteed in the sampled loop with actuator limits, blended start and command filter "
             "(checked by simulation, see docs/actuators.md)"
         )
+    if mode == "sampled":
+        used = arm_controller.sensing if arm_controller is not None else (sensing or Sensing())
+        summary["sensing"] = {**used.to_dict(), "seed": (result.info.get("sensing") or {}).get("seed")}
+    else:
+        summary["sensing"] = {"ideal": True, "note": "continuous time: the exact state, no sampling"}
+    summary["margins"] = None if margins is None else margins.to_dict()
+    summary["period_max_error_deg"] = period_errors(result, trajectory)
     summary["state_layout"] = STATE_LAYOUT
     summary["joints"] = joint_table(described)
     summary["torque"] = torque_report(result, arm.effort_limit, saturated=saturate)
@@ -438,6 +457,24 @@ def run_tracking(
     summary["actuator_limits"] = act_limits
     summary["operating_region"] = region_report(result, nets.tube_radius) if conditioned is None else None
     return TrackingRun(arm, controller, trajectory, result, summary)
+
+
+def period_errors(result: SimulationResult, trajectory: Trajectory) -> list[list[float]] | None:
+    """max |e_i| [deg] per period of the trajectory, one list of m values per whole period run (None: no period)."""
+    period = getattr(trajectory, "period", None)
+    if not period or result.t.size == 0:
+        return None
+    T = float(period)
+    n = int(math.floor(float(result.t[-1]) / T + 1e-9))
+    e = np.degrees(np.abs(result.e))
+    out = []
+    for k in range(n):
+        sel = (result.t >= k * T - 1e-9) & (result.t < (k + 1) * T - 1e-9)
+        if k == n - 1:
+            sel = (result.t >= k * T - 1e-9) & (result.t <= (k + 1) * T + 1e-9)
+        if sel.any():
+            out.append([float(v) for v in e[sel].max(axis=0)])
+    return out
 
 
 def _robot_loop(robot_server: Any, plant: RobotModel, window: tuple[float, float], policy: Any) -> Any:
