@@ -44,6 +44,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ApproximationFit",
+    "ArmController",
     "AssumptionError",
     "AutoDesign",
     "BBounds",
@@ -73,6 +74,8 @@ __all__ = [
     "RobotModelError",
     "RobotSetup",
     "RobustAdaptiveController",
+    "Sensing",
+    "SensorModel",
     "Setup",
     "ShapeError",
     "SimulationResult",
@@ -95,6 +98,7 @@ __all__ = [
     "estimate_b_bounds",
     "estimate_psi",
     "home_sinusoid",
+    "load_controller",
     "load_weights",
     "manipulator_desired",
     "manipulator_state",
@@ -104,14 +108,10 @@ __all__ = [
     "quintic_move",
     "robot_b_bounds",
     "run_loop",
+    "save_controller",
     "save_weights",
     "setup",
     "simulate",
-    "load_controller",
-    "save_controller",
-    "ArmController",
-    "Sensing",
-    "SensorModel",
     "symmetric_part_eigenvalues",
 ]
 

@@ -206,3 +206,146 @@ LOCK_HELP = (
 def add_lock_option(p: Any) -> None:
     """Add the shared --lock option to the parser ``p``."""
     p.add_argument("--lock", nargs="+", metavar="JOINT", action=_LockAction, help=LOCK_HELP)
+
+
+def _bounded_nonneg(high: float, unit: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        value = nonnegative_float(text)
+        if value > high:
+            raise argparse.ArgumentTypeError(f"expected a number in [0, {high:g}] {unit}, got {text!r}")
+        return value
+
+    return parse
+
+
+def add_sensing_options(p: Any) -> None:
+    """The loop's sensing (pinadapt.control.sensing): on by default, each part set by name, all removed by one flag."""
+    from pinadapt.control.sensing import SENSING_DEFAULTS
+
+    g = p.add_argument_group(
+        "sensing (sampled mode; default: what a real torque loop has; every output prints the sensing in use)"
+    )
+    g.add_argument(
+        "--ideal-sensing",
+        action="store_true",
+        help="the exact state with no latency (the ideal loop, for reference): removes the delay, the encoder, the "
+        "noise and the velocity filter",
+    )
+    g.add_argument(
+        "--delay",
+        type=lambda t: whole_number(t, 0, 1000),
+        default=None,
+        metavar="N",
+        help="samples between reading the state and the torque taking effect "
+        f"(default {SENSING_DEFAULTS['delay_samples']})",
+    )
+    g.add_argument(
+        "--encoder-bits",
+        type=lambda t: whole_number(t, 8, 40),
+        default=None,
+        metavar="B",
+        help="joint angles quantised to 2π/2^B rad (default 18 bits: 2.40e-5 rad)",
+    )
+    g.add_argument(
+        "--noise-q",
+        type=_bounded_nonneg(0.1, "rad"),
+        default=None,
+        metavar="RAD",
+        help=f"white Gaussian noise on the angle before quantisation (default {SENSING_DEFAULTS['noise_q_rad']:g} rad)",
+    )
+    g.add_argument(
+        "--velocity-filter",
+        type=_bounded_nonneg(1e5, "Hz"),
+        default=None,
+        metavar="HZ",
+        help="cut-off of the controller's low-pass on the finite-difference velocity (default "
+        f"{SENSING_DEFAULTS['velocity_filter_hz']:g} Hz; 0: unfiltered)",
+    )
+
+
+def sensing_from_args(args: argparse.Namespace) -> Any:
+    """The :class:`~pinadapt.control.sensing.Sensing` the options ask for.
+
+    Raises:
+        ConfigError: --ideal-sensing together with an option that sets a part of the sensing.
+    """
+    import math as _math
+
+    from pinadapt.control.sensing import SENSING_DEFAULTS, Sensing
+
+    parts = {
+        "--encoder-bits": args.encoder_bits,
+        "--noise-q": args.noise_q,
+        "--velocity-filter": args.velocity_filter,
+    }
+    if args.ideal_sensing:
+        given = [k for k, v in parts.items() if v is not None]
+        if given:
+            raise ConfigError(f"--ideal-sensing removes the sensing model: drop {', '.join(given)} (or drop it)")
+        return Sensing.exact(0 if args.delay is None else args.delay)
+    return Sensing(
+        SENSING_DEFAULTS["delay_samples"] if args.delay is None else args.delay,
+        SENSING_DEFAULTS["encoder_rad"] if args.encoder_bits is None else 2.0 * _math.pi / 2**args.encoder_bits,
+        SENSING_DEFAULTS["noise_q_rad"] if args.noise_q is None else args.noise_q,
+        SENSING_DEFAULTS["velocity_filter_hz"] if args.velocity_filter is None else args.velocity_filter,
+    )
+
+
+def add_perturbation_options(p: Any) -> None:
+    """--payload, --viscous, --coulomb, --step-torque/--step-at: how the simulated arm differs from the model."""
+    g = p.add_argument_group("perturbation (the simulated arm only; the design and the controller keep the model)")
+    g.add_argument(
+        "--payload", type=_bounded_nonneg(1e4, "kg"), default=None, metavar="KG", help="a point mass at the tool [kg]"
+    )
+    g.add_argument(
+        "--viscous",
+        type=_bounded_nonneg(10.0, "× effort per rad/s"),
+        default=None,
+        metavar="F",
+        help="viscous joint friction: F × each joint's effort limit per rad/s (e.g. 0.01)",
+    )
+    g.add_argument(
+        "--coulomb",
+        type=_bounded_nonneg(1.0, "× effort"),
+        default=None,
+        metavar="F",
+        help="Coulomb joint friction: F × each joint's effort limit (e.g. 0.02), smoothed over 0.01 rad/s",
+    )
+    g.add_argument(
+        "--step-torque",
+        type=_bounded_nonneg(1.0, "× effort"),
+        default=None,
+        metavar="F",
+        help="a constant torque of F × effort on every joint from --step-at S seconds",
+    )
+    g.add_argument(
+        "--step-at", type=_bounded_nonneg(MAX_T_FINAL_S, "s"), default=None, metavar="S", help="when the step starts"
+    )
+
+
+def perturbation_from_args(args: argparse.Namespace, effort: Any) -> Any:
+    """The :class:`~pinadapt.plant.perturbation.Perturbation` of the options (None: none), ``effort`` [N·m] per joint.
+
+    Raises:
+        ConfigError: --step-torque and --step-at not given together, or a fraction of an unlimited effort.
+    """
+    import numpy as np
+
+    from pinadapt.plant.perturbation import Payload, Perturbation, StepDisturbance
+
+    if (args.step_torque is None) != (args.step_at is None):
+        raise ConfigError("--step-torque F and --step-at S go together (a torque of F × effort from S seconds)")
+    fractions = {"--viscous": args.viscous, "--coulomb": args.coulomb, "--step-torque": args.step_torque}
+    if all(v is None for v in fractions.values()) and args.payload is None:
+        return None
+    E = np.asarray(effort, dtype=np.float64)
+    if any(v for v in fractions.values()) and not np.all(np.isfinite(E)):
+        raise ConfigError("--viscous/--coulomb/--step-torque are fractions of the effort limits; a joint has none")
+    return Perturbation(
+        payload=None if args.payload is None else Payload(args.payload),
+        friction_Nms_rad=None if args.viscous is None else tuple((args.viscous * E).tolist()),
+        coulomb_Nm=None if args.coulomb is None else tuple((args.coulomb * E).tolist()),
+        step=None
+        if args.step_torque is None
+        else StepDisturbance(args.step_at, tuple((args.step_torque * E).tolist())),
+    )

@@ -14,15 +14,19 @@ from pinadapt.cli._common import (
     MAX_AMPLITUDE_DEG,
     MAX_FREQUENCY_HZ,
     add_lock_option,
+    add_perturbation_options,
     add_plant_arguments,
+    add_sensing_options,
     bounded_float,
     check_continuous_mode,
     finite_float,
     nonnegative_float,
+    perturbation_from_args,
     plant_choice,
     plant_lines,
     positive_float,
     rate_type,
+    sensing_from_args,
     t_final_type,
     whole_number,
 )
@@ -212,6 +216,8 @@ def add_parser(sub: Any) -> None:
         help="μ̂ form: Remark 5's structured form (default) or (47b) on X = [x, y_d]",
     )
     add_lock_option(run)
+    add_sensing_options(run)
+    add_perturbation_options(run)
     run.add_argument("--out", default="pinadapt-out", metavar="DIR", help="output directory (default ./pinadapt-out)")
     run.add_argument("--json", action="store_true", help="print summary.json to stdout instead of the report")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -315,8 +321,12 @@ def run_command(args: argparse.Namespace) -> int:
     t_final = (robot_setup or default_setup(robot)).t_final if args.t_final is None else args.t_final
     dt = RUN_DEFAULTS["output_dt"]
     check_sample_count(t_final=t_final, mode=args.mode, rate_hz=args.rate, output_dt=dt, m=robot.m)  # before work
+    sensing = sensing_from_args(args)
+    perturbation = perturbation_from_args(args, robot.effort_limit)
     s = make_setup(
         robot,
+        sensing=sensing,
+        command_filter_s=args.command_filter,
         bound_deg=float(args.bound),
         rate_hz=args.rate if args.mode == "sampled" else None,
         design=args.design,
@@ -343,8 +353,14 @@ def run_command(args: argparse.Namespace) -> int:
         "blend_s": args.blend,
         "filter_s": args.command_filter,
         "adaptation": args.adaptation,
+        "sensing": sensing,
+        "perturbation": perturbation,
     }
     if args.robot_server is not None:  # one run against the robot (no ensemble: a robot has one start)
+        if perturbation is not None:
+            raise ConfigError(
+                "--payload/--viscous/--coulomb/--step-torque change the simulated arm: not with --robot-server"
+            )
         if args.starts > 1:
             raise ConfigError("--robot-server runs one start on the robot: drop --starts")
         options = {
@@ -562,6 +578,8 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         print(f"  {realtime_settings(sim)}")
     else:
         print(f"  simulation: {sampled_settings(sim)}")
+    for line in sensing_lines(s):
+        print(line)
     print(f"  steady-state window: {s['window_s'][0]:g}-{s['window_s'][1]:g} s, bound ±{_fmt(s['bound_deg'])} deg")
     print(f"  max |e| in window: {_fmt(s['max_abs_error_deg'])} deg  ->  spec {'MET' if s['met'] else 'NOT met'}")
     if s["reason"]:
@@ -589,6 +607,38 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
             print(line)
     print(f"  {'ran' if 'deadline' in s else 'simulated'} {s['sim_time_s']:.3g} s in {s['wall_time_s']:.3g} s wall")
     print(f"  wrote {out}/summary.json, timeseries.npz" + (" and figures" if figures else ""))
+
+
+def sensing_lines(s: dict[str, Any]) -> list[str]:
+    """The sensing in use, the margins of the design in use, and the learning curve (max |e| per period)."""
+    from pinadapt.control.sensing import Sensing
+
+    out = []
+    sens = s.get("sensing") or {}
+    if "delay_samples" in sens:
+        fields = {k: sens[k] for k in ("delay_samples", "encoder_rad", "noise_q_rad", "velocity_filter_hz", "ideal")}
+        seed = sens.get("seed")
+        out.append(f"  sensing: {Sensing(**fields).text()}; noise seed {seed if seed is not None else 'none'}")
+    elif sens:
+        out.append(f"  sensing: {sens.get('note', 'ideal')}")
+    mg = s.get("margins")
+    if mg:
+        pm = mg["phase_margin_deg_at_gain_bound_and_lower"]
+        verdict = "hold" if mg["holds"] else "FAIL: " + ", ".join(mg["failing"])
+        out.append(
+            f"  margins (pinadapt.design.margins, delay {mg['delay_samples']}): κ = {mg['kappa']:.4g}, gain bound "
+            f"ḡ = {mg['gain_bound_z']:.4g} (b̲ {mg['gain_lower_z']:.4g}) along the reference, crossover "
+            f"{_fmt(mg['crossover_rad_s_at_gain_bound_and_lower'], 1)} rad/s, k_f = {mg['k_f']:.4g}, learned "
+            f"feedforward c_ff = {mg['feedforward']:g}; phase margin {_fmt(pm, 1)}° "
+            f"(target {mg['phase_margin_target_deg']:g}°), torque noise {mg['torque_noise_over_rate_step']:.3g} × R·T "
+            f"(limit {mg['torque_noise_limit']:g}): {verdict}"
+        )
+    per = s.get("period_max_error_deg")
+    if per:
+        worst = [max(row) for row in per]
+        shown = ", ".join(f"{v:.3g}" for v in worst)
+        out.append(f"  learning curve: max |e| over the joints per period [deg]: {shown}")
+    return out
 
 
 def realtime_settings(sim: dict[str, Any]) -> str:

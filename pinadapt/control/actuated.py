@@ -28,11 +28,12 @@ side; this module gets the same limits as plain arrays). Per sample:
    to the parameter part of the Lyapunov function; it enters the error
    dynamics only, as a bounded input S_1ᵀ B (v_a - v) (docs/actuators.md).
    ``adaptation="free"`` keeps the law's update from the unclipped command.
-5. **Learned feedforward** (optional, ``feedforward`` = c_ff > 0): the torque in z gets
-   v_ff = -c_ff (f̂(x) - z̈_d), with z̈_d = P q̈_d the desired acceleration and f̂ the
-   network's estimate of f (47a) (the feedback part λė of v (10) stays with the law). In z the input gain B_z = P M⁻¹ P is I at the mean mass
-   matrix D, so c_ff = 1 is the certainty-equivalence feedforward with the nominal gain ĝ = 1:
-   what the networks learn reaches the arm in every direction, not only along S as in (51).
+5. **Learned feedforward** (optional, ``feedforward`` = c_ff > 0): the torque in z
+   gets v_ff = -c_ff (f̂(x) - z̈_d), with z̈_d = P q̈_d the desired acceleration and f̂
+   the network's estimate of f (47a); the feedback part λė of v (10) stays with the
+   law. In z the input gain B_z = P M⁻¹ P is I at the mean mass matrix D, so c_ff = 1
+   is the certainty-equivalence feedforward with the nominal gain ĝ = 1: what the
+   networks learn reaches the arm in every direction, not only along S as in (51).
    The derivation and what it costs the theorem: docs/real-loop.md.
 
 The wrapped law's recorded terms (S, f̂, μ̂, ...) are in z.

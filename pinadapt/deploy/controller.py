@@ -34,7 +34,7 @@ from pinadapt.control.actuated import ActuatedLoop
 from pinadapt.control.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.control.digital import DEFAULT_KAPPA, DigitalController
 from pinadapt.control.sensing import Sensing, VelocityFilter
-from pinadapt.errors import DesignConstantError, ShapeError
+from pinadapt.errors import DesignConstantError, NonFiniteError
 from pinadapt.trajectories.base import Trajectory
 from pinadapt.trajectories.blend import DEFAULT_BLEND_S, blended
 
@@ -200,7 +200,9 @@ class ArmController:
             qdot = as_array(qdot, (m,), "qdot", finite=False)
         if not self._started:
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
-                raise ShapeError("q/qdot at the start", "not finite", "finite numbers")
+                raise NonFiniteError(
+                    f"the first sample (the start) must be finite: q={q.tolist()}, qdot={qdot.tolist()}"
+                )
             self._start(q, qdot)
         v = self.velocity_filter(qdot)
         x = self._x

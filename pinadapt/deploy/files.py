@@ -132,7 +132,7 @@ def save_controller(ctrl: Any, path: str | Path) -> list[Path]:
     import io
 
     buf = io.BytesIO()
-    np.savez(buf, **arrays)
+    np.savez(buf, **arrays)  # type: ignore[arg-type]
     npz = atomic_write_bytes(p.with_suffix(".npz"), buf.getvalue())
     text = "# pinadapt controller: load with pinadapt.load_controller(path); arrays in the .npz beside it\n"
     toml = atomic_write_text(p, text + tomli_w.dumps(doc))
@@ -145,7 +145,8 @@ def _get(doc: dict[str, Any], path: str, kind: type | tuple[type, ...]) -> Any:
         if not isinstance(cur, dict) or key not in cur:
             raise ConfigError(f"controller file: missing entry {path!r}")
         cur = cur[key]
-    if not isinstance(cur, kind) or (isinstance(cur, bool) and bool not in np.atleast_1d(kind)):
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    if not isinstance(cur, kinds) or (isinstance(cur, bool) and bool not in kinds):
         names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
         raise ConfigError(f"controller file: entry {path!r} must be {names}, got {type(cur).__name__}")
     return cur

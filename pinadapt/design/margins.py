@@ -147,7 +147,8 @@ class LoopMargins:
         verdict = "hold" if self.holds else "FAIL: " + ", ".join(self.failing)
         return (
             f"margins for delay {self.sensing.delay_samples}: κ = {self.kappa:.4g} "
-            f"(crossover {self.crossover_rad_s[0]:.4g} rad/s along ḡ = {self.gain_bound:.4g}, {self.crossover_rad_s[1]:.4g} along b̲_z = {self.gain_lower:.4g}), "
+            f"(crossover {self.crossover_rad_s[0]:.4g} rad/s along ḡ = {self.gain_bound:.4g}, "
+            f"{self.crossover_rad_s[1]:.4g} along b̲_z = {self.gain_lower:.4g}), "
             f"k_f = {self.k_f:.4g}; phase margin {pm[0]:.1f}°, {pm[1]:.1f}° >= {self.target_deg:g}°; torque noise "
             f"{np.max(self.torque_noise_over_rate_step):.3g} × R·T <= {self.noise_limit:g}: {verdict}"
         )

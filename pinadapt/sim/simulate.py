@@ -48,7 +48,7 @@ from scipy.integrate import solve_ivp
 
 from pinadapt._validate import as_array, positive
 from pinadapt.control.controller import ControlTerms, RobustAdaptiveController
-from pinadapt.control.digital import DigitalController
+from pinadapt.control.digital import DEFAULT_KAPPA, DigitalController
 from pinadapt.control.interface import Controller, ForwardEulerLoop
 from pinadapt.control.layout import manipulator_state
 from pinadapt.control.sensing import Sensing
@@ -539,7 +539,7 @@ def _sampled(
                 weights=w0,
                 gain_limit=gain_limit,
                 input_delay=loop.delay,
-                **({} if kappa is None else {"kappa": kappa}),
+                kappa=DEFAULT_KAPPA if kappa is None else kappa,
                 gain_bound=gain_bound,
             )
         else:

@@ -24,9 +24,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pinadapt.design.setup import Setup
-from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 from pinadapt.errors import DesignConstantError, PinadaptError
 from pinadapt.studies.experiment import TrackingRun, run_tracking
+from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 
 FloatArray = NDArray[np.float64]
 

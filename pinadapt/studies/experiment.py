@@ -22,6 +22,7 @@ from pinadapt.control.constants import DesignConstants
 from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks
+from pinadapt.control.sensing import Sensing
 from pinadapt.design.auto import choose_design
 from pinadapt.design.conditioned import CONDITIONING_DEFAULTS, ConditionedDesign, conditioned_design
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
@@ -39,8 +40,6 @@ from pinadapt.trajectories.base import Trajectory
 from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 from pinadapt.trajectories.limits import JointLimits, check_trajectory
 from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
-
-from pinadapt.control.sensing import Sensing
 
 if TYPE_CHECKING:
     from pinadapt.deploy.controller import ArmController
@@ -368,7 +367,7 @@ def run_tracking(
         filter_time=filt,
         adaptation=adaptation,
         wrap_digital=mode == "sampled" and (drive is not None or conditioned is not None or filt > 0),
-        **({"sensing": sensing, "arm_controller": arm_controller} if robot_server is None else {}),
+        **({"sensing": sensing, "arm_controller": arm_controller} if robot_server is None else {}),  # type: ignore[arg-type]
     )
     params = {
         "controller": controller.describe(),
@@ -465,7 +464,7 @@ def period_errors(result: SimulationResult, trajectory: Trajectory) -> list[list
     if not period or result.t.size == 0:
         return None
     T = float(period)
-    n = int(math.floor(float(result.t[-1]) / T + 1e-9))
+    n = math.floor(float(result.t[-1]) / T + 1e-9)
     e = np.degrees(np.abs(result.e))
     out = []
     for k in range(n):
