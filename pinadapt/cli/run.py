@@ -245,6 +245,13 @@ def add_parser(sub: Any) -> None:
         action="store_true",
         help="sampled mode: run the constants as given, without adapting Φ, λ, k_s to --rate by (R1)-(R2)",
     )
+    run.add_argument(
+        "--mcap",
+        type=Path,
+        metavar="FILE",
+        help="also write the run as MCAP (ROS 2 JointState on /joint_states, /reference, /tracking_error, "
+        "/joint_torque) for Foxglove or PlotJuggler (docs/getting-started.md)",
+    )
     add_plant_arguments(run)
     grp = run.add_argument_group("design constants (override the paper's values)")
     grp.add_argument("--b-lower", type=positive_float, metavar="B")
@@ -285,6 +292,8 @@ def run_command(args: argparse.Namespace) -> int:
         require_meshcat()
     _resolve_robot_server(args)
     check_writable_dir(args.out, "--out directory")  # before the run, not after it
+    if args.mcap is not None:
+        check_writable_dir(args.mcap, "--mcap file")
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     choice = plant_choice(args)
@@ -362,6 +371,8 @@ def run_command(args: argparse.Namespace) -> int:
     if ensemble is not None:
         run.summary["ensemble"] = ensemble.to_dict()
     write_outputs(run, args.out, figures=not args.no_figures)
+    if args.mcap is not None:
+        _write_mcap(run, args.mcap)
     summary = run.summary
     if args.json:
         print(json_text(summary))
@@ -489,6 +500,25 @@ def html_path(text: str) -> Path:
     if not os.access(base, os.W_OK | os.X_OK):
         raise argparse.ArgumentTypeError(f"directory {str(base)!r} is not writable, needed for {text!r}")
     return path
+
+
+def _write_mcap(run: Any, path: Path) -> None:
+    """--mcap: the run's measured state, reference, error and applied torque as MCAP, its settings as metadata."""
+    from pinadapt.viz.mcap_log import write_mcap
+
+    r, s = run.result, run.summary
+    path.parent.mkdir(parents=True, exist_ok=True)
+    keys = ("robot", "dof", "bound_deg", "window_s", "met", "max_abs_error_deg", "reason", "params")
+    write_mcap(
+        path,
+        t=r.t,
+        q=r.q,
+        qdot=r.qdot,
+        q_ref=r.q_d,
+        tau=r.u,
+        joint_names=list(s.get("joint_names") or run.robot.joint_names),
+        metadata={k: s[k] for k in keys if k in s},
+    )
 
 
 def _view_and_record(run: Any, *, record: Path | None, view: bool, report: Any, view_timeout: float = 120.0) -> None:
