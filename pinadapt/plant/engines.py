@@ -134,8 +134,9 @@ def load_robot(
     choice: PlantChoice | None = None,
     gravity: bool = True,
 ) -> Any:
-    """The offline model of a robot: a :class:`~pinadapt.plant.robot.RobotModel` for a name or URDF,
-    MuJoCo's own model (:class:`MujocoPlant`, no knob) for an MJCF file (which needs ``--plant mujoco``)."""
+    """The offline model of a robot: a :class:`~pinadapt.plant.robot.RobotModel` for a name, a URDF path or
+    the URDF XML as a string (ROS's ``robot_description``, any string containing ``<robot``), MuJoCo's own
+    model (:class:`MujocoPlant`, no knob) for an MJCF file (which needs ``--plant mujoco``)."""
     if not isinstance(spec, (str, Path)):
         return spec
     if is_mjcf(spec):

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import hashlib
 import math
 import os
 import tempfile
@@ -54,6 +55,11 @@ DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
 def gripper_joints(model: pin.Model) -> tuple[str, ...]:
     """Names of the joints of ``model`` that :data:`GRIPPER_WORDS` marks as gripper/finger joints."""
     return tuple(n for n in list(model.names)[1:] if any(w in n.lower() for w in GRIPPER_WORDS))
+
+
+def is_urdf_xml(spec: Any) -> bool:
+    """True for a robot given as the URDF XML itself (a string containing ``<robot``), not a name or a path."""
+    return isinstance(spec, str) and "<robot" in spec
 
 
 def shipped_urdf(name: str) -> Path:
@@ -155,7 +161,9 @@ class RobotModel:
 
         Args:
             spec: ``"two_link"`` (shipped), an example-robot-data name such as
-                ``"ur5"`` or ``"panda"``, or a path to a ``.urdf`` file.
+                ``"ur5"`` or ``"panda"``, a path to a ``.urdf`` file, or the URDF
+                XML itself as a string (ROS's ``robot_description``: any string
+                containing ``<robot``; :meth:`from_urdf_string`).
             lock: joint names to lock at their reference position; ``None``
                 locks every gripper/finger joint (:func:`gripper_joints`: Panda's two
                 finger joints, Z1's jointGripper); ``()`` locks none.
@@ -166,6 +174,8 @@ class RobotModel:
                 joint to lock, or a joint that is not one-degree-of-freedom.
         """
         text = str(spec)
+        if is_urdf_xml(spec):
+            return cls.from_urdf_string(text, lock=lock, gravity=gravity)
         if text.endswith(".urdf") or os.sep in text or Path(text).is_file():
             return cls.from_urdf(text, lock=lock, gravity=gravity)
         if text in SHIPPED_ROBOTS:
@@ -190,29 +200,86 @@ class RobotModel:
             root = ET.parse(p).getroot()
         except ET.ParseError as exc:
             raise RobotModelError(f"malformed URDF {p}: {exc}") from None
-        if root.tag != "robot":
-            raise RobotModelError(f"malformed URDF {p}: root element is <{root.tag}>, expected <robot>")
-        _check_urdf_numbers(root, p)
         dirs = [str(d) for d in package_dirs] or [str(p.parent)]
+        robot = cls._from_urdf_source(root, str(p), str(p), dirs, lock, gravity, name or root.get("name") or p.stem)
+        robot.urdf_path = p
+        return robot
+
+    @classmethod
+    def from_urdf_string(
+        cls,
+        xml: str,
+        *,
+        lock: Sequence[str] | None = (),
+        gravity: bool = True,
+        package_dirs: Sequence[str | Path] = (),
+        name: str | None = None,
+    ) -> RobotModel:
+        """Build from the URDF XML itself (ROS's ``robot_description`` parameter), as :meth:`from_urdf` does a file.
+
+        Meshes are resolved through ``package_dirs`` (none by default); a mesh
+        that cannot be found leaves the model without visual geometry (the
+        dynamics are complete; ``visual_error`` says why), as for a file.
+        ``source`` is ``urdf-string:sha256:<first 16 hex digits>`` of the XML, and
+        ``urdf_path`` is None (the MuJoCo plant, which reads a file, needs a path).
+
+        Args:
+            xml: the URDF document, a string containing ``<robot``.
+            lock: joints to lock (``None``: its grippers, as :meth:`load`; default none).
+            gravity: keep the model's gravity (True) or zero it.
+            package_dirs: directories in which ``package://`` meshes are looked up.
+            name: the robot's name (default: the ``name`` attribute of ``<robot>``).
+
+        Raises:
+            RobotModelError: malformed XML or URDF, a bad mass or inertia, or a joint
+                that is not one-degree-of-freedom (as :meth:`from_urdf`).
+        """
+        if not is_urdf_xml(xml):
+            raise RobotModelError("URDF string: expected the URDF XML, a string containing <robot ...>")
+        try:
+            root = ET.fromstring(xml)
+        except ET.ParseError as exc:
+            raise RobotModelError(f"malformed URDF string: {exc}") from None
+        digest = hashlib.sha256(xml.encode("utf-8")).hexdigest()[:16]
+        dirs = [str(d) for d in package_dirs]
+        return cls._from_urdf_source(
+            root, xml, "string", dirs, lock, gravity, name or root.get("name") or "urdf", f"urdf-string:sha256:{digest}"
+        )
+
+    @classmethod
+    def _from_urdf_source(
+        cls,
+        root: ET.Element,
+        urdf: str,
+        where: str,
+        dirs: list[str],
+        lock: Sequence[str] | None,
+        gravity: bool,
+        name: str,
+        source: str | None = None,
+    ) -> RobotModel:
+        """The model of a parsed URDF: ``urdf`` is a file path, or the XML when ``source`` is given."""
+        from_string = source is not None
+        if root.tag != "robot":
+            raise RobotModelError(f"malformed URDF {where}: root element is <{root.tag}>, expected <robot>")
+        _check_urdf_numbers(root, Path(where))
         with _captured_stderr() as captured:
             try:
-                model = pin.buildModelFromUrdf(str(p))
+                model = pin.buildModelFromXML(urdf) if from_string else pin.buildModelFromUrdf(urdf)
             except Exception as exc:  # pinocchio raises ValueError/RuntimeError
                 detail = captured.read().strip().splitlines()
                 hint = f" ({detail[0].strip()})" if detail else ""
-                raise RobotModelError(f"malformed URDF {p}: {exc}{hint}") from None
+                raise RobotModelError(f"malformed URDF {where}: {exc}{hint}") from None
             visual = collision = None
             visual_error = None
+            geom = pin.buildGeomFromUrdfString if from_string else pin.buildGeomFromUrdf
             try:  # missing meshes: dynamics still usable; --record and --view say why they cannot draw it
-                visual = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
-                collision = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.COLLISION, package_dirs=dirs)
+                visual = geom(model, urdf, pin.GeometryType.VISUAL, package_dirs=dirs)
+                collision = geom(model, urdf, pin.GeometryType.COLLISION, package_dirs=dirs)
             except Exception as exc:
                 visual = collision = None
                 visual_error = " ".join(str(exc).split()) or type(exc).__name__
-        robot = cls._assemble(
-            model, visual, collision, pin.neutral(model), lock, gravity, name or root.get("name") or p.stem, str(p)
-        )
-        robot.urdf_path = p
+        robot = cls._assemble(model, visual, collision, pin.neutral(model), lock, gravity, name, source or urdf)
         robot.visual_error = visual_error
         return robot
 
