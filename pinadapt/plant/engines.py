@@ -133,20 +133,36 @@ def load_robot(
     lock: Sequence[str] | None = None,
     choice: PlantChoice | None = None,
     gravity: bool = True,
+    gravity_compensated: bool = False,
 ) -> Any:
     """The offline model of a robot: a :class:`~pinadapt.plant.robot.RobotModel` for a name, a URDF path or
     the URDF XML as a string (ROS's ``robot_description``, any string containing ``<robot``), MuJoCo's own
-    model (:class:`MujocoPlant`, no knob) for an MJCF file (which needs ``--plant mujoco``)."""
+    model (:class:`MujocoPlant`, no knob) for an MJCF file (which needs ``--plant mujoco``).
+
+    ``gravity_compensated=True``: the arm adds g(q) to the command itself, as Franka's does
+    (:class:`~pinadapt.plant.gravity.GravityCompensatedRobot`, exact compensation): the plant, and so
+    the design, has no gravity term. For an MJCF arm that is the arm loaded without gravity. A model
+    given as an object is wrapped the same way.
+    """
     if not isinstance(spec, (str, Path)):
-        return spec
+        return _compensated(spec) if gravity_compensated else spec
     if is_mjcf(spec):
         c = choice or PlantChoice()
         if c.kind != "mujoco":
             raise RobotModelError(f"robot {spec} is an MJCF file: run it with --plant mujoco (library: plant='mujoco')")
-        return MujocoPlant.from_mjcf(spec, actuators=c.mjcf_actuators, lock=lock or (), gravity=gravity)
+        own_gravity = gravity and not gravity_compensated
+        return MujocoPlant.from_mjcf(spec, actuators=c.mjcf_actuators, lock=lock or (), gravity=own_gravity)
     from pinadapt.plant.robot import RobotModel
 
-    return RobotModel.load(spec, lock=lock, gravity=gravity)
+    robot = RobotModel.load(spec, lock=lock, gravity=gravity)
+    return _compensated(robot) if gravity_compensated else robot
+
+
+def _compensated(robot: Any) -> Any:
+    """The gravity-compensated plant of a Pinocchio model."""
+    from pinadapt.plant.gravity import gravity_compensated
+
+    return gravity_compensated(robot)
 
 
 def knob_values(text: Sequence[float] | None) -> float | tuple[float, ...] | None:
