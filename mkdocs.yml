@@ -16,6 +16,7 @@ validation:
   anchors: warn
 theme:
   name: material
+  font: false  # system fonts: the site loads nothing from a CDN (MathJax is vendored too)
   features:
     - navigation.sections
     - navigation.indexes
@@ -39,7 +40,7 @@ markdown_extensions:
       check_paths: true
 extra_javascript:
   - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - javascripts/mathjax/tex-svg-full.js  # vendored MathJax 3 (docs/javascripts/mathjax/README.txt): no CDN
 plugins:
   - search
   - mkdocstrings:

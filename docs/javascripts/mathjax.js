@@ -1,4 +1,5 @@
-// MathJax set-up for pymdownx.arithmatex (generic mode), as in mkdocs-material's documentation.
+// MathJax set-up for pymdownx.arithmatex (generic mode), as in mkdocs-material's documentation;
+// MathJax itself is vendored (javascripts/mathjax/tex-svg-full.js), so the site renders offline.
 window.MathJax = {
   tex: {
     inlineMath: [["\\(", "\\)"]],
@@ -8,7 +9,11 @@ window.MathJax = {
   },
   options: {
     ignoreHtmlClass: ".*|",
-    processHtmlClass: "arithmatex"
+    processHtmlClass: "arithmatex",
+    // the vendored build renders offline; enrichment and the explorer would fetch speech data
+    enableEnrichment: false,
+    enableExplorer: false,
+    menuOptions: { settings: { explorer: false } }
   }
 };
 
