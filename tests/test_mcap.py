@@ -87,3 +87,9 @@ def test_run_mcap_writes_the_run(tmp_path, capsys):
     np.testing.assert_array_equal(last.position, ts["q"][-1])
     np.testing.assert_array_equal(last.effort, ts["u"][-1])
     assert log_time == round(ts["t"][-1] * 1e9)
+
+
+def test_run_refuses_an_mcap_path_that_is_a_directory_before_the_run(tmp_path, capsys):
+    assert main(["run", "--mcap", str(tmp_path), "--out", str(tmp_path / "out")]) == 2
+    assert "--mcap file" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # failed before the design and the run
