@@ -11,7 +11,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from pinadapt.cli import main
 from pinadapt.errors import ShapeError
-from pinadapt.viz.mcap_log import CHANNELS, METADATA_NAME, write_mcap
+from pinadapt.viz.mcap_log import CHANNELS, JOINT_STATE_MSGDEF, METADATA_NAME, write_mcap
 
 NAMES = ["shoulder", "elbow"]
 
@@ -65,6 +65,37 @@ def test_write_mcap_reads_back_channel_by_channel(tmp_path):
     np.testing.assert_allclose(by_topic["/tracking_error"][k][1].position, a["q"][k] - a["q_ref"][k], rtol=0)
     np.testing.assert_array_equal(by_topic["/joint_torque"][k][1].effort, a["tau"][k])
     assert not list(tmp_path.glob("*.part"))
+
+
+def test_the_messages_are_the_bytes_the_ros2_encoder_writes(tmp_path):
+    # mcap-ros2-support's encoder (from the message definition) as the reference, incl. the empty arrays' alignment
+    from mcap_ros2.writer import Writer as Ros2Writer
+
+    a = _arrays(3)
+    path = write_mcap(tmp_path / "run.mcap", **a, joint_names=NAMES)
+    with open(path, "rb") as fh:
+        ours = [(c.topic, m.data) for _, c, m in make_reader(fh).iter_messages()]
+    ref = tmp_path / "ref.mcap"
+    with open(ref, "wb") as fh:
+        writer = Ros2Writer(fh)
+        schema = writer.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE_MSGDEF)
+        for i, t in enumerate(a["t"]):
+            ns = round(t * 1e9)
+            stamp = {"sec": ns // 10**9, "nanosec": ns % 10**9}
+            e = (a["q"][i] - a["q_ref"][i]).tolist()
+            q, qd, tau, qr = a["q"][i].tolist(), a["qdot"][i].tolist(), a["tau"][i].tolist(), a["q_ref"][i].tolist()
+            for topic, pos, vel, eff in (
+                ("/joint_states", q, qd, tau),
+                ("/reference", qr, [], []),
+                ("/tracking_error", e, [], []),
+                ("/joint_torque", [], [], tau),
+            ):
+                msg = {"header": {"stamp": stamp, "frame_id": ""}, "name": NAMES, "position": pos, "velocity": vel}
+                writer.write_message(topic, schema, {**msg, "effort": eff}, log_time=ns, sequence=i)
+        writer.finish()
+    with open(ref, "rb") as fh:
+        theirs = [(c.topic, m.data) for _, c, m in make_reader(fh).iter_messages()]
+    assert len(ours) == 12 and ours == theirs
 
 
 def test_write_mcap_refuses_a_shape_that_does_not_match_the_names(tmp_path):

@@ -19,14 +19,18 @@ settings go in one MCAP metadata record named ``pinadapt``.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from pinadapt._atomic import atomic_file, json_text
 from pinadapt.errors import NonFiniteError, PinadaptTypeError, ShapeError
+
+FloatArray = NDArray[np.float64]
 
 __all__ = ["CHANNELS", "JOINT_STATE_MSGDEF", "METADATA_NAME", "write_mcap"]
 
@@ -88,7 +92,7 @@ def write_mcap(
         NonFiniteError: t holds NaN/inf, is negative or decreases.
         PinadaptTypeError: ``joint_names`` is not a sequence of m strings.
     """
-    from mcap_ros2.writer import Writer
+    from mcap.writer import CompressionType, Writer
 
     names = _names(joint_names)
     m = len(names)
@@ -107,28 +111,76 @@ def write_mcap(
     error = series["q"] - series["q_ref"]
     stamps = np.round(tt * 1e9).astype(np.int64)
     dest = Path(path)
+    sec, nanosec = stamps // 1_000_000_000, stamps % 1_000_000_000
+    empty = np.zeros((n, 0))
+    fields = (  # (position, velocity, effort) of each channel's messages
+        (series["q"], series["qdot"], series["tau"]),
+        (series["q_ref"], empty, empty),
+        (error, empty, empty),
+        (empty, empty, series["tau"]),
+    )
+    encoded = [_joint_states_cdr(names, sec, nanosec, arrays) for arrays in fields]
+    info = {"joint_names": json_text(names, indent=None), "units": "t s, position rad, velocity rad/s, effort N*m"}
+    for key, value in (metadata or {}).items():
+        info[str(key)] = value if isinstance(value, str) else json_text(value, indent=None)
     with atomic_file(dest, "wb") as fh:
-        writer = Writer(fh)
-        schema = writer.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE_MSGDEF)
-        info = {"joint_names": json_text(names, indent=None), "units": "t s, position rad, velocity rad/s, effort N*m"}
-        for key, value in (metadata or {}).items():
-            info[str(key)] = value if isinstance(value, str) else json_text(value, indent=None)
+        writer = Writer(fh, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2", library="pinadapt")
+        schema = writer.register_schema("sensor_msgs/msg/JointState", "ros2msg", JOINT_STATE_MSGDEF.encode())
+        channels = [writer.register_channel(topic, "cdr", schema) for topic in CHANNELS]
         writer.add_metadata(METADATA_NAME, info)
-        for i in range(n):
+        for i in range(n):  # in log-time order, channel after channel at each sample
             ns = int(stamps[i])
-            header = {"stamp": {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}, "frame_id": ""}
-            q_i, qd_i, tau_i = series["q"][i].tolist(), series["qdot"][i].tolist(), series["tau"][i].tolist()
-            messages = (
-                {"position": q_i, "velocity": qd_i, "effort": tau_i},
-                {"position": series["q_ref"][i].tolist(), "velocity": [], "effort": []},
-                {"position": error[i].tolist(), "velocity": [], "effort": []},
-                {"position": [], "velocity": [], "effort": tau_i},
-            )
-            for topic, fields in zip(CHANNELS, messages, strict=True):
-                msg = {"header": header, "name": names, **fields}
-                writer.write_message(topic, schema, msg, log_time=ns, publish_time=ns, sequence=i)
+            for channel, rows in zip(channels, encoded, strict=True):
+                writer.add_message(channel, ns, rows[i].tobytes(), ns, sequence=i)
         writer.finish()
     return dest
+
+
+def _joint_states_cdr(
+    names: list[str], sec: NDArray[np.int64], nanosec: NDArray[np.int64], arrays: tuple[FloatArray, ...]
+) -> NDArray[np.uint8]:
+    """n ``sensor_msgs/msg/JointState`` messages in CDR (XCDR1, little-endian), one row of bytes each.
+
+    Every message of a channel has the same layout (the same names, the same
+    array lengths), so the bytes are one template with the stamps and the
+    float64 arrays written into their columns. Alignment is relative to the
+    body after the 4-byte encapsulation header; a float64 sequence aligns to 8
+    only when it has elements (as Fast-CDR, which ROS 2 uses, writes it).
+    """
+    out = bytearray(b"\x00\x01\x00\x00")  # CDR_LE encapsulation, options 0
+
+    def align(k: int) -> None:
+        out.extend(b"\x00" * ((-(len(out) - 4)) % k))
+
+    def put_string(text: str) -> None:
+        raw = text.encode("utf-8") + b"\x00"
+        align(4)
+        out.extend(struct.pack("<I", len(raw)))
+        out.extend(raw)
+
+    out.extend(b"\x00" * 8)  # header.stamp: sec (int32), nanosec (uint32), at body offset 0
+    put_string("")  # header.frame_id
+    align(4)
+    out.extend(struct.pack("<I", len(names)))
+    for name in names:
+        put_string(name)
+    columns = []
+    for arr in arrays:
+        align(4)
+        out.extend(struct.pack("<I", arr.shape[1]))
+        if arr.shape[1]:
+            align(8)
+            columns.append((len(out), arr))
+            out.extend(b"\x00" * (8 * arr.shape[1]))
+    n = sec.shape[0]
+    rows = np.tile(np.frombuffer(bytes(out), dtype=np.uint8), (n, 1))
+    rows[:, 4:8] = sec.astype("<i4").view(np.uint8).reshape(n, 4)
+    rows[:, 8:12] = nanosec.astype("<u4").view(np.uint8).reshape(n, 4)
+    for offset, arr in columns:
+        data = np.ascontiguousarray(arr, dtype="<f8").view(np.uint8)
+        rows[:, offset : offset + data.shape[1]] = data
+    return rows
 
 
 def _names(joint_names: Any) -> list[str]:
