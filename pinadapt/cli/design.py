@@ -15,20 +15,22 @@ import unicodedata
 from pathlib import Path
 from typing import Any
 
-from pinadapt._atomic import json_text
+from pinadapt._atomic import check_writable_dir, json_text
 from pinadapt.cli._common import (
     MAX_DOF,
     add_lock_option,
+    add_sensing_options,
     finite_float,
     nonnegative_float,
     positive_float,
     rate_type,
+    sensing_from_args,
     whole_number,
 )
 from pinadapt.cli.run import CONSTANT_OPTIONS
 from pinadapt.design.paper import DEFAULT_K_F, DEFAULT_K_MU
 from pinadapt.design.procedure import DESIGN_DEFAULTS, DesignReport
-from pinadapt.errors import DesignConstantError, PinadaptError
+from pinadapt.errors import ConfigError, DesignConstantError, PinadaptError
 
 #: option dest -> DesignConstants field (those of ``run``, and sgn(μ))
 OPTION_FIELDS = {**CONSTANT_OPTIONS, "mu_sign": "mu_sign"}
@@ -105,6 +107,14 @@ def add_parser(sub: Any) -> None:
         help="--verify: std of the perturbation of the initial q per joint [rad] (default 1e-6)",
     )
     robot.add_argument("--seed", type=_count, default=0, metavar="S", help="--verify: seed of the perturbation")
+    robot.add_argument(
+        "--save",
+        metavar="FILE.toml",
+        help="with --robot and --rate: write the controller `pinadapt run` would run (constants, P, networks, "
+        "limits, sensing, trajectory, label) to FILE.toml and its arrays to FILE.npz; load it with "
+        "pinadapt.load_controller(FILE) or `pinadapt run --config FILE`",
+    )
+    add_sensing_options(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(handler=run_command)
 
@@ -197,6 +207,12 @@ def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
 
     flags = {field: dest for dest, field in OPTION_FIELDS.items()}
     sources = {name: f"option --{flags[name].replace('_', '-')}" for name in options}
+    if args.save is not None:
+        if args.rate is None:
+            raise MissingOptionError("--save needs --rate HZ (the controller is a sampled one)")
+        if not str(args.save).endswith(".toml"):
+            raise ConfigError(f"--save {args.save}: expected a file name ending in .toml")
+        check_writable_dir(str(Path(args.save).absolute().parent), "--save directory")
     s = setup(
         args.robot,
         bound_deg=args.bound if args.bound is not None else 1.0,
@@ -205,6 +221,7 @@ def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
         overrides=options,
         override_sources=sources,
         lock=args.lock,
+        **({"sensing": sensing_from_args(args)} if args.rate is not None else {}),
     )
     if args.dof is not None and args.dof != s.robot.m:
         raise DesignConstantError("--dof", args.dof, f"= {s.robot.m}, the joints of {s.robot.name}")
@@ -232,6 +249,8 @@ def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
             print("  constants in use (the law in z = D^(1/2) q, as `pinadapt run --mode sampled`): ")
             print("    " + ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}" for k, v in c.items()))
             print(f"  {rec['bound_text']}")
+            if s.margins is not None:
+                print(f"  {s.margins.text()}")
             print("  the paper's law (51) in joint coordinates (`--conditioning none` in run) would use:")
         print("  constants: " + ", ".join(f"{k}={v}" for k, v in s.constants.to_dict().items()))
         for name, src in s.sources.items():
@@ -242,6 +261,14 @@ def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
             for line in ens.lines():
                 print(line)
             print(f"  {verdict}")
+    if args.save is not None:
+        if s.conditioned is None:
+            raise ConfigError("--save: this set-up has no conditioned design (drop the constant overrides/--design)")
+        written = s.make_controller().save(args.save)
+        print(
+            f"  wrote the controller to {written[0]} (arrays in {written[1]})",
+            file=sys.stderr if args.json else sys.stdout,
+        )
     _warn(list(s.report.rate_warnings))
     return 0 if ens is None or ens.met_all else 1
 

@@ -9,6 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pinadapt._atomic import check_writable_dir, json_text
 from pinadapt.cli._common import (
     MAX_AMPLITUDE_DEG,
@@ -218,6 +220,13 @@ def add_parser(sub: Any) -> None:
     add_lock_option(run)
     add_sensing_options(run)
     add_perturbation_options(run)
+    run.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="run the controller saved by `pinadapt design --robot R --rate HZ --save FILE.toml` (no redesign); "
+        "--robot defaults to the file's; --t-final, --window, --starts and the plant and perturbation options "
+        "apply; the sensing options rebuild its filters (the file's margins were designed for its own sensing)",
+    )
     run.add_argument("--out", default="pinadapt-out", metavar="DIR", help="output directory (default ./pinadapt-out)")
     run.add_argument("--json", action="store_true", help="print summary.json to stdout instead of the report")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -278,6 +287,98 @@ def add_parser(sub: Any) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
+    if args.config is not None:
+        return _run_config(args)
+    return _run_designed(args)
+
+
+def _run_config(args: argparse.Namespace) -> int:
+    """``run --config FILE.toml``: the saved controller on the arm it was designed for (no design here)."""
+    import dataclasses
+
+    from pinadapt.deploy.controller import ArmController
+    from pinadapt.deploy.files import read_controller
+    from pinadapt.design.setup import model_hash
+    from pinadapt.plant.engines import load_robot
+    from pinadapt.studies.experiment import run_tracking, write_outputs
+    from pinadapt.trajectories.robot_defaults import RobotSetup
+
+    if args.robot_server is not None:
+        raise ConfigError("--config with --robot-server: use `pinadapt robot-server` with the run's own design")
+    fixed = {"--design": args.design, "--conditioning": args.conditioning, "--bound-rule": args.bound_rule}
+    given = [k for k, v in fixed.items() if v is not None] + [
+        _flag(opt) for opt in CONSTANT_OPTIONS if getattr(args, opt) is not None
+    ]
+    if given:
+        raise ConfigError(f"--config carries its design: drop {', '.join(given)}")
+    asked_rate = args.rate
+    _resolve_robot_server(args)
+    check_writable_dir(args.out, "--out directory")
+    law, kwargs = read_controller(args.config)
+    info = kwargs["info"]
+    robot_name = info.get("robot") if args.robot == "two_link" and info.get("robot") else args.robot
+    choice = plant_choice(args)
+    robot = load_robot(robot_name, lock=args.lock, choice=choice)
+    if list(robot.joint_names) != list(kwargs["joint_names"]):
+        raise ConfigError(
+            f"--config {args.config}: its joints {list(kwargs['joint_names'])} are not the arm's "
+            f"{list(robot.joint_names)}"
+        )
+    digest = info.get("model_sha256")
+    if digest is not None and model_hash(robot) not in (None, digest):
+        print(
+            f"pinadapt: warning: {robot.name}'s model file differs from the one {args.config} was designed for",
+            file=sys.stderr,
+        )
+    sensing_flags = [args.ideal_sensing, args.delay, args.encoder_bits, args.noise_q, args.velocity_filter]
+    if any(v not in (None, False) for v in sensing_flags):
+        kwargs["sensing"] = sensing_from_args(args)
+        print(
+            "pinadapt: warning: the sensing options change the saved controller's sensing; its margins were "
+            "designed for the file's",
+            file=sys.stderr,
+        )
+    file_rate = 1.0 / kwargs["sample_time"]
+    if asked_rate is not None and abs(float(asked_rate) - file_rate) > 1e-9 * file_rate:
+        raise ConfigError(f"--rate {asked_rate:g}: the controller in {args.config} runs at {file_rate:g} Hz")
+    args.rate = file_rate
+    ctrl = ArmController(law, **kwargs)
+    t_final = float(info.get("t_final_s", 10.0)) if args.t_final is None else args.t_final
+    window = (
+        tuple(args.window)
+        if args.window
+        else (tuple(info["window_s"]) if args.t_final is None and "window_s" in info else (t_final / 2.0, t_final))
+    )
+    q0 = np.asarray(args.q0 if args.q0 is not None else info.get("q0_rad", ctrl.trajectory.sample(0.0)[:, 0]))
+    perturbation = perturbation_from_args(args, robot.effort_limit)
+    rs = RobotSetup(ctrl.trajectory, q0, t_final, window, "auto", {"source": f"controller file {args.config}"})
+    options: dict[str, Any] = {
+        "robot": robot,
+        "bound_deg": float(info.get("bound_deg", args.bound)),
+        "setup": dataclasses.replace(rs),
+        "q0": q0,
+        "t_final": t_final,
+        "window": window,
+        "mode": "sampled",
+        "rate_hz": args.rate,
+        "plant": choice,
+        "perturbation": perturbation,
+        "arm_controller": ctrl,
+        "guard": RunGuard.wall_time_only(args.max_wall),
+    }
+    run = run_tracking(**options)
+    run.summary["controller_file"] = str(args.config)
+    write_outputs(run, args.out, figures=not args.no_figures)
+    if args.mcap is not None:
+        _write_mcap(run, args.mcap)
+    if args.json:
+        print(json_text(run.summary))
+    else:
+        _print_report(run.summary, args.out, figures=not args.no_figures)
+    return 0 if run.summary["met"] else 1
+
+
+def _run_designed(args: argparse.Namespace) -> int:
     from pinadapt.design.setup import setup as make_setup
     from pinadapt.plant.engines import load_robot
     from pinadapt.sim.simulate import check_sample_count

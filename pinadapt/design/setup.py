@@ -496,6 +496,8 @@ class Setup:
             "bound_text": rec.get("bound_text", self.report.bound_text),
             "failing_conditions": list(rec.get("failing_conditions", self.report.failing)),
             "margins": None if self.margins is None else self.margins.to_dict(),
+            "design_bound_deg": None if self.conditioned is None else self.conditioned.guaranteed_bound_deg.tolist(),
+            "P": None if self.conditioned is None else self.conditioned.scale.tolist(),
             "window_s": list(self.window),
             "t_final_s": self.t_final,
             "q0_rad": self.q0.tolist(),

@@ -565,7 +565,7 @@ def _sampled(
         raise DesignConstantError("arm_controller.sample_time", arm.sample_time, f"= 1/rate_hz = {T}")
     arm.reset()
     digital = arm
-    sensors = SensorModel(arm.sensing, T, seed=loop.seed if loop.seed is not None else None)
+    sensors = SensorModel(arm.sensing, T, seed=0 if loop.seed is None else loop.seed)  # deterministic by default
     sensors.reset(q0, v0)
     tau_prev = np.zeros(plant.m)
     rng = loop.generator()

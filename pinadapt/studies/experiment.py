@@ -56,7 +56,7 @@ DEFAULT_FILTER_S = 0.005
 #: The default loop is the sampled one at 1 kHz behind the actuator limits (a rate real torque-controlled
 #: arms run at); ``mode="continuous"`` is the paper's idealised loop, reachable only with the limits removed.
 RUN_DEFAULTS: dict[str, Any] = {
-    "t_final": 2.0,
+    "t_final": 10.0,
     "mode": "sampled",
     "rate_hz": 1000.0,
     "substeps": 4,
@@ -266,7 +266,8 @@ def run_tracking(
         actuators = False if actuators is None else actuators
         conditioning = "none" if conditioning is None else conditioning
     drive = _drive(arm, actuators, mode)
-    if conditioned is not None:
+    loaded = arm_controller is not None and conditioned is None and constants is None
+    if loaded or conditioned is not None:  # a controller loaded from a file: its law, networks and scale are the design
         conditioning = "congruence"
     elif conditioning is None:
         conditioning = "congruence" if mode == "sampled" and constants is None and networks is None else "none"
@@ -293,7 +294,12 @@ def run_tracking(
             raise RobotModelError(f"saturate: joint(s) {', '.join(missing)} have no effort limit in the URDF")
         torque_limit = limits.effort
     base_source = "given by the caller"
-    if conditioned is not None:  # a conditioned design made beforehand (pinadapt.setup at a rate)
+    if loaded and arm_controller is not None:
+        constants, networks = arm_controller.law.constants, arm_controller.law.networks
+        base_source = "controller file (pinadapt.load_controller)"
+        design = {"loaded_controller": arm_controller.info}
+        sources, overrides = None, None
+    elif conditioned is not None:  # a conditioned design made beforehand (pinadapt.setup at a rate)
         constants, networks = conditioned.constants, conditioned.networks
         base_source = "conditioned design in z = D^(1/2) q (pinadapt.design.conditioned, by pinadapt.setup)"
         design = {"conditioned": conditioned.to_dict()}
@@ -332,9 +338,11 @@ def run_tracking(
     nets = networks or default_networks(trajectory, mu_kind=mu_kind)
     controller = RobustAdaptiveController(constants, nets, OutputLayout.manipulator(arm.m))
     guaranteed = (
-        controller.metric.error_bound(constants.Phi)
-        if conditioned is None
-        else np.radians(conditioned.guaranteed_bound_deg)
+        np.radians(conditioned.guaranteed_bound_deg)
+        if conditioned is not None
+        else np.radians(arm_controller.info.get("design_bound_deg", [np.nan] * arm.m))
+        if loaded and arm_controller is not None
+        else controller.metric.error_bound(constants.Phi)
     )
     if robot_server is not None and (perturbation is not None or choice.kind != "pinocchio" or choice.knobs_set):
         raise DesignConstantError("plant/perturbation", "given", "none with a robot server (it runs its own plant)")
@@ -415,6 +423,10 @@ def run_tracking(
         if bound_status is None
         else bound_status.bound_text
     )
+    if loaded and arm_controller is not None:  # the label the design gave the saved controller
+        summary["params"].pop("bound_conditions", None)
+        summary["bound_status"] = arm_controller.info.get("bound_status")
+        summary["bound_text"] = str(arm_controller.info.get("bound_text", "the label of the controller file"))
     if conditioned is not None:  # the label belongs to the constants in use: the design in z
         summary["params"].pop("bound_conditions", None)
         summary["bound_status"] = "rate-rule-only"
@@ -430,7 +442,11 @@ def run_tracking(
         summary["sensing"] = {**used.to_dict(), "seed": (result.info.get("sensing") or {}).get("seed")}
     else:
         summary["sensing"] = {"ideal": True, "note": "continuous time: the exact state, no sampling"}
-    summary["margins"] = None if margins is None else margins.to_dict()
+    summary["margins"] = (
+        margins.to_dict()
+        if margins is not None
+        else (arm_controller.info.get("margins") if loaded and arm_controller is not None else None)
+    )
     summary["period_max_error_deg"] = period_errors(result, trajectory)
     summary["state_layout"] = STATE_LAYOUT
     summary["joints"] = joint_table(described)
@@ -454,7 +470,9 @@ def run_tracking(
         )
     )
     summary["actuator_limits"] = act_limits
-    summary["operating_region"] = region_report(result, nets.tube_radius) if conditioned is None else None
+    summary["operating_region"] = (
+        region_report(result, nets.tube_radius) if conditioned is None and not loaded else None
+    )
     return TrackingRun(arm, controller, trajectory, result, summary)
 
 
@@ -512,9 +530,10 @@ def _robot_loop(robot_server: Any, plant: RobotModel, window: tuple[float, float
 def _gain_of(run: TrackingRun) -> Any:
     """B(q) as the law sees it: M⁻¹(q), or P M⁻¹(q) P in z = P q with congruence conditioning."""
     design = run.summary.get("params", {}).get("design") or {}
-    if "conditioned" not in design:
+    rec = design.get("conditioned") or design.get("loaded_controller") or {}
+    if "P" not in rec:
         return run.robot.B
-    P = np.asarray(design["conditioned"]["P"])
+    P = np.asarray(rec["P"])
     return lambda q: P @ run.robot.B(q) @ P
 
 

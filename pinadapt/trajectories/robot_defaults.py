@@ -5,7 +5,8 @@
 operating region for a robot.
 
 * **The shipped two-link arm** keeps the paper's case: q_d of (87), the arm
-  at rest at q = 0, 2 s, window [1, 2] s, the paper's constants.
+  at rest at q = 0, the paper's constants; ten periods (10 s) with the last,
+  [9, 10] s, as the window (the paper ran 2 s; ten periods let the learning show).
 * **Any other arm** (UR5, Panda, a URDF): sinusoids per joint about a home
   pose, q_d,i(t) = home_i + A_i cos(2π f t), with one frequency for all joints
   so that y_d has the period 1/f, over which the networks are placed:
@@ -24,8 +25,8 @@ operating region for a robot.
     acceleration A_i (2πf)² <= ½ of it;
   - start: at rest at q_d(0) = home + A (where q̇_d(0) = 0), so e(0) = 0 and
     the transient is the controller learning f and μ from zero weights, not a
-    jump; 2 periods (4 s at 0.5 Hz) with the second period as the
-    steady-state window;
+    jump; 10 periods (20 s at 0.5 Hz) with the last period as the
+    steady-state window (learning needs time: the per-period curve shows it);
   - design: ``auto``, the chain bounds → ψ fit → procedure of
     :func:`~pinadapt.design.auto.auto_design` (the paper's constants belong to
     the paper's arm).
@@ -62,7 +63,7 @@ SINUSOID_RULE: dict[str, float] = {
     "frequency_max_hz": 0.5,
     "velocity_fraction": 0.5,
     "acceleration_fraction": 0.5,
-    "periods": 2.0,
+    "periods": 10.0,
 }
 
 #: The robot whose default is the paper's Section 4 case.
@@ -143,6 +144,10 @@ class RobotSetup:
         }
 
 
+#: Periods of the default run on the paper's arm (1 s each): ten, so the learning shows in the per-period curve.
+PAPER_PERIODS = 10.0
+
+
 def default_setup(
     robot: RobotModel, *, home: ArrayLike | None = None, rule: dict[str, float] | None = None
 ) -> RobotSetup:
@@ -151,10 +156,15 @@ def default_setup(
         return RobotSetup(
             paper_trajectory(),
             np.zeros(2),
-            2.0,
-            (1.0, 2.0),
+            PAPER_PERIODS,
+            (PAPER_PERIODS - 1.0, PAPER_PERIODS),
             "paper",
-            {"trajectory": "the paper's (87)", "q0": "the paper's rest at q = 0", "design": "the paper's Section 4"},
+            {
+                "trajectory": "the paper's (87)",
+                "q0": "the paper's rest at q = 0",
+                "design": "the paper's Section 4",
+                "window": f"the last of {PAPER_PERIODS:g} periods of 1 s (ten periods: long enough to learn)",
+            },
         )
     limits = JointLimits.from_robot(robot)
     if home is None:
