@@ -513,30 +513,44 @@ def add_start_options(run: Any) -> None:
         type=whole_number,
         default=1,
         metavar="N",
-        help="run N starts q0 + N(0, SIGMA²) per joint and report worst, median and spread of max |e| per joint "
-        "(summary.json: ensemble; the first start is the run written to --out; default 1)",
+        help="run N members and report worst, median and spread of max |e| per joint: start k has the sensor-noise "
+        "seed S + k, q0 + N(0, SIGMA²) and q̇(0) ~ N(0, 0.05²) rad/s per joint (start 0 at rest); with --blend 0 "
+        "the start's offset stays an error (summary.json: ensemble; the first start is the run written to --out)",
     )
     grp.add_argument(
         "--perturb-start",
         type=nonnegative_float,
         default=None,
         metavar="SIGMA",
-        help="std of the perturbation of the initial q [rad] per joint (default 1e-6 with --starts > 1, else 0)",
+        help="std of the perturbation of the initial q [rad] per joint (default 0.01 with --starts > 1, else 0)",
     )
     grp.add_argument("--seed", type=whole_number_or_zero, default=0, metavar="S", help="seed of the perturbation")
 
 
 def _run_starts(args: argparse.Namespace, s: Any, *, progress: Any = None, **options: Any) -> tuple[Any, Any]:
     """The run written to --out (the first start) and, for --starts > 1, the ensemble of all starts."""
-    from pinadapt.studies.ensemble import ENSEMBLE_DEFAULTS, Ensemble, _row, map_starts, perturbed_starts, run_setup
+    from pinadapt.studies.ensemble import (
+        ENSEMBLE_DEFAULTS,
+        Ensemble,
+        _row,
+        map_starts,
+        member_variation,
+        perturbed_starts,
+        run_setup,
+    )
 
     n = int(args.starts)
     sigma = args.perturb_start
     if sigma is None:
         sigma = ENSEMBLE_DEFAULTS["perturb_start_rad"] if n > 1 else 0.0
     q0s = perturbed_starts(s.q0, starts=n, sigma=sigma, seed=args.seed)
-    collect = map_starts(s, q0s, list(range(1, n)), processes=ENSEMBLE_DEFAULTS["processes"], **options)
+    sv = ENSEMBLE_DEFAULTS["perturb_velocity_rad_s"] if n > 1 else 0.0
+    v0s, seeds = member_variation(s.robot.m, starts=n, sigma_v=sv, seed=args.seed)
+    extra: dict[str, Any] = {} if args.robot_server else {"qdot0s": v0s, "seeds": seeds}
+    collect = map_starts(s, q0s, list(range(1, n)), processes=ENSEMBLE_DEFAULTS["processes"], **extra, **options)
     first = options if progress is None else {**options, "guard": progress}  # the bar follows the first start
+    if not args.robot_server:
+        first = {**first, "seed": seeds[0]}
     run = run_setup(s, q0=q0s[0], **first)
     if n == 1:
         if sigma > 0:

@@ -31,7 +31,21 @@ from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 FloatArray = NDArray[np.float64]
 
 #: Defaults of :func:`run_ensemble` (printed with every result).
-ENSEMBLE_DEFAULTS: dict[str, Any] = {"perturb_start_rad": 1e-6, "seed": 0, "processes": 2}
+ENSEMBLE_DEFAULTS: dict[str, Any] = {
+    "perturb_start_rad": 0.01,
+    "perturb_velocity_rad_s": 0.05,
+    "seed": 0,
+    "processes": 2,
+}
+
+
+def member_variation(m: int, *, starts: int, sigma_v: float, seed: int) -> tuple[FloatArray, list[int]]:
+    """What varies between the members that the blended start does not erase: q̇(0) ~ N(0, σ_v²) per joint
+    [rad/s] (``default_rng(seed + 1)``; member 0 at rest) and the sensor-noise seed (``seed + k``)."""
+    rng = np.random.default_rng(int(seed) + 1)
+    v = rng.normal(0.0, float(sigma_v), size=(int(starts), int(m))) if sigma_v > 0 else np.zeros((int(starts), int(m)))
+    v[0] = 0.0
+    return v, [int(seed) + k for k in range(int(starts))]
 
 
 def perturbed_starts(q0: FloatArray, *, starts: int, sigma: float, seed: int) -> FloatArray:
@@ -94,7 +108,8 @@ class Ensemble:
         return {
             "starts": self.starts,
             "perturb_start_rad": self.perturb_start_rad,
-            "perturbation": "q0 + N(0, sigma^2) per joint [rad], at rest; numpy default_rng(seed)",
+            "perturbation": "q0 + N(0, sigma^2) per joint [rad] (default_rng(seed)); qdot0 ~ N(0, 0.05^2) rad/s per "
+            "joint (default_rng(seed + 1), member 0 at rest); sensor-noise seed = seed + member",
             "seed": self.seed,
             "rate_hz": self.rate_hz,
             "bound_deg": self.bound_deg,
@@ -132,6 +147,8 @@ def _row(run: TrackingRun, k: int, q0: FloatArray) -> dict[str, Any]:
     return {
         "start": k,
         "q0_rad": np.asarray(q0).tolist(),
+        "qdot0_rad_s": run.result.info.get("qdot0_rad_s"),
+        "noise_seed": (s.get("sensing") or {}).get("seed"),
         "max_abs_error_deg": s["max_abs_error_deg"],
         "rms_error_deg": s["rms_error_deg"],
         "peak_torque_Nm": s["peak_torque_Nm"],
@@ -186,7 +203,10 @@ def run_setup(s: Setup, *, q0: FloatArray | None = None, **options: Any) -> Trac
 
 
 def _one(k: int) -> dict[str, Any]:
-    s, q0s, options = _STATE["setup"], _STATE["q0s"], _STATE["options"]
+    s, q0s, options = _STATE["setup"], _STATE["q0s"], dict(_STATE["options"])
+    if _STATE.get("qdot0s") is not None:
+        options.setdefault("qdot0", _STATE["qdot0s"][k])
+        options.setdefault("seed", _STATE["seeds"][k])
     try:
         with np.errstate(over="ignore", invalid="ignore"):
             return _row(run_setup(s, q0=q0s[k], **options), k, q0s[k])
@@ -206,14 +226,23 @@ def _one(k: int) -> dict[str, Any]:
         }
 
 
-def map_starts(s: Setup, q0s: FloatArray, indices: list[int], *, processes: int, **options: Any) -> Any:
+def map_starts(
+    s: Setup,
+    q0s: FloatArray,
+    indices: list[int],
+    *,
+    processes: int,
+    qdot0s: FloatArray | None = None,
+    seeds: list[int] | None = None,
+    **options: Any,
+) -> Any:
     """Start the runs ``indices`` of ``q0s`` (shape (N, m)); returns a callable giving their rows (in order).
 
     With ``processes`` > 1 the runs go to a fork pool and run while the caller works
     (``pinadapt run`` runs its first start meanwhile); otherwise they run when the
     callable is called.
     """
-    _STATE.update(setup=s, q0s=np.asarray(q0s, dtype=np.float64), options=options)
+    _STATE.update(setup=s, q0s=np.asarray(q0s, dtype=np.float64), options=options, qdot0s=qdot0s, seeds=seeds)
     n = min(int(processes), len(indices), os.cpu_count() or 1)
     if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
         return lambda: [_one(k) for k in indices]
@@ -251,7 +280,9 @@ def run_ensemble(
     """
     sigma = (ENSEMBLE_DEFAULTS["perturb_start_rad"] if starts > 1 else 0.0) if perturb_start is None else perturb_start
     q0s = perturbed_starts(s.q0, starts=starts, sigma=sigma, seed=seed)
-    rows = map_starts(s, q0s, list(range(int(starts))), processes=processes, **options)()
+    sv = ENSEMBLE_DEFAULTS["perturb_velocity_rad_s"] if starts > 1 else 0.0
+    v0s, seeds = member_variation(s.robot.m, starts=starts, sigma_v=sv, seed=seed)
+    rows = map_starts(s, q0s, list(range(int(starts))), processes=processes, qdot0s=v0s, seeds=seeds, **options)()
     return Ensemble(
         s.robot.name,
         tuple(s.robot.joint_names),

@@ -1,0 +1,180 @@
+"""The real-loop table: every default arm in the loop a real arm has, from one command.
+
+``python -m pinadapt.studies.real_loop_table [--arms ...] [--members N] [--embed docs/real-loop.md]``
+
+1 kHz zero-order hold, actuator limits on (effort, 10 × effort per second), the
+default sensing (:class:`~pinadapt.control.sensing.Sensing`: one sample of latency,
+an 18-bit encoder with 1e-5 rad of noise, the finite-difference velocity low-passed
+at 100 Hz), ten periods with the last as the window. Columns:
+
+(a) the default loop; (b) + a payload at the tool (two-link 0.6 kg, 30 % of link 2;
+UR5 1.7 kg, Panda 1 kg, Z1 0.7 kg: a third of each one's rated payload; planar3 30 %
+of its last link), viscous friction 1 % of effort per rad/s and Coulomb friction 2 %
+of effort; (c) MuJoCo as the plant with armature 0.1, damping 1 and friction loss 0.5
+on every joint (the design stays the URDF's: a model mismatch); (d) 3 samples of
+latency and 3× the angle noise; (e) (b) + a step torque of 10 % of effort on every
+joint from the 3rd period, 20 periods.
+
+Ensembles (worst and median over the members): member k has the sensor-noise seed k,
+an initial velocity q̇(0) ~ N(0, 0.05²) rad/s per joint and, in (b) and (e), the
+payload's mass drawn uniformly in ±20 % of its nominal (numpy ``default_rng(1000 + k)``).
+The blended start erases the initial state's offset; what it cannot erase is what varies.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+#: payload [kg] of column (b) per arm (None: 30 % of the last link's mass).
+PAYLOAD_KG: dict[str, float | None] = {"two_link": 0.6, "ur5": 1.7, "panda": 1.0, "z1": 0.7, "planar3": None}
+ARMS: tuple[tuple[str, str, float], ...] = (
+    ("two_link", "two_link", 1.0),
+    ("two_link", "two_link", 0.5),
+    ("ur5", "ur5", 1.0),
+    ("panda", "panda", 1.0),
+    ("z1", "z1", 1.0),
+    ("planar3", "examples/planar3.urdf", 1.0),
+)
+COLUMNS = ("a", "b", "c", "d", "e")
+DEFAULT_MEMBERS = {"a": 20, "b": 8, "c": 8, "d": 8, "e": 8}
+
+
+@dataclass
+class Cell:
+    arm: str
+    bound: float
+    column: str
+    rows: list[dict[str, Any]]
+
+    def worst(self, key: str = "max_abs_error_deg") -> float:
+        vals = [max(r[key]) if r[key] and None not in r[key] else np.inf for r in self.rows]
+        return float(np.max(vals))
+
+    def median(self, key: str = "max_abs_error_deg") -> float:
+        vals = [max(r[key]) if r[key] and None not in r[key] else np.inf for r in self.rows]
+        return float(np.median(vals))
+
+
+_JOB: dict[str, Any] = {}
+
+
+def _member(task: tuple[str, int]) -> dict[str, Any]:
+    from pinadapt.plant.engines import PlantChoice
+    from pinadapt.plant.perturbation import Payload, Perturbation, StepDisturbance, last_link_mass
+    from pinadapt.studies.ensemble import run_setup
+
+    column, k = task
+    s, name = _JOB["setup"], _JOB["name"]
+    rng = np.random.default_rng(1000 + k)
+    m = s.robot.m
+    qdot0 = rng.normal(0.0, 0.05, m)
+    period = float(getattr(s.trajectory, "period", 1.0))
+    periods = 20 if column == "e" else 10
+    E = np.asarray(s.robot.effort_limit, dtype=np.float64)
+    perturbation = None
+    if column in ("b", "e"):
+        mass = PAYLOAD_KG.get(name)
+        mass = 0.3 * last_link_mass(s.robot) if mass is None else mass
+        mass *= rng.uniform(0.8, 1.2)
+        step = StepDisturbance(2.0 * period, tuple((0.1 * E).tolist())) if column == "e" else None
+        perturbation = Perturbation(
+            payload=Payload(float(mass)),
+            friction_Nms_rad=tuple((0.01 * E).tolist()),
+            coulomb_Nm=tuple((0.02 * E).tolist()),
+            step=step,
+        )
+    options: dict[str, Any] = {"seed": k, "qdot0": qdot0, "perturbation": perturbation}
+    if column == "c":
+        options["plant"] = PlantChoice("mujoco", armature=0.1, damping=1.0, friction_loss=0.5)
+    setup = _JOB["setup_d"] if column == "d" else s
+    t_final = periods * period
+    started = time.perf_counter()
+    try:
+        run = run_setup(setup, t_final=t_final, window=(t_final - period, t_final), **options)
+    except Exception as exc:  # a failed member is a row, never a crash of the table
+        return {"member": k, "max_abs_error_deg": None, "met": False, "reason": f"{type(exc).__name__}: {exc}"}
+    su = run.summary
+    return {
+        "member": k,
+        "max_abs_error_deg": su["max_abs_error_deg"],
+        "met": bool(su["met"]),
+        "reason": su["reason"],
+        "period_max_error_deg": su["period_max_error_deg"],
+        "peak_torque_over_effort": su.get("peak_torque_over_effort"),
+        "peak_torque_rate_over_limit": su.get("peak_torque_rate_over_limit"),
+        "chatter_over_effort": su.get("chatter_over_effort"),
+        "wall_s": time.perf_counter() - started,
+    }
+
+
+def run_arm(name: str, robot: str, bound: float, columns: tuple[str, ...], members: dict[str, int]) -> list[Cell]:
+    import pinadapt
+    from pinadapt.control.sensing import Sensing
+
+    s = pinadapt.setup(robot, bound_deg=bound, rate_hz=1000)
+    _JOB.update(setup=s, name=name, robot=robot, bound=bound)
+    if "d" in columns:  # the design for the loop of (d): three samples of latency, three times the noise
+        sens = Sensing(3, s.sensing.encoder_rad, 3.0 * s.sensing.noise_q_rad, s.sensing.velocity_filter_hz)
+        _JOB["setup_d"] = pinadapt.setup(robot, bound_deg=bound, rate_hz=1000, sensing=sens)
+    print(f"<!-- {name}: {s.margins.text() if s.margins else 'no margins'} -->", flush=True)
+    cells = []
+    for col in columns:
+        n = members[col]
+        ctx = multiprocessing.get_context("fork")
+        with ctx.Pool(2) as pool:
+            rows = pool.map(_member, [(col, k) for k in range(n)], chunksize=1)
+        cells.append(Cell(name, bound, col, rows))
+        print(_cell_line(cells[-1]), flush=True)
+    return cells
+
+
+def _cell_line(c: Cell) -> str:
+    met = sum(r["met"] for r in c.rows)
+    tq = [r for r in c.rows if r.get("peak_torque_over_effort")]
+    peak = max((max(r["peak_torque_over_effort"]) for r in tq), default=float("nan"))
+    rate = max((max(r["peak_torque_rate_over_limit"]) for r in tq), default=float("nan"))
+    chat = max((max(r["chatter_over_effort"]) for r in tq), default=float("nan"))
+    per = [r["period_max_error_deg"] for r in c.rows if r.get("period_max_error_deg")]
+    second = last = worst_after_4th = float("nan")
+    if per:
+        curves = np.array([[max(p) for p in curve] for curve in per])
+        second, last = float(np.max(curves[:, 1])), float(np.max(curves[:, -1]))
+        if curves.shape[1] > 4:
+            worst_after_4th = float(np.max(curves[:, 4:])) - float(np.max(curves[:, 3]))
+    return (
+        f"| {c.arm} (±{c.bound:g}°) | ({c.column}) | {c.worst():.3g} / {c.median():.3g} | {met}/{len(c.rows)} | "
+        f"{peak:.3g} | {rate:.3g} | {100 * chat:.3g} % | {second:.3g} → {last:.3g} | {worst_after_4th:+.3g} |"
+    )
+
+
+HEADER = (
+    "| arm (bound) | column | max \\|e\\| worst / median [deg] | met | peak \\|τ\\|/E | peak \\|Δτ\\|/T / R | "
+    "chatter/E | 2nd → last period, worst [deg] | worst period after the 4th − 4th [deg] |\n"
+    "|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m pinadapt.studies.real_loop_table")
+    p.add_argument("--arms", nargs="+", default=None, help="names among " + ", ".join(sorted({a[0] for a in ARMS})))
+    p.add_argument("--columns", nargs="+", default=list(COLUMNS), choices=COLUMNS)
+    p.add_argument("--members", type=int, default=None, help="members per cell (default 20 in (a), 8 elsewhere)")
+    args = p.parse_args(argv)
+    members = dict(DEFAULT_MEMBERS) if args.members is None else dict.fromkeys(COLUMNS, args.members)
+    print(HEADER, flush=True)
+    for name, robot, bound in ARMS:
+        if args.arms and name not in args.arms:
+            continue
+        run_arm(name, robot, bound, tuple(args.columns), members)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
