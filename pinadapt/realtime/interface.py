@@ -19,6 +19,7 @@ a libfranka / ur_rtde style callback wrapped this way. :class:`UdpRobot` speaks 
 from __future__ import annotations
 
 import ipaddress
+import math
 import select
 import socket
 import time
@@ -60,9 +61,10 @@ def loopback_address(text: str) -> tuple[str, int]:
     """
     host, sep, port_text = str(text).rpartition(":")
     host = host.strip("[]")
-    if not sep or not host or not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+    digits = port_text.isascii() and port_text.isdigit()  # str.isdigit alone accepts "²"
+    if not sep or not host or not digits or not 1 <= int(port_text) <= 65535:
         raise ConfigError(f"robot server address {text!r}: expected HOST:PORT with a port 1-65535, e.g. 127.0.0.1:7000")
-    if host == "localhost":
+    if host.lower() == "localhost":
         host = "127.0.0.1"
     try:
         loop = ipaddress.ip_address(host).is_loopback
@@ -88,7 +90,12 @@ class UdpRobot:
 
     Attributes (after :meth:`connect`): ``welcome`` (the server's rate, watchdog and limits),
     ``last`` (the newest :class:`~pinadapt.realtime.protocol.State`), ``skipped`` (states that
-    arrived but were superseded before a ``read``), ``received`` (states read).
+    arrived but were superseded before a ``read``), ``received`` (states read), ``stale`` (states
+    older than the newest one read, dropped), ``ignored`` (datagrams not of this protocol).
+
+    A WELCOME with another joint count, a rate that is not the controller's (or not a positive
+    finite number), a non-positive watchdog or a non-positive limit is refused; so is a STATE
+    whose robot time goes backwards or is not finite (:class:`RobotFaultError`).
     """
 
     def __init__(
@@ -109,6 +116,8 @@ class UdpRobot:
         self.last: wire.State | None = None
         self.skipped = 0
         self.received = 0
+        self.stale = 0
+        self.ignored = 0
         self._sock: socket.socket | None = None
         self._seq = 0
         self._buf = bytearray(wire.MAX_PACKET)
@@ -138,13 +147,11 @@ class UdpRobot:
             self._send(wire.hello(self._next(), self.m, self.q0))
             kind, data = self._receive(min(0.2, max(0.0, deadline - time.monotonic())))
             if kind == wire.WELCOME:
-                self.welcome = wire.parse_welcome(data)
-                if self.rate_hz is not None and abs(self.welcome.rate_hz - self.rate_hz) > 1e-9 * self.rate_hz:
+                why = self._check_welcome(data)
+                if why is not None:
+                    self.welcome = None
                     self.close()
-                    raise RobotFaultError(
-                        f"robot server {self.host}:{self.port} ticks at {self.welcome.rate_hz:g} Hz, the controller "
-                        f"runs at {self.rate_hz:g} Hz (--rate)"
-                    )
+                    raise RobotFaultError(f"robot server {self.host}:{self.port}: {why}")
                 return
             if kind == wire.ERROR:
                 self.close()
@@ -158,8 +165,32 @@ class UdpRobot:
                     "(is `pinadapt robot-server` running on that port?)"
                 )
 
+    def _check_welcome(self, data: bytes) -> str | None:
+        """Why a WELCOME is refused (None: accepted; then ``self.welcome`` holds it)."""
+        try:
+            w = wire.parse_welcome(data)
+        except wire.ProtocolError as exc:
+            return f"malformed WELCOME ({exc})"
+        self.welcome = w
+        if w.m != self.m:
+            return f"the robot has {w.m} joints, the controller drives {self.m}"
+        if not (math.isfinite(w.rate_hz) and w.rate_hz > 0.0):
+            return f"WELCOME with a tick rate of {w.rate_hz!r} Hz (expected a positive, finite rate)"
+        if self.rate_hz is not None and abs(w.rate_hz - self.rate_hz) > 1e-9 * self.rate_hz:
+            return f"ticks at {w.rate_hz:g} Hz, the controller runs at {self.rate_hz:g} Hz (--rate)"
+        if not (math.isfinite(w.watchdog_s) and w.watchdog_s > 0.0):
+            return f"WELCOME with a watchdog of {w.watchdog_s!r} s (expected a positive, finite time)"
+        if not (np.all(w.effort > 0.0) and np.all(w.rate_limit > 0.0)):  # NaN fails too; inf: unlimited
+            return f"WELCOME with effort limits {w.effort.tolist()} and rate limits {w.rate_limit.tolist()}"
+        return None
+
     def read(self, timeout_s: float) -> Measurement | None:
-        """The newest STATE after the last one read, or None after ``timeout_s`` [s] without one."""
+        """The newest STATE after the last one read, or None after ``timeout_s`` [s] without one.
+
+        Raises:
+            RobotFaultError: the server's watchdog or a reflex stopped the arm, the server sent an
+                ERROR, or the robot's time went backwards or is not finite.
+        """
         newest: wire.State | None = None
         wait = max(0.0, float(timeout_s))
         while True:
@@ -167,9 +198,21 @@ class UdpRobot:
             if kind is None:
                 break
             if kind == wire.STATE and len(data) == self._state_size:
+                st = wire.parse_state(data, self.m)
+                ref = newest or self.last
+                if ref is not None and st.seq <= ref.seq:  # older than a state already held: dropped
+                    self.stale += 1
+                    continue
+                if not math.isfinite(st.t) or (ref is not None and st.t < ref.t):
+                    raise RobotFaultError(
+                        f"robot server's time went from {None if ref is None else ref.t!r} s to {st.t!r} s "
+                        f"(STATE {st.seq}): refused"
+                    )
                 if newest is not None:
                     self.skipped += 1
-                newest = wire.parse_state(data, self.m)
+                newest = st
+                if st.flags & (wire.FLAG_WATCHDOG | wire.FLAG_REFLEX):
+                    break
             elif kind == wire.ERROR:
                 raise RobotFaultError(f"robot server: {wire.parse_text(data)}")
         if newest is None:
@@ -177,6 +220,8 @@ class UdpRobot:
         self.last, self.received = newest, self.received + 1
         if newest.flags & wire.FLAG_WATCHDOG:
             raise RobotFaultError(f"robot server's watchdog tripped at t={newest.t:.4f} s: torque zeroed, session over")
+        if newest.flags & wire.FLAG_REFLEX:
+            raise RobotFaultError(f"robot server's reflex stopped the arm at t={newest.t:.4f} s: torque zeroed")
         return newest.t, newest.q, newest.qdot
 
     def send(self, tau: FloatArray) -> None:
@@ -222,28 +267,31 @@ class UdpRobot:
             raise RobotFaultError(f"robot server {self.host}:{self.port} is not there (connection refused)") from None
 
     def _receive(self, timeout_s: float) -> tuple[int | None, bytes]:
-        """One datagram of this protocol within ``timeout_s`` (0: only if one is waiting); (None, b"") if none."""
+        """One datagram of this protocol within ``timeout_s`` (0: only if one is waiting); (None, b"") if none.
+
+        Datagrams that are not of this protocol are counted (``ignored``) and skipped in a loop
+        (never a recursion per datagram); the wait is bounded by ``timeout_s`` overall.
+        """
         sock = self._sock
         if sock is None:
             return None, b""
-        try:
-            n = sock.recv_into(self._buf)  # the socket is non-blocking
-        except (BlockingIOError, InterruptedError):
-            if timeout_s <= 0.0 or not select.select([sock], [], [], timeout_s)[0]:
-                return None, b""
+        deadline = time.monotonic() + max(0.0, timeout_s)
+        while True:
             try:
-                n = sock.recv_into(self._buf)
+                n = sock.recv_into(self._buf)  # the socket is non-blocking
             except (BlockingIOError, InterruptedError):
-                return None, b""
+                left = deadline - time.monotonic()
+                if left <= 0.0 or not select.select([sock], [], [], left)[0]:
+                    return None, b""
+                continue
             except ConnectionRefusedError:
                 raise RobotFaultError(
                     f"robot server {self.host}:{self.port} is not there (connection refused)"
                 ) from None
-        except ConnectionRefusedError:
-            raise RobotFaultError(f"robot server {self.host}:{self.port} is not there (connection refused)") from None
-        data = bytes(self._buf[:n])
-        try:
-            kind, _ = wire.parse_header(data)
-        except wire.ProtocolError:
-            return self._receive(0.0)  # not ours: ignore it
-        return kind, data
+            data = bytes(self._buf[:n])
+            try:
+                kind, _ = wire.parse_header(data)
+            except wire.ProtocolError:
+                self.ignored += 1  # not ours: ignore it
+                continue
+            return kind, data

@@ -19,7 +19,8 @@ ERROR      server -> client    UTF-8 text: why a HELLO or a packet was refused
 =========  ==================  ==================================================================
 
 The STATE ``seq`` is the server's tick number k (t = k T). ``flags``: bit 0 the watchdog
-has tripped (torque zeroed), bit 1 a session is active.
+has tripped (torque zeroed), bit 1 a session is active, bit 2 a reflex (a joint position or
+velocity limit) stopped the arm. HELLO flags other than bit 0 are refused.
 """
 
 from __future__ import annotations
@@ -47,7 +48,11 @@ _STATE_TAIL = struct.Struct("<IIIII")
 _TORQUE_FIXED = struct.Struct("<II")
 
 #: STATE flags.
-FLAG_WATCHDOG, FLAG_SESSION = 1, 2
+FLAG_WATCHDOG, FLAG_SESSION, FLAG_REFLEX = 1, 2, 4
+#: HELLO flags: q0 follows.
+HELLO_Q0 = 1
+#: The packet types a client sends (any other type sent to the server is malformed).
+CLIENT_TYPES = frozenset({HELLO, TORQUE, BYE})
 #: Largest datagram either side sends or reads [bytes].
 MAX_PACKET = 65507
 
@@ -120,12 +125,20 @@ def hello(seq: int, m: int, q0: FloatArray | None = None) -> bytes:
     return header(HELLO, seq) + body + (b"" if q0 is None else np.asarray(q0, "<f8").tobytes())
 
 
+def _at_least(data: bytes, size: int, what: str) -> None:
+    if len(data) < size:
+        raise ProtocolError(f"{what} packet of {len(data)} bytes, shorter than its {size}-byte fixed part")
+
+
 def parse_hello(data: bytes) -> tuple[int, FloatArray | None]:
-    """(m, q0 or None)."""
-    m, flags = _M_FLAGS.unpack_from(data, HEADER.size)
+    """(m, q0 or None); :class:`ProtocolError` for a short packet, a wrong length or unknown flag bits."""
     start = HEADER.size + _M_FLAGS.size
-    _expect(data, start + (8 * m if flags & 1 else 0), "HELLO")
-    return m, (_floats(data, start, m) if flags & 1 else None)
+    _at_least(data, start, "HELLO")
+    m, flags = _M_FLAGS.unpack_from(data, HEADER.size)
+    if flags & ~HELLO_Q0:
+        raise ProtocolError(f"HELLO flags {flags:#06x}: only bit 0 (q0 follows) is defined")
+    _expect(data, start + (8 * m if flags & HELLO_Q0 else 0), "HELLO")
+    return m, (_floats(data, start, m) if flags & HELLO_Q0 else None)
 
 
 def welcome(seq: int, rate_hz: float, watchdog_s: float, effort: FloatArray, rate_limit: FloatArray) -> bytes:
@@ -135,8 +148,9 @@ def welcome(seq: int, rate_hz: float, watchdog_s: float, effort: FloatArray, rat
 
 
 def parse_welcome(data: bytes) -> Welcome:
-    m, _, rate, watchdog = _WELCOME_FIXED.unpack_from(data, HEADER.size)
     start = HEADER.size + _WELCOME_FIXED.size
+    _at_least(data, start, "WELCOME")
+    m, _, rate, watchdog = _WELCOME_FIXED.unpack_from(data, HEADER.size)
     _expect(data, start + 16 * m, "WELCOME")
     return Welcome(m, rate, watchdog, _floats(data, start, m), _floats(data, start + 8 * m, m))
 
