@@ -52,6 +52,28 @@ def add_parser(sub: Any) -> None:
         action="store_true",
         help="apply the torque as commanded (no effort or rate limit): the unlimited arm of `run --no-actuator-limits`",
     )
+    p.add_argument(
+        "--position-margin-deg",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="DEG",
+        help="position reflex: stop the arm when a joint comes within DEG of its URDF position limits "
+        "(default %(default)g: at the limits)",
+    )
+    p.add_argument(
+        "--no-position-reflex", action="store_true", help="do not stop the arm at the joints' position limits"
+    )
+    p.add_argument(
+        "--velocity-factor",
+        type=positive_float,
+        default=1.0,
+        metavar="F",
+        help="velocity reflex: stop the arm when a joint moves faster than F x its URDF velocity limit "
+        "(default %(default)g)",
+    )
+    p.add_argument(
+        "--no-velocity-reflex", action="store_true", help="do not stop the arm at the joints' velocity limits"
+    )
     p.add_argument("--once", action="store_true", help="exit after the first session ends (BYE or watchdog)")
     p.add_argument("--timeout", type=positive_float, metavar="S", help="exit after S seconds of serving")
     p.add_argument("--json", action="store_true", help="print the server's summary (every session's counters) at exit")
@@ -66,22 +88,70 @@ def port_number(text: str) -> int:
     return value
 
 
+def nonnegative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
+def fraction_type(text: str) -> float:
+    """argparse type: a number in (0, 1]."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a fraction in (0, 1], got {text!r}") from None
+    if not (math.isfinite(value) and 0.0 < value <= 1.0):
+        raise argparse.ArgumentTypeError(f"expected a fraction in (0, 1], got {text!r}")
+    return value
+
+
+def degrees_or_off(text: str) -> float:
+    """argparse type: an angle in (0, 3600] deg, or ``off`` (returned as 0.0)."""
+    if text.strip().lower() == "off":
+        return 0.0
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an angle in deg or 'off', got {text!r}") from None
+    if not 0.0 < value <= 3600.0:
+        raise argparse.ArgumentTypeError(f"expected an angle in (0, 3600] deg or 'off', got {text!r}")
+    return value
+
+
 def robot_server_command(args: argparse.Namespace) -> int:
+    import math
+
     import numpy as np
 
     from pinadapt.plant.robot import RobotModel
+    from pinadapt.realtime.reflexes import JointReflexes
     from pinadapt.realtime.server import RobotServer, TorqueLimits, plant_stepper, write_summary
     from pinadapt.trajectories.robot_defaults import default_setup
 
     robot = RobotModel.load(args.robot, lock=args.lock)
     T = 1.0 / args.rate
     substeps = 4
-    stepper, what = plant_stepper(robot, args.plant, T, substeps)
-    limits = (
+    limits = (  # a joint without a positive, finite effort limit is refused here, before anything runs
         TorqueLimits(np.full(robot.m, np.inf), np.full(robot.m, np.inf), T)
         if args.no_limits
-        else TorqueLimits.from_effort(robot.effort_limit, T, args.rate_limit_factor)
+        else TorqueLimits.from_effort(robot.effort_limit, T, args.rate_limit_factor, robot.joint_names)
     )
+    reflexes = JointReflexes.from_model(
+        robot,
+        position=not args.no_position_reflex,
+        margin_rad=math.radians(args.position_margin_deg),
+        velocity_factor=None if args.no_velocity_reflex else args.velocity_factor,
+    )
+    stepper, what = plant_stepper(robot, args.plant, T, substeps)
     q_default = default_setup(robot).q0
     stepper(q_default.copy(), 0.0 * q_default, 0.0 * q_default, 0.0)  # compile/load the RK4 kernels now
     server = RobotServer(
@@ -92,6 +162,7 @@ def robot_server_command(args: argparse.Namespace) -> int:
         port=args.port,
         rate_hz=args.rate,
         watchdog_s=args.watchdog_ms / 1e3,
+        reflexes=reflexes,
         description={"robot": robot.name, "dof": robot.m, "joint_names": list(robot.joint_names), "plant": what},
     )
     summary = server.serve(once=args.once, timeout_s=args.timeout)

@@ -26,6 +26,7 @@ from pinadapt.cli._common import (
     t_final_type,
     whole_number,
 )
+from pinadapt.cli.robot_server import degrees_or_off, fraction_type
 from pinadapt.errors import ConfigError
 from pinadapt.sim.guard import RunGuard
 from pinadapt.studies.experiment import RUN_DEFAULTS
@@ -105,6 +106,27 @@ def add_parser(sub: Any) -> None:
         metavar="K",
         help="with --robot-server: stop safely after K consecutive missed deadlines (default 10; the last torque "
         "is held on each miss)",
+    )
+    run.add_argument(
+        "--max-miss-rate",
+        type=fraction_type,
+        default=None,
+        metavar="F",
+        help="with --robot-server: stop safely when more than F of the last 100 deadlines were missed (default 0.2; "
+        "1: K only)",
+    )
+    run.add_argument(
+        "--max-error-deg",
+        type=degrees_or_off,
+        default=None,
+        metavar="DEG",
+        help="with --robot-server: tracking-error reflex, stop safely when some |e_i| exceeds DEG (default 90; off)",
+    )
+    run.add_argument(
+        "--no-joint-reflexes",
+        action="store_true",
+        help="with --robot-server: do not stop at the model's joint position and velocity limits (the server's own "
+        "reflexes still act)",
     )
     run.add_argument(
         "--t-final",
@@ -424,19 +446,29 @@ def _run_starts(args: argparse.Namespace, s: Any, *, progress: Any = None, **opt
 
 
 def _overrun_policy(args: argparse.Namespace) -> Any:
-    if args.robot_server is None or args.max_misses is None:
+    if args.robot_server is None:
         return None
     from pinadapt.realtime.loop import OverrunPolicy
 
-    return OverrunPolicy(max_consecutive_misses=args.max_misses)
+    kw: dict[str, Any] = {}
+    if args.max_misses is not None:
+        kw["max_consecutive_misses"] = args.max_misses
+    if args.max_miss_rate is not None:
+        kw["max_miss_rate"] = args.max_miss_rate
+    if args.max_error_deg is not None:
+        kw["max_error_deg"] = args.max_error_deg or None  # 0.0 is "off"
+    if args.no_joint_reflexes:
+        kw.update(position_reflex=False, velocity_reflex=False)
+    return OverrunPolicy(**kw) if kw else None
 
 
 def _resolve_robot_server(args: argparse.Namespace) -> None:
     """--mode and --rate defaults (sampled at the server's rate with --robot-server); refuse what cannot apply."""
 
     if args.robot_server is None:
-        if args.max_misses is not None:
-            raise ConfigError("--max-misses applies with --robot-server only")
+        for flag in ("max_misses", "max_miss_rate", "max_error_deg", "no_joint_reflexes"):
+            if getattr(args, flag) not in (None, False):
+                raise ConfigError(f"--{flag.replace('_', '-')} applies with --robot-server only")
         args.mode = args.mode or RUN_DEFAULTS["mode"]
         check_continuous_mode(args)
         args.rate = args.rate or RUN_DEFAULTS["rate_hz"]

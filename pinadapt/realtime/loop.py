@@ -16,12 +16,21 @@ the torque. The loop's timing figures, all on the wall clock (``time.perf_counte
 
 **Overrun policy.** A missed deadline never sends anything new in a hurry: the robot keeps
 applying the last torque it received (zero-order hold; after a ``read`` timeout the loop
-re-sends that last torque itself, so the robot's watchdog sees the loop alive). After
-``max_consecutive_misses`` (K, default 10, i.e. 10 ms at 1 kHz) missed deadlines in a row,
-the loop stops safely: it sends zero torque, closes the interface (the robot server then
-zeroes the torque and ends the session; a real arm brakes) and returns the run up to then
-with the reason. A non-finite controller output, a robot fault (its watchdog) or the wall-time
-bound (t_final + max(2 s, t_final)) stop it the same way.
+re-sends that last torque itself). After ``max_consecutive_misses`` (K, default 10, i.e.
+10 ms at 1 kHz) missed deadlines in a row, *or* when the misses are persistent: more than
+``max_miss_rate`` (default 0.2) of the last ``miss_window`` (default 100) deadlines, the loop
+stops safely: it sends zero torque, closes the interface (the robot server then zeroes the
+torque and ends the session; a real arm brakes) and returns the run up to then with the
+reason. A non-finite controller output, a robot fault (its watchdog, its reflexes), the
+wall-time bound (t_final + max(2 s, t_final)) or an exception in the loop stop it the same way
+(zero torque is sent whatever ended the loop early).
+
+**Reflexes** (on by default, :class:`OverrunPolicy`): each measurement is checked before the
+controller runs; the loop stops safely when a joint is outside the model's position limits
+(``position_reflex``; the URDF's, ``setup.robot.lower_limit/upper_limit``), faster than its
+velocity limit (``velocity_reflex``; ``setup.robot.velocity_limit``), or when a tracking error
+|q_i - q_d,i| exceeds ``max_error_deg`` (default 90°). The robot server has its own position and
+velocity reflexes (:mod:`pinadapt.realtime.server`), which stop the arm itself.
 
 **Start-up, before the first cycle:** :func:`pinadapt.control.warmup.warm_up` with the loop's
 own controller (so no cycle compiles or loads a kernel: ``compiled_in_loop`` in the record
@@ -49,6 +58,7 @@ from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
 from pinadapt.errors import DesignConstantError, NonFiniteError
 from pinadapt.realtime.interface import RobotFaultError, RobotInterface
+from pinadapt.realtime.reflexes import JointReflexes
 from pinadapt.realtime.sched import realtime_priority
 from pinadapt.sim.result import SimulationResult
 from pinadapt.trajectories.base import Trajectory
@@ -83,15 +93,33 @@ class OverrunPolicy:
         max_consecutive_misses: K: stop safely after this many missed deadlines in a row (>= 1).
         budget_fraction: a cycle's time budget as a fraction of T (0 < f <= 1).
         read_timeout_periods: a ``read`` that waits longer than this many periods is a miss.
+        miss_window: the sliding window of the miss rate, in deadlines (>= 1).
+        max_miss_rate: stop safely when more than this fraction of the last ``miss_window``
+            deadlines were missed (0 < r <= 1; None: no rate rule, K only).
+        max_error_deg: tracking-error reflex: stop when some |q_i - q_d,i| exceeds this [deg]
+            (> 0; None: off).
+        position_reflex: stop when a joint leaves the model's position limits.
+        velocity_reflex: stop when a joint exceeds the model's velocity limit.
     """
 
     max_consecutive_misses: int = 10
     budget_fraction: float = 1.0
     read_timeout_periods: float = 2.0
+    miss_window: int = 100
+    max_miss_rate: float | None = 0.2
+    max_error_deg: float | None = 90.0
+    position_reflex: bool = True
+    velocity_reflex: bool = True
 
     def __post_init__(self) -> None:
         if int(self.max_consecutive_misses) != self.max_consecutive_misses or self.max_consecutive_misses < 1:
             raise DesignConstantError("max_consecutive_misses", self.max_consecutive_misses, "an integer >= 1")
+        if isinstance(self.miss_window, bool) or int(self.miss_window) != self.miss_window or self.miss_window < 1:
+            raise DesignConstantError("miss_window", self.miss_window, "an integer >= 1")
+        if self.max_miss_rate is not None and not 0.0 < self.max_miss_rate <= 1.0:
+            raise DesignConstantError("max_miss_rate", self.max_miss_rate, "in (0, 1], or None")
+        if self.max_error_deg is not None and not (0.0 < self.max_error_deg < math.inf):
+            raise DesignConstantError("max_error_deg", self.max_error_deg, "a finite number > 0, or None")
         if not 0.0 < self.budget_fraction <= 1.0:
             raise DesignConstantError("budget_fraction", self.budget_fraction, "in (0, 1]")
         if not self.read_timeout_periods >= 1.0:
@@ -104,7 +132,32 @@ class OverrunPolicy:
             "stop": "send zero torque, close the interface (the robot zeroes its torque), return the run so far",
             "budget_fraction_of_period": self.budget_fraction,
             "read_timeout_periods": self.read_timeout_periods,
+            "stop_when_miss_rate_over": self.max_miss_rate,
+            "miss_window": self.miss_window,
+            "reflexes": {
+                "position": self.position_reflex,
+                "velocity": self.velocity_reflex,
+                "max_error_deg": self.max_error_deg,
+            },
         }
+
+
+class _MissWindow:
+    """The misses among the last ``n`` deadlines (a ring of booleans; no allocation per event)."""
+
+    def __init__(self, n: int) -> None:
+        self.ring = np.zeros(n, dtype=bool)
+        self.i = self.count = self.worst = 0
+
+    def add(self, missed: bool, times: int = 1) -> int:
+        """Record ``times`` deadlines (capped at the window); the misses in the window after them."""
+        n = self.ring.size
+        for _ in range(min(times, n)):
+            self.count += int(missed) - int(self.ring[self.i])
+            self.ring[self.i] = missed
+            self.i = (self.i + 1) % n
+        self.worst = max(self.worst, self.count)
+        return self.count
 
 
 def _quantiles(values_us: FloatArray) -> dict[str, float | None]:
@@ -161,9 +214,22 @@ def run_loop(
     budget = policy.budget_fraction * T
     read_timeout = policy.read_timeout_periods * T
     wall_limit = duration + max(2.0, duration)
+    joints = (
+        JointReflexes.from_model(
+            setup.robot,
+            position=policy.position_reflex,
+            velocity_factor=1.0 if policy.velocity_reflex else None,
+        )
+        if (policy.position_reflex or policy.velocity_reflex) and hasattr(setup.robot, "lower_limit")
+        else None
+    )
+    max_error = math.inf if policy.max_error_deg is None else math.radians(policy.max_error_deg)
+    window = _MissWindow(policy.miss_window)
+    rate_limit = math.inf if policy.max_miss_rate is None else policy.max_miss_rate * policy.miss_window
     missed_late = missed_skipped = missed_timeout = 0
     consecutive = worst_run = 0
     stopped: str | None = None
+    clean = False
     zero = np.zeros(m)
     last_tau = zero
     t_prev: float | None = None
@@ -192,6 +258,9 @@ def run_loop(
                 if consecutive >= policy.max_consecutive_misses:
                     stopped = _stop_text(consecutive, policy, t_prev)
                     break
+                if window.add(True) > rate_limit:
+                    stopped = _rate_text(window.count, policy, t_prev)
+                    break
                 continue
             t, q, v = meas
             lost = 0
@@ -203,8 +272,23 @@ def run_loop(
             if run >= policy.max_consecutive_misses:
                 stopped = _stop_text(run, policy, t)
                 break
+            if lost and window.add(True, lost) > rate_limit:
+                stopped = _rate_text(window.count, policy, t)
+                break
             t_prev = t
             d = traj.sample(t)
+            why = None if joints is None else joints.check(q, v)
+            if why is None and max_error < math.inf:
+                err = np.abs(q - d[:, 0])
+                if not np.all(err <= max_error):
+                    i = int(np.argmax(~(err <= max_error)))
+                    why = (
+                        f"tracking-error reflex: |e| = {math.degrees(err[i]):.4g} deg on joint {i + 1}, over the "
+                        f"limit {policy.max_error_deg:g} deg"
+                    )
+            if why is not None:
+                stopped = f"at t={t:.6g} s: {why}; stopped safely (zero torque sent)"
+                break
             x = np.empty(2 * m)
             x[0::2], x[1::2] = q, v  # the paper's x = [q_1, q̇_1, ..., q_m, q̇_m]
             try:
@@ -226,15 +310,20 @@ def run_loop(
             if consecutive >= policy.max_consecutive_misses:
                 stopped = _stop_text(consecutive, policy, t)
                 break
+            if window.add(late) > rate_limit:
+                stopped = _rate_text(window.count, policy, t)
+                break
+        clean = True
     except RobotFaultError as exc:
         stopped = str(exc)
+        clean = True
     finally:
         restore()
         if gc_was_enabled:
             gc.enable()
         loop_wall = time.perf_counter() - loop_start
-        if stopped is not None:
-            with contextlib.suppress(RobotFaultError, OSError):
+        if stopped is not None or not clean:  # stopped early, or an exception leaves the loop: zero torque
+            with contextlib.suppress(Exception):
                 interface.send(zero)
         report = interface.close()
     compiled_in_loop = warmup.compiled_signatures() - signatures
@@ -262,10 +351,12 @@ def run_loop(
                 "missed_skipped": int(missed_skipped),
                 "missed_timeout": int(missed_timeout),
                 "max_consecutive_missed": int(worst_run),
+                "max_missed_in_window": int(window.worst),
                 "cycle_us": _quantiles(cycles),
                 "jitter_us": float(np.percentile(jitter, 99)) if jitter.size else None,
                 "jitter_max_us": float(jitter.max()) if jitter.size else None,
                 "policy": policy.describe(),
+                "reflexes": None if joints is None else joints.describe(),
                 "stopped": stopped,
                 "warm_up_s": warm_s,
                 "compiled_in_loop": int(compiled_in_loop),
@@ -280,6 +371,13 @@ def run_loop(
     result.completed = stopped is None
     result.failure = stopped
     return result
+
+
+def _rate_text(count: int, policy: OverrunPolicy, t: float | None) -> str:
+    return (
+        f"{count} of the last {policy.miss_window} deadlines missed (more than {policy.max_miss_rate:g} of them) "
+        f"at t={0.0 if t is None else t:.6g} s: persistent misses, stopped safely (zero torque sent)"
+    )
 
 
 def _stop_text(run: int, policy: OverrunPolicy, t: float | None) -> str:
