@@ -70,6 +70,10 @@ def summarize(
         bad = [f"{names[i]} (#{i + 1})" for i in range(m) if not met_joint[i]]
         reason = "joint(s) " + ", ".join(bad) + " exceed the bound in the window"
     info = dict(result.info)
+    empty = result.t.size == 0  # a run stopped before its first sample (a robot that never sent a state)
+    if empty and reason is None:
+        reason = "the run has no samples"
+    nan_m = [math.nan] * m
     rho_w = result.rho[mask] if mask.any() else result.rho[-1:]
     adapt_last = None
     if Phi is not None:
@@ -87,12 +91,12 @@ def summarize(
         "met_per_joint": met_joint.tolist(),
         "met": bool(met_joint.all()),
         "reason": reason,
-        "peak_torque_Nm": np.abs(result.u).max(axis=0).tolist(),
-        "rms_torque_Nm": np.sqrt(np.mean(result.u**2, axis=0)).tolist(),
-        "rho_final": float(result.rho[-1]),
-        "rho_settled_after_s": rho_settle_time(result.t, result.rho),
+        "peak_torque_Nm": nan_m if empty else np.abs(result.u).max(axis=0).tolist(),
+        "rms_torque_Nm": nan_m if empty else np.sqrt(np.mean(result.u**2, axis=0)).tolist(),
+        "rho_final": math.nan if empty else float(result.rho[-1]),
+        "rho_settled_after_s": math.nan if empty else rho_settle_time(result.t, result.rho),
         "rho_switches_in_window": int(np.sum(np.abs(np.diff(rho_w)) > 0.5)),
-        "rho_mean_in_window": float(np.mean(rho_w)),
+        "rho_mean_in_window": math.nan if empty else float(np.mean(rho_w)),
         "adaptation_last_active_s": adapt_last,
         "mu_hat_window": [float(result.mu_hat[mask].min()), float(result.mu_hat[mask].max())] if mask.any() else None,
         "max_norm_S_window": float(result.norm_S[mask].max()) if mask.any() else None,
