@@ -66,6 +66,8 @@ def torque_report(result: SimulationResult, effort_limit: ArrayLike, *, saturate
     u = result.u
     limit = np.asarray(effort_limit, dtype=np.float64)
     has = np.isfinite(limit) & (limit > 0)
+    if u.shape[0] == 0:  # a run stopped before its first sample
+        u = np.full((1, limit.size), np.nan)
     peak = np.abs(u).max(axis=0)
     rms = np.sqrt(np.mean(u**2, axis=0))
     ratio = [float(p / lim) if h else None for p, lim, h in zip(peak, limit, has, strict=True)]
@@ -78,7 +80,7 @@ def torque_report(result: SimulationResult, effort_limit: ArrayLike, *, saturate
         "fraction_above_limit": over,
         "saturate": bool(saturated),
         "saturated_fraction": None,
-        "samples": int(u.shape[0]),
+        "samples": int(result.u.shape[0]),
     }
     if saturated:
         at = np.abs(u) >= limit[None, :] * (1.0 - 1e-12)
@@ -92,7 +94,7 @@ def region_report(result: SimulationResult, tube_radius: ArrayLike | None) -> di
 
     Returns None for networks without a tube (user layouts).
     """
-    if tube_radius is None:
+    if tube_radius is None or result.t.size == 0:  # no tube, or no sample
         return None
     rho = np.asarray(tube_radius, dtype=np.float64)
     dev = np.empty((result.t.size, rho.size))
