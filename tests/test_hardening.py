@@ -283,10 +283,11 @@ def test_an_output_directory_never_holds_a_mix_of_two_runs(tmp_path, short_run, 
         raise KeyboardInterrupt  # as if killed after the time series, before the summary
 
     monkeypatch.setattr(experiment, "atomic_write_text", killed)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
     with pytest.raises(KeyboardInterrupt):
         experiment.write_outputs(short_run, out, figures=False)
-    assert (out / "timeseries.npz").exists() and not (out / "summary.json").exists()  # incomplete, and says so
-    assert sorted(p.name for p in out.iterdir()) == ["timeseries.npz"]  # no temporary file left
+    after = {p.name: p.read_bytes() for p in out.iterdir()}  # the previous set, untouched; no temporary file left
+    assert sorted(after) == ["summary.json", "timeseries.npz"] and after == before
     monkeypatch.setattr(experiment, "atomic_write_text", real)
 
 

@@ -514,36 +514,63 @@ def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True
     """Write summary.json, timeseries.npz and (optionally) the PNG figures into ``out_dir``.
 
     Every file is written under a unique temporary name and renamed when
-    complete (:mod:`pinadapt._atomic`). The directory never holds a mix of two
-    runs: the previous run's summary.json goes first, then its time series and
-    every figure (also with ``figures=False``), and the new summary.json is
-    written last, so its presence means the set beside it is complete and
-    belongs to it.
+    complete (:mod:`pinadapt._atomic`). The new set is written first, into a
+    hidden staging directory inside ``out_dir``; only when all of it is written
+    does the previous run's set go (its summary.json first, then its time
+    series and every figure, also with ``figures=False``), the new files are
+    renamed into place and the new summary.json comes last, so its presence
+    means the set beside it is complete and belongs to it. A write that fails
+    (a full disk) leaves the previous run's files as they were and names the
+    file that failed (:class:`~pinadapt.errors.OutputPathError`).
     """
+    import shutil
+    import tempfile
+
+    from pinadapt.errors import OutputPathError
     from pinadapt.viz.figures import FIGURE_NAMES
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    for name in ("summary.json", "timeseries.npz", *FIGURE_NAMES):  # summary first: it marks a complete set
-        (out / name).unlink(missing_ok=True)
-    written = [run.result.save_npz(out / "timeseries.npz")]
-    if figures:
-        from pinadapt.viz.figures import true_mu, write_figures
+    stage = Path(tempfile.mkdtemp(prefix=".pinadapt-new-", dir=out))
+    current = "timeseries.npz"
+    try:
+        try:
+            staged = [run.result.save_npz(stage / "timeseries.npz")]
+            if figures:
+                from pinadapt.viz.figures import true_mu, write_figures
 
-        s = run.summary
-        written += write_figures(
-            run.result,
-            out,
-            bound_deg=s["bound_deg"],
-            window=tuple(s["window_s"]),
-            joint_names=run.robot.joint_names,
-            effort_limit=run.robot.effort_limit.tolist(),
-            title=run.robot.name,
-            constants=run.controller.constants,
-            mu_true=true_mu(_gain_of(run), run.result.q, run.result.S),  # the plant's μ, for mu.png only
-            rate_limit=s["actuator_limits"]["rate_Nm_per_s"] or _default_rates(run.robot),
-            limits_enforced=bool(s["actuator_limits"]["enforced"]),
-        )
-    text = json_text(run.summary) + "\n"  # strict JSON: NaN and inf as null
-    written.append(atomic_write_text(out / "summary.json", text))
+                current = "the figures (" + ", ".join(FIGURE_NAMES) + ")"
+                s = run.summary
+                staged += write_figures(
+                    run.result,
+                    stage,
+                    bound_deg=s["bound_deg"],
+                    window=tuple(s["window_s"]),
+                    joint_names=run.robot.joint_names,
+                    effort_limit=run.robot.effort_limit.tolist(),
+                    title=run.robot.name,
+                    constants=run.controller.constants,
+                    mu_true=true_mu(_gain_of(run), run.result.q, run.result.S),  # the plant's μ, for mu.png only
+                    rate_limit=s["actuator_limits"]["rate_Nm_per_s"] or _default_rates(run.robot),
+                    limits_enforced=bool(s["actuator_limits"]["enforced"]),
+                )
+            current = "summary.json"
+            text = json_text(run.summary) + "\n"  # strict JSON: NaN and inf as null
+            summary = atomic_write_text(stage / "summary.json", text)
+        except OSError as exc:
+            name = Path(exc.filename).name if isinstance(exc.filename, str) else current
+            if name.startswith(".") and name.endswith(".part"):  # the temporary file of one output
+                name = name[1:].rsplit(".", 2)[0]
+            raise OutputPathError(
+                f"could not write {name} in {out}: {exc.strerror or exc}; the previous run's files there are "
+                "left as they were"
+            ) from None
+        for name in ("summary.json", "timeseries.npz", *FIGURE_NAMES):  # summary first: it marks a complete set
+            (out / name).unlink(missing_ok=True)
+        written = []
+        for path in staged:
+            written.append(Path(shutil.move(str(path), str(out / path.name))))
+        written.append(Path(shutil.move(str(summary), str(out / "summary.json"))))
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
     return written
