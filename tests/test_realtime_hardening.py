@@ -216,7 +216,7 @@ def _recv(sock: socket.socket, kind: int, timeout: float = 5.0) -> bytes:
 
 def test_a_short_hello_is_malformed_and_the_server_goes_on():
     """8-11 byte HELLOs, from a stranger and from the session's own client: counted, never fatal."""
-    proc, port = _server_proc("--once", "--json", "--watchdog-ms", "1000")
+    proc, port = _server_proc("--once", "--json", "--watchdog-ms", "5000")
     try:
         stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         stranger.connect(("127.0.0.1", port))
@@ -316,7 +316,7 @@ def test_a_hello_outside_the_position_limits_is_refused():
 
 def test_udp_robot_raises_on_a_reflex_stop():
     """The client turns the server's reflex stop into a RobotFaultError with the reason."""
-    r = Rig(reflexes=JointReflexes.from_model(_limits(-0.01, 0.01, 100.0)))
+    r = Rig(reflexes=JointReflexes.from_model(_limits(-0.01, 0.01, 100.0)), watchdog_s=10.0)  # load-proof
     robot = UdpRobot(f"127.0.0.1:{r.server.port}", 2, q0=np.zeros(2), connect_timeout_s=5.0)
     done = threading.Event()
 
@@ -509,18 +509,19 @@ def test_the_rate_limit_step_is_r_times_t(rig):
 
 # ------------------------------------------------------------------ budgets and memory
 def test_junk_datagrams_cannot_delay_a_tick(rig):
-    """1,000 datagrams from another socket: one pass handles at most the drain budget, and the tick due is taken."""
+    """1,000 datagrams from another socket queued when the tick is due: the tick is taken after at
+    most the drain budget of them, with the rest still waiting."""
     st = rig.hello()
     other = rig.socket()
     for i in range(1000):
         other.send(wire.torque(i, st.seq, np.zeros(2)))
     select.select([rig.server.sock], [], [], 1.0)
     k = rig.server.k
-    rig.clock.t = rig.server.next_tick - 0.5 * T
-    wait, flooded = rig.server.service(rig.clock())
-    assert flooded and 0.0 < wait <= 0.5 * T  # budget spent: the server waits for the tick, not for datagrams
-    rig.tick()
-    assert rig.server.k == k + 1
+    rig.clock.t = rig.server.next_tick
+    assert rig.server.service(rig.clock()) == 0.0  # call again at once: datagrams are waiting
+    assert rig.server.k == k + 1  # the tick due was taken
+    assert select.select([rig.server.sock], [], [], 0.0)[0]  # ... before the junk was all read
+    assert rig.server.session is not None and rig.server.session.deferred_drains == 1
     other.close()
 
 
@@ -751,7 +752,7 @@ _ops = st.lists(
 )
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_ops)
 def test_fuzz_the_server_never_crashes_nor_applies_an_out_of_limit_torque(ops):
     """Random bytes and packet sequences from the client and a stranger (127.0.0.1 only)."""

@@ -34,11 +34,12 @@ real-time interface behaves (Franka's FCI, UR's RTDE), on 127.0.0.1 only:
   stops the arm: that period is not taken (the arm stays at the last state inside its
   limits, at rest, as if braked), the torque is zeroed, the reason is sent (ERROR, then a
   STATE with the reflex flag) and the session ends. A HELLO whose q0 is outside the limits is refused.
-* **Budgets.** Each tick handles at most ``drain_budget`` datagrams (default 64), so a flood
-  of junk delays the ticks by a bounded amount (the rest wait for the next tick, or the
-  kernel drops them); a session keeps at most :data:`LATENESS_WINDOW` lateness samples,
-  allocated at its first tick and released when it ends, and the server keeps the counters
-  of its last :data:`SESSIONS_KEPT` sessions (``sessions_total`` counts all).
+* **Budgets.** Each pass of the serving loop handles at most ``drain_budget`` datagrams
+  (default 64) before it looks at the clock, so a flood of junk delays a tick by at most that
+  many datagrams' handling (the rest are read in the next pass, or the kernel drops them).
+  A session keeps at most :data:`LATENESS_WINDOW` lateness samples, allocated at its first
+  tick and released when it ends; the server keeps the counters of its last
+  :data:`SESSIONS_KEPT` sessions (``sessions_total`` counts all).
 * **Scheduling.** The server asks for SCHED_FIFO (:mod:`pinadapt.realtime.sched`) and reports
   whether it got it; between ticks it blocks in ``select``.
 * **Sessions.** A HELLO (optionally with q0) starts one: plant at rest at q0 (else the
@@ -81,7 +82,7 @@ Stepper = Callable[[FloatArray, FloatArray, FloatArray, float], tuple[FloatArray
 LATENESS_WINDOW = 1 << 17
 #: Sessions whose counters the server keeps for its summary (the newest; ``sessions_total`` counts all).
 SESSIONS_KEPT = 64
-#: Datagrams handled per tick at most (the rest wait for the next tick).
+#: Datagrams handled per pass of the serving loop at most, before the clock is looked at.
 DRAIN_BUDGET = 64
 
 #: Defaults of ``pinadapt robot-server`` (printed at start).
@@ -156,6 +157,7 @@ class Session:
     refused_nonfinite: int = 0
     stale_dropped: int = 0
     malformed: int = 0
+    #: passes of the serving loop that stopped at the drain budget with datagrams still waiting
     deferred_drains: int = 0
     clipped: int = 0
     overruns: int = 0
@@ -253,7 +255,7 @@ class RobotServer:
             (:class:`~pinadapt.realtime.reflexes.JointReflexes`); None: no reflex.
         clock: the wall clock [s] (default ``time.perf_counter``; a test passes a fake one and
             calls :meth:`service` itself).
-        drain_budget: datagrams handled per tick at most (>= 1).
+        drain_budget: datagrams handled per pass before the clock is looked at (>= 1).
 
     Raises:
         ConfigError: a host that is not loopback, a port in use (named), a bad rate or watchdog.
@@ -293,7 +295,6 @@ class RobotServer:
         if int(drain_budget) != drain_budget or drain_budget < 1:
             raise ConfigError(f"drain_budget {drain_budget!r}: expected an integer >= 1")
         self.drain_budget = int(drain_budget)
-        self._budget_left = self.drain_budget
         self.sessions: deque[Session] = deque(maxlen=SESSIONS_KEPT)
         self.sessions_total = 0
         self._stop = False
@@ -354,14 +355,10 @@ class RobotServer:
                 if now >= end_at:
                     self.say(f"timeout: {timeout_s:g} s of serving reached; exiting")
                     break
-                wait, flooded = self.service(now)
+                wait = self.service(now)
                 if self._stop or wait <= 0.0:
                     continue
-                wait = min(wait, end_at - now)
-                if flooded:  # this tick's budget is spent: wait for the tick, not for the next datagram
-                    time.sleep(wait)
-                else:
-                    select.select([self.sock], [], [], wait)
+                select.select([self.sock], [], [], min(wait, end_at - now))
         finally:
             restore()
         if self.session is not None:
@@ -382,40 +379,39 @@ class RobotServer:
             "served_s": served_s,
         }
 
-    def service(self, now: float) -> tuple[float, bool]:
-        """One pass of the serving loop at wall time ``now`` [s]: handle waiting datagrams (at most
-        what is left of this tick's budget), then the tick if it is due.
+    def service(self, now: float) -> float:
+        """One pass of the serving loop at wall time ``now`` [s]: handle the datagrams waiting (at
+        most ``drain_budget``: a flood cannot hold the tick back by more than that), then the tick
+        if it is due.
 
         Returns:
-            (how long until the next thing is due [s], 0: call again at once; whether datagrams
-            were left waiting because the budget is spent).
+            how long until the next thing is due [s]; 0: call again at once (the tick was taken,
+            or datagrams are still waiting).
         """
-        flooded = not self._drain()  # packets that arrived, before the tick looks at the watchdog
+        flooded = not self._drain(self.drain_budget)  # what arrived, before the tick looks at the watchdog
         if self._stop:
-            return 0.0, False
+            return 0.0
         if self.session is None:
-            self._budget_left = self.drain_budget  # no tick to protect: a fresh budget every pass
-            return (0.0 if flooded else 0.5), False
-        if now >= self.next_tick:
-            self._tick(now)
-            self._budget_left = self.drain_budget
-            return 0.0, False
+            return 0.0 if flooded else 0.5
         if flooded:
             self.session.deferred_drains += 1
-        return self.next_tick - now, flooded
+        now = max(now, self.clock())
+        if now >= self.next_tick:
+            self._tick(now)
+            return 0.0
+        return 0.0 if flooded else self.next_tick - now
 
-    def _drain(self) -> bool:
-        """Handle the datagrams waiting in the socket (non-blocking), at most the budget left;
-        True if the socket is empty."""
+    def _drain(self, budget: int) -> bool:
+        """Handle at most ``budget`` datagrams waiting in the socket (non-blocking); True if it is empty."""
         buf = self._buf
-        while self._budget_left > 0:
+        while budget > 0:
             try:
                 n, src = self.sock.recvfrom_into(buf)
             except (BlockingIOError, InterruptedError):
                 return True
             except ConnectionResetError:
                 continue
-            self._budget_left -= 1
+            budget -= 1
             ours = self.session is not None and src == self.addr
             if self.session is not None and not ours and (n < wire.HEADER.size or buf[3] != wire.HELLO):
                 continue  # another socket's datagram during a session: only a HELLO gets an answer (busy)
