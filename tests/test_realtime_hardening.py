@@ -805,3 +805,35 @@ def test_under_a_cpu_hog_the_arm_never_passes_its_joint_limits(tmp_path, two_lin
         assert np.all(np.abs(session["reflex"]["q_rad"]) <= 0.3)
         assert session["reflex"]["torque_after_Nm"] == [0.0, 0.0]
     assert session["ended"] in ("BYE from the client", "watchdog") or session["ended"].startswith("reflex:")
+
+
+# ------------------------------------------------------------------ the flags of the reflexes
+def test_robot_server_reflex_flags_reach_the_server(capsys):
+    args = ["robot-server", "--port", "0", "--timeout", "0.2", "--json"]
+    assert main([*args, "--no-position-reflex", "--velocity-factor", "2"]) == 0
+    r = json.loads(capsys.readouterr().out)["reflexes"]
+    assert r["lower_rad"] == [None, None] and r["velocity_rad_s"] == [30.0, 30.0]
+    assert main([*args, "--position-margin-deg", "10", "--no-velocity-reflex"]) == 0
+    r = json.loads(capsys.readouterr().out)["reflexes"]
+    assert r["upper_rad"] == pytest.approx([math.pi - math.radians(10)] * 2, abs=1e-6)
+    assert r["velocity_rad_s"] == [None, None]
+    assert main([*args, "--no-position-reflex", "--no-velocity-reflex"]) == 0
+    assert json.loads(capsys.readouterr().out)["reflexes"] is None
+    assert main([*args, "--position-margin-deg", "200"]) == 2
+    assert "leaves no range" in capsys.readouterr().err
+
+
+def test_run_reflex_flags_make_the_loops_policy():
+    from pinadapt.cli.main import get_argument_parser
+    from pinadapt.cli.run import _overrun_policy
+
+    parser = get_argument_parser()
+    base = ["run", "--robot-server", "127.0.0.1:7000"]
+    assert _overrun_policy(parser.parse_args(base)) is None  # the defaults of OverrunPolicy
+    p = _overrun_policy(
+        parser.parse_args([*base, "--max-miss-rate", "0.5", "--max-error-deg", "off", "--no-joint-reflexes"])
+    )
+    assert (p.max_miss_rate, p.max_error_deg, p.position_reflex, p.velocity_reflex) == (0.5, None, False, False)
+    assert _overrun_policy(parser.parse_args([*base, "--max-error-deg", "30"])).max_error_deg == 30.0
+    assert OverrunPolicy().describe()["reflexes"] == {"position": True, "velocity": True, "max_error_deg": 90.0}
+    assert (OverrunPolicy().max_miss_rate, OverrunPolicy().miss_window) == (0.2, 100)
