@@ -752,6 +752,7 @@ _ops = st.lists(
 )
 
 
+@pytest.mark.wall(120)  # bounded in time as in count (1-2 s on a quiet machine)
 @settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_ops)
 def test_fuzz_the_server_never_crashes_nor_applies_an_out_of_limit_torque(ops):

@@ -76,7 +76,11 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--once", action="store_true", help="exit after the first session ends (BYE or watchdog)")
     p.add_argument("--timeout", type=positive_float, metavar="S", help="exit after S seconds of serving")
-    p.add_argument("--json", action="store_true", help="print the server's summary (every session's counters) at exit")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the server's summary at exit (settings, reflexes, the counters of its last 64 sessions)",
+    )
     p.set_defaults(handler=robot_server_command)
 
 
