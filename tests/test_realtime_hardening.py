@@ -787,12 +787,18 @@ def test_under_a_cpu_hog_the_arm_never_passes_its_joint_limits(tmp_path, two_lin
     text = text.replace('lower="-3.14159265" upper="3.14159265"', 'lower="-0.3" upper="0.3"')
     path = tmp_path / "narrow.urdf"
     path.write_text(text)
-    proc, port = _server_proc("--robot", str(path), "--once", "--json", "--watchdog-ms", "50")
+    # the velocity reflex off: the position limits are the ones to hold here
+    proc, port = _server_proc("--robot", str(path), "--once", "--json", "--watchdog-ms", "50", "--no-velocity-reflex")
     hogs = [subprocess.Popen([sys.executable, "-c", _HOG]) for _ in range(2)]
     try:
         setup = _paper_setup(two_link, t_final=1.5, q0=np.zeros(2))  # the loop's own limits are ±π
         robot = UdpRobot(f"127.0.0.1:{port}", 2, q0=np.zeros(2), rate_hz=1000.0)
-        res = run_loop(robot, setup, 1000.0, policy=OverrunPolicy(max_consecutive_misses=50, max_miss_rate=None))
+        res = run_loop(
+            robot,
+            setup,
+            1000.0,
+            policy=OverrunPolicy(max_consecutive_misses=50, max_miss_rate=None, velocity_reflex=False),
+        )
         out, _ = proc.communicate(timeout=60)
     finally:
         for h in hogs:
