@@ -436,7 +436,7 @@ def _run_designed(args: argparse.Namespace) -> int:
     conditioning = args.conditioning
     if conditioning is None:
         plain = not overrides and args.design is None and not args.no_rate_rule
-        conditioning = "congruence" if args.mode == "sampled" and plain and args.robot_server is None else "none"
+        conditioning = "congruence" if args.mode == "sampled" and plain else "none"
     if conditioning == "congruence" and args.mode != "sampled":
         raise ConfigError("--conditioning congruence needs --mode sampled")
     drive: Any = None

@@ -56,6 +56,7 @@ from pinadapt._validate import positive
 from pinadapt.control import warmup
 from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
+from pinadapt.deploy.controller import ArmController
 from pinadapt.errors import DesignConstantError, NonFiniteError
 from pinadapt.realtime.interface import RobotFaultError, RobotInterface
 from pinadapt.realtime.reflexes import JointReflexes
@@ -195,22 +196,26 @@ def run_loop(
     rate = positive(rate_hz, "rate_hz")
     T = 1.0 / rate
     policy = policy or OverrunPolicy()
-    digital = setup.digital
+    digital: Any = setup.digital
+    arm = isinstance(digital, ArmController)
+    if arm:
+        digital.reset()  # the reference starts at the first measured state
     if abs(digital.sample_time - T) > 1e-9 * T:
         raise DesignConstantError("setup.digital.sample_time", digital.sample_time, f"= 1/rate_hz = {T:g} s")
     traj = setup.trajectory
-    m = digital.controller.layout.m
+    law = digital.law if arm else digital.controller
+    m = law.layout.m
     if traj.m != m or traj.order < 2:
         raise DesignConstantError("setup.trajectory", f"m={traj.m}, order={traj.order}", f"m={m}, order>=2")
     duration = positive(setup.t_final if t_final is None else t_final, "t_final")
 
     started = time.perf_counter()
-    warmup.warm_up(digital)
+    warmup.warm_up(digital.digital if arm else digital)
     signatures = warmup.compiled_signatures()
     warm_s = time.perf_counter() - started
 
     n_max = math.floor(duration * rate + 1e-9) + 1
-    rec = _Record(n_max, m, digital.controller.n_f)
+    rec = _Record(n_max, m, law.n_f)
     budget = policy.budget_fraction * T
     read_timeout = policy.read_timeout_periods * T
     wall_limit = duration + max(2.0, duration)
@@ -289,10 +294,13 @@ def run_loop(
             if why is not None:
                 stopped = f"at t={t:.6g} s: {why}; stopped safely (zero torque sent)"
                 break
-            x = np.empty(2 * m)
-            x[0::2], x[1::2] = q, v  # the paper's x = [q_1, q̇_1, ..., q_m, q̇_m]
             try:
-                u = digital.step(t, x, d)
+                if arm:  # the controller object: measured q, q̇ apart; its reference, filters and drive inside
+                    u = digital.step(t, q, v)
+                else:
+                    x = np.empty(2 * m)
+                    x[0::2], x[1::2] = q, v  # the paper's x = [q_1, q̇_1, ..., q_m, q̇_m]
+                    u = digital.step(t, x, d)
             except NonFiniteError as exc:
                 stopped = f"at t={t:.6g} s: {exc}; stopped safely (zero torque sent)"
                 break

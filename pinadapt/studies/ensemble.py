@@ -176,14 +176,14 @@ def run_setup(s: Setup, *, q0: FloatArray | None = None, **options: Any) -> Trac
     if s.conditioned is not None and options.get("conditioning", "congruence") == "congruence":
         options = {**options, "conditioned": s.conditioned}  # the law in z behind the actuator limits
         options.pop("conditioning", None)
-        if s.margins is not None and options.get("robot_server") is None:  # the one controller object
+        if s.margins is not None:  # the one controller object (also against a robot: the drive modelled)
             drive = options.get("actuators")
             rate_limit = getattr(drive, "rate", None) if drive not in (None, True, False) else None
             options["arm_controller"] = s.make_controller(
                 rate_limit=rate_limit,
                 blend_s=DEFAULT_BLEND_S if options.get("blend_s") is None else float(options["blend_s"]),
                 adaptation=options.get("adaptation", "frozen"),
-                actuators=drive is not False,
+                actuators=drive is not False or options.get("robot_server") is not None,
             )
             options["margins"] = s.margins
     return run_tracking(

@@ -375,7 +375,8 @@ def run_tracking(
         filter_time=filt,
         adaptation=adaptation,
         wrap_digital=mode == "sampled" and (drive is not None or conditioned is not None or filt > 0),
-        **({"sensing": sensing, "arm_controller": arm_controller} if robot_server is None else {}),  # type: ignore[arg-type]
+        **({"sensing": sensing} if robot_server is None else {}),  # type: ignore[arg-type]
+        arm_controller=arm_controller,
     )
     params = {
         "controller": controller.describe(),
@@ -513,7 +514,10 @@ def _robot_loop(robot_server: Any, plant: RobotModel, window: tuple[float, float
             raise DesignConstantError("delay_samples", kw["delay_samples"], "0 with a robot server")
         rate = positive(kw["rate_hz"], "rate_hz")
         ctl, traj, q0 = kw["controller"], kw["trajectory"], kw["q0"]
-        digital = DigitalController(ctl, 1.0 / rate, gain_limit=kw["gain_limit"])
+        arm_ctl = kw.get("arm_controller")  # the controller object run and a user's loop run (the drive modelled)
+        digital: Any = (
+            arm_ctl if arm_ctl is not None else DigitalController(ctl, 1.0 / rate, gain_limit=kw["gain_limit"])
+        )
         setup = RealtimeSetup(ctl, digital, traj, plant, q0, kw["t_final"], window)
         interface = (
             UdpRobot(robot_server, plant.m, q0=q0, rate_hz=rate) if isinstance(robot_server, str) else robot_server
