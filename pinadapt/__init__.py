@@ -106,6 +106,7 @@ __all__ = [
     "paper_trajectory",
     "per_sample",
     "quintic_move",
+    "rk4_hold",
     "robot_b_bounds",
     "run_loop",
     "save_controller",
@@ -140,6 +141,10 @@ def __getattr__(name: str):  # these import pinocchio: load them only when asked
         from pinadapt import deploy
 
         return getattr(deploy, name)
+    if name == "rk4_hold":  # the plant's integrator over one sample, torque held (what `run` integrates with)
+        from pinadapt.sim.zoh import rk4_hold
+
+        return rk4_hold
     if name in ("Sensing", "SensorModel"):
         if name == "Sensing":
             from pinadapt.control.sensing import Sensing

@@ -153,3 +153,21 @@ def _kwargs(ctrl, sensing):
         kappa=ctrl.kappa,
         gain_bound=ctrl.gain_bound,
     )
+
+
+def test_the_readme_loop_prints_what_run_prints(capsys, tmp_path):
+    """The README's own loop around Pinocchio's forward dynamics gives `pinadapt run`'s max |e| to the printed digit."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    code = next(b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "make_controller" in b)
+    assert "ctrl.step(t, " in code and "pinadapt.studies" not in code
+    ns: dict = {}
+    exec(compile(code, "README.md", "exec"), ns)
+    printed = capsys.readouterr().out
+    worst = np.degrees(ns["worst"])
+    assert main(["run", "--no-figures", "--out", str(tmp_path), "--json"]) in (0, 1)
+    s = json.loads(capsys.readouterr().out)
+    assert [f"{v:.3f}" for v in worst] == [f"{v:.3f}" for v in s["max_abs_error_deg"]], (worst, s["max_abs_error_deg"])
+    assert s["bound_text"] in printed  # the label the README prints is the label of the controller it runs
+    assert s["met"] and max(worst) <= 1.0

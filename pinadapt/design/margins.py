@@ -142,6 +142,16 @@ class LoopMargins:
             "learning); torque noise after the command filter <= limit x R_i T",
         }
 
+    def summary_text(self) -> str:
+        """A few words for a label: the phase margin and the torque noise, and whether they hold."""
+        pm = min(self.phase_margin_deg)
+        noise = float(np.max(self.torque_noise_over_rate_step))
+        ok = "hold" if self.holds else "FAIL"
+        return (
+            f"margins {ok} (phase margin {pm:.1f}° >= {self.target_deg:g}° at delay {self.sensing.delay_samples}, "
+            f"torque noise {noise:.3g} R·T)"
+        )
+
     def text(self) -> str:
         pm = self.phase_margin_deg
         verdict = "hold" if self.holds else "FAIL: " + ", ".join(self.failing)

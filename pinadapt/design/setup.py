@@ -549,18 +549,57 @@ class Setup:
         if self.conditioned is None:
             return {}
         source = "conditioned design in z = D^(1/2) q (pinadapt.design.conditioned)"
+        status, text, failing = conditioned_label(self.conditioned, self.margins, self.bound_deg)
         return {
             "constants": {n: {"value": v, "source": source} for n, v in self.conditioned.constants.to_dict().items()},
-            "bound_status": "rate-rule-only",
-            "bound_text": (
-                f"conditioned design in z (bound rule {self.conditioned.bound_rule} -> {self.conditioned.rule_used}): "
-                "per-joint design bound c_i·Φ/λ = "
-                + ", ".join(f"{v:.3g}" for v in self.conditioned.guaranteed_bound_deg)
-                + " deg; NOT guaranteed in the sampled loop with actuator limits (checked by simulation)"
-            ),
+            "bound_status": status,
+            "bound_text": text,
+            "failing_conditions": list(failing),
             "conditioned": self.conditioned.to_dict(),
             "joint_space_constants": self.provenance(),
         }
+
+
+def conditioned_label(
+    cd: ConditionedDesign, margins: LoopMargins | None, bound_deg: float
+) -> tuple[str, str, tuple[str, ...]]:
+    """The label of a conditioned sampled design, from the rules evaluated for its constants: (status, text, failing).
+
+    ``"conditions-fail"`` names each rule that fails: the rate rule's (R1)/(R2), the margin design's
+    phase-margin or torque-noise rule. Otherwise ``"rate-rule-only"``: every rule checked holds, but a
+    sampled loop with latency, limits and the learned feedforward is outside Theorem 2 (docs/real-loop.md),
+    so the bound is verified by simulation, not guaranteed. The text says whether the per-joint design
+    bound c_i Φ/λ is the bound asked on every joint.
+    """
+    failing: list[str] = []
+    if cd.sampled is not None:
+        failing += sorted({w[:4] for w in cd.sampled.warnings if w.startswith("(R")})
+    if margins is not None:
+        failing += [f"margins: {name}" for name in margins.failing]
+    g = cd.guaranteed_bound_deg
+    over = [i for i, v in enumerate(g) if v > bound_deg * (1 + 1e-9)]
+    held = (
+        f"the ±{bound_deg:g}° asked on every joint"
+        if not over
+        else "NOT the ±" + f"{bound_deg:g}° asked on joint(s) " + ", ".join(str(i + 1) for i in over)
+    )
+    bound = ", ".join(f"{v:.3g}" for v in g)
+    head = f"conditioned design in z (bound rule {cd.bound_rule} -> {cd.rule_used}): design bound c_i·Φ/λ = {bound} deg"
+    head += f" ({held})"
+    if margins is not None:
+        head += f"; {margins.summary_text()}"
+    if failing:
+        return (
+            "conditions-fail",
+            f"{head}; NOT guaranteed: {', '.join(failing)} fail(s)",
+            tuple(failing),
+        )
+    return (
+        "rate-rule-only",
+        f"{head}; NOT guaranteed in the sampled loop (the rules checked hold; verified by simulation, "
+        "docs/real-loop.md)",
+        (),
+    )
 
 
 def load_robot(robot: str | Path | RobotModel, *, lock: Sequence[str] | None = None, plant: Any = None) -> RobotModel:

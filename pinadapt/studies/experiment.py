@@ -429,15 +429,12 @@ def run_tracking(
         summary["bound_status"] = arm_controller.info.get("bound_status")
         summary["bound_text"] = str(arm_controller.info.get("bound_text", "the label of the controller file"))
     if conditioned is not None:  # the label belongs to the constants in use: the design in z
+        from pinadapt.design.setup import conditioned_label
+
         summary["params"].pop("bound_conditions", None)
-        summary["bound_status"] = "rate-rule-only"
-        summary["bound_text"] = (
-            f"conditioned design in z = D^(1/2) q (bound rule {conditioned.bound_rule} -> {conditioned.rule_used}): "
-            "per-joint design bound c_i·Φ/λ = "
-            + ", ".join(f"{v:.3g}" for v in conditioned.guaranteed_bound_deg)
-            + " deg; NOT guaranteed in the sampled loop with actuator limits, blended start and command filter "
-            "(checked by simulation, see docs/actuators.md)"
-        )
+        status, text, failing = conditioned_label(conditioned, margins, bound_deg)
+        summary["bound_status"], summary["bound_text"] = status, text
+        summary["failing_conditions"] = list(failing)
     if mode == "sampled":
         used = arm_controller.sensing if arm_controller is not None else (sensing or Sensing())
         summary["sensing"] = {**used.to_dict(), "seed": (result.info.get("sensing") or {}).get("seed")}

@@ -149,7 +149,7 @@ def _cell_line(c: Cell) -> str:
         if curves.shape[1] > 4:
             worst_after_4th = float(np.max(curves[:, 4:])) - float(np.max(curves[:, 3]))
     return (
-        f"| {c.arm} (±{c.bound:g}°) | ({c.column}) | {c.worst():.3g} / {c.median():.3g} | {met}/{len(c.rows)} | "
+        f"| {c.arm} (±{c.bound:g}°) | ({c.column}) | {c.worst():.4g} / {c.median():.4g} | {met}/{len(c.rows)} | "
         f"{peak:.3g} | {rate:.3g} | {100 * chat:.3g} % | {second:.3g} → {last:.3g} | {worst_after_4th:+.3g} |"
     )
 
@@ -161,18 +161,39 @@ HEADER = (
 )
 
 
+BEGIN = "<!-- BEGIN GENERATED: python -m pinadapt.studies.real_loop_table -->"
+END = "<!-- END GENERATED -->"
+
+
+def embed(page: str, markdown: str) -> None:
+    """Replace the text between the BEGIN/END GENERATED markers of ``page`` by ``markdown``."""
+    from pathlib import Path
+
+    path = Path(page)
+    text = path.read_text()
+    i, j = text.index(BEGIN) + len(BEGIN), text.index(END)
+    path.write_text(text[:i] + "\n" + markdown + "\n" + text[j:])
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m pinadapt.studies.real_loop_table")
     p.add_argument("--arms", nargs="+", default=None, help="names among " + ", ".join(sorted({a[0] for a in ARMS})))
     p.add_argument("--columns", nargs="+", default=list(COLUMNS), choices=COLUMNS)
     p.add_argument("--members", type=int, default=None, help="members per cell (default 20 in (a), 8 elsewhere)")
+    p.add_argument("--embed", metavar="PAGE.md", help="also write the table between the page's GENERATED markers")
     args = p.parse_args(argv)
     members = dict(DEFAULT_MEMBERS) if args.members is None else dict.fromkeys(COLUMNS, args.members)
+    lines = [HEADER]
     print(HEADER, flush=True)
     for name, robot, bound in ARMS:
         if args.arms and name not in args.arms:
             continue
-        run_arm(name, robot, bound, tuple(args.columns), members)
+        for cell in run_arm(name, robot, bound, tuple(args.columns), members):
+            lines.append(_cell_line(cell))
+    cmd = "python -m pinadapt.studies.real_loop_table" + (" " + " ".join(argv) if argv else "")
+    md = "\n".join(lines) + f"\n\nMade by `{cmd}` (1 kHz, limits on, default sensing; worst / median over the members)."
+    if args.embed:
+        embed(args.embed, md.replace(" --embed " + args.embed, ""))
     return 0
 
 
