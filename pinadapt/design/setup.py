@@ -437,6 +437,7 @@ class Setup:
         blend_s: float = DEFAULT_BLEND_S,
         adaptation: str = "frozen",
         actuators: bool = True,
+        learning: bool = True,
     ) -> ArmController:
         """The controller ``pinadapt run`` runs, for your own loop: ``tau = ctrl.step(t, q, qdot)``.
 
@@ -445,7 +446,9 @@ class Setup:
         (:attr:`command_filter_s`), the model of the drive (the URDF's effort E_i [N·m] and
         ``rate_limit`` [N·m/s], default 10·E_i per second; ``actuators=False``: none), the
         velocity filter of :attr:`sensing`, and the reference y_d blended from the first measured
-        state over ``blend_s`` seconds. Weights start at zero.
+        state over ``blend_s`` seconds. Weights start at zero. ``learning=False`` is its fixed-gain
+        part, the same controller with the adaptation gains k_f and k_μ at 1e-12 (the baseline of
+        the comparisons: what the feedback alone does).
 
         Raises:
             DesignConstantError: the set-up has no loop rate or no conditioned design.
@@ -464,7 +467,8 @@ class Setup:
         else:
             effort, rate, enforced = np.full(m, np.inf), np.full(m, np.inf), False
         cd = self.conditioned
-        law = RobustAdaptiveController(cd.constants, cd.networks, OutputLayout.manipulator(m))
+        constants = cd.constants if learning else cd.constants.replace(k_f=1e-12, k_mu=1e-12)
+        law = RobustAdaptiveController(constants, cd.networks, OutputLayout.manipulator(m))
         return ArmController(
             law,
             sample_time=1.0 / self.rate_hz,

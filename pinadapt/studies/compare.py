@@ -207,10 +207,11 @@ def compare_controllers(
     for entry in entries:
         for condition in CONDITIONS:
             sc = scales.get(entry.key)
+            arm_ctl = FACTORIES[entry.key]() if entry.key in scales and entry.key in FACTORIES else None
             if condition == "nominal":
-                res = loop.run(nominal, entry.controller, traj, scale=sc)
+                res = loop.run(nominal, entry.controller, traj, scale=sc, arm_controller=arm_ctl)
             else:
-                res = loop.run(heavy, entry.controller, traj, disturbance=step, scale=sc)
+                res = loop.run(heavy, entry.controller, traj, disturbance=step, scale=sc, arm_controller=arm_ctl)
             cmp.results[(entry.key, condition)] = res
             cmp.rows.append(
                 _row(entry.key, entry.label, condition, res, bound_deg, win, limit, constants.mu_sign, loop.actuators)
@@ -318,18 +319,29 @@ def _conditioned_entries(
     plant: RobotModel, traj: Trajectory, bound_deg: float, rate_hz: float
 ) -> tuple[list[Entry], Any, dict[str, Any]]:
     """(51) and the fixed-gain (k_s/b̲)·S feedback, both designed in z = D^(1/2) q at ``rate_hz``."""
-    from pinadapt.design.conditioned import conditioned_design
-    from pinadapt.studies.actuator_table import actuated_controller
+    from pinadapt.design.setup import setup
 
-    cd = conditioned_design(robot=plant, trajectory=traj, bound_deg=bound_deg, rate_hz=rate_hz)
+    s = setup(plant, bound_deg=bound_deg, rate_hz=rate_hz, trajectory=traj, t_final=2.0 * _period(traj))
+    cd = s.conditioned
+    if cd is None:
+        raise DesignConstantError("conditioned", None, "a design pinadapt.setup can condition")
     out = []
-    for key, law, label in (
-        ("robust_adaptive_z", "adaptive", "(51)-(56) in z = D^(1/2) q (conditioned design)"),
-        ("fixed_gain_z", "fixed_gain", "fixed-gain (k_s/b̲)·S alone in z (same scaling, start, filter)"),
+    for key, learning, label in (
+        ("robust_adaptive_z", True, "the controller of `pinadapt run` ((51)-(56) in z, margins, learned feedforward)"),
+        ("fixed_gain_z", False, "its fixed-gain part: the same controller with the learning off (k_f = k_mu = 1e-12)"),
     ):
-        ctl = actuated_controller(cd, law, plant.m)
-        out.append(Entry(key, label, ctl, ctl.describe(), "conditioned design (pinadapt.design.conditioned)"))
-    return out, cd.scale, cd.to_dict()
+        ctrl = s.make_controller(learning=learning)
+        out.append(Entry(key, label, ctrl.law, ctrl.describe(), "pinadapt.setup(...).make_controller()"))
+        FACTORIES[key] = lambda _s=s, _l=learning: _s.make_controller(learning=_l)
+    return out, cd.scale, {**cd.to_dict(), "margins": None if s.margins is None else s.margins.to_dict()}
+
+
+#: key -> a fresh controller object for each run of the conditioned entries (the one `pinadapt run` runs).
+FACTORIES: dict[str, Any] = {}
+
+
+def _period(traj: Trajectory) -> float:
+    return float(getattr(traj, "period", None) or 1.0)
 
 
 def finite_or_none(values: Any) -> Any:

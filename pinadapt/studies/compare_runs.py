@@ -64,6 +64,7 @@ class LoopSettings:
         disturbance: Disturbance | None = None,
         weights0: ArrayLike | None = None,
         scale: ArrayLike | None = None,
+        arm_controller: Any = None,
     ) -> SimulationResult:
         """One closed-loop run from rest at q = 0, with ``pinadapt run``'s solver settings (RUN_DEFAULTS).
 
@@ -92,6 +93,7 @@ class LoopSettings:
             scale=scale if sampled else None,
             filter_time=self.filter_time if sampled else 0.0,
             wrap_digital=sampled and (self.actuators is not None or scale is not None or self.filter_time > 0),
+            arm_controller=arm_controller if sampled else None,
         )
 
     def describe(self) -> dict[str, Any]:

@@ -24,7 +24,7 @@ from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks
 from pinadapt.control.sensing import Sensing
 from pinadapt.design.auto import choose_design
-from pinadapt.design.conditioned import CONDITIONING_DEFAULTS, ConditionedDesign, conditioned_design
+from pinadapt.design.conditioned import CONDITIONING_DEFAULTS, ConditionedDesign
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks, resolved_defaults
 from pinadapt.errors import DesignConstantError, RobotModelError
@@ -307,16 +307,33 @@ def run_tracking(
     elif conditioning == "congruence":
         if constants is not None or networks is not None:
             raise DesignConstantError("conditioning", conditioning, "'none' with given constants or networks")
-        conditioned = conditioned_design(
-            robot=arm,
-            trajectory=trajectory,
+        from pinadapt.design.setup import setup as design_setup
+
+        # the one route: pinadapt.setup's conditioned design and margins, and its controller object
+        made = design_setup(
+            arm,
             bound_deg=bound_deg,
             rate_hz=rate_hz,
+            trajectory=trajectory,
+            q0=start,
+            t_final=t_final if t_final is not None else setup.t_final,
+            window=window if window is not None else (setup.window if t_final is None else None),
             mu_kind=mu_kind,
             bound_rule=bound_rule,
+            sensing=sensing,
+            command_filter_s=filter_s,
+        )
+        conditioned, margins = made.conditioned, made.margins
+        if conditioned is None:
+            raise DesignConstantError("conditioning", conditioning, "a design pinadapt.setup can condition")
+        arm_controller = made.make_controller(
+            rate_limit=None if drive is None else drive.rate,
+            blend_s=DEFAULT_BLEND_S if blend_s is None else float(blend_s),
+            adaptation=adaptation,
+            actuators=drive is not None or robot_server is not None,
         )
         constants, networks = conditioned.constants, conditioned.networks
-        base_source = "conditioned design in z = D^(1/2) q (pinadapt.design.conditioned)"
+        base_source = "conditioned design in z = D^(1/2) q (pinadapt.design.conditioned, by pinadapt.setup)"
         design = {"conditioned": conditioned.to_dict()}
     if constants is None:  # the robot's default design; overrides enter the procedure (auto) or replace (paper)
         chosen = choose_design(
