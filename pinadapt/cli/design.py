@@ -115,6 +115,11 @@ def add_parser(sub: Any) -> None:
         "pinadapt.load_controller(FILE) or `pinadapt run --config FILE`",
     )
     add_sensing_options(p)
+    p.add_argument(
+        "--gravity-compensated",
+        action="store_true",
+        help="with --robot: the arm adds g(q) to the command (Franka): design the plant without its gravity term",
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(handler=run_command)
 
@@ -221,6 +226,7 @@ def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
         overrides=options,
         override_sources=sources,
         lock=args.lock,
+        gravity_compensated=args.gravity_compensated,
         **({"sensing": sensing_from_args(args)} if args.rate is not None else {}),
     )
     if args.dof is not None and args.dof != s.robot.m:

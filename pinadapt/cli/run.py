@@ -243,6 +243,12 @@ def add_parser(sub: Any) -> None:
     add_sensing_options(run)
     add_perturbation_options(run)
     run.add_argument(
+        "--gravity-compensated",
+        action="store_true",
+        help="the arm adds g(q) to the command itself, as Franka's torque interface does: the plant and the design "
+        "have no gravity term and the controller's torque excludes it",
+    )
+    run.add_argument(
         "--config",
         metavar="FILE.toml",
         help="run the controller saved by `pinadapt design --robot R --rate HZ --save FILE.toml` (no redesign); "
@@ -340,7 +346,7 @@ def _run_config(args: argparse.Namespace) -> int:
     info = kwargs["info"]
     robot_name = info.get("robot") if args.robot == "two_link" and info.get("robot") else args.robot
     choice = plant_choice(args)
-    robot = load_robot(robot_name, lock=args.lock, choice=choice)
+    robot = load_robot(robot_name, lock=args.lock, choice=choice, gravity_compensated=args.gravity_compensated)
     if list(robot.joint_names) != list(kwargs["joint_names"]):
         raise ConfigError(
             f"--config {args.config}: its joints {list(kwargs['joint_names'])} are not the arm's "
@@ -426,7 +432,7 @@ def _run_designed(args: argparse.Namespace) -> int:
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     choice = plant_choice(args)
-    robot = load_robot(args.robot, lock=args.lock, choice=choice)
+    robot = load_robot(args.robot, lock=args.lock, choice=choice, gravity_compensated=args.gravity_compensated)
     if (args.record or args.view) and getattr(robot, "visual_model", None) is None:  # before the run, with why
         from pinadapt.errors import ViewerError
 

@@ -606,10 +606,17 @@ def conditioned_label(
     )
 
 
-def load_robot(robot: str | Path | RobotModel, *, lock: Sequence[str] | None = None, plant: Any = None) -> RobotModel:
-    """The offline model from a name, a URDF path (an MJCF file with ``plant="mujoco"``) or a model.
+def load_robot(
+    robot: str | Path | RobotModel,
+    *,
+    lock: Sequence[str] | None = None,
+    plant: Any = None,
+    gravity_compensated: bool = False,
+) -> RobotModel:
+    """The offline model from a name, a URDF path or string (an MJCF file with ``plant="mujoco"``) or a model.
 
-    ``lock``: None = the default locks (gripper/finger joints). A model is returned as given.
+    ``lock``: None = the default locks (gripper/finger joints). A model is returned as given (wrapped
+    when ``gravity_compensated``: the arm adds g(q) to the command, as Franka's does).
     """
     from pinadapt.plant.engines import PlantChoice
     from pinadapt.plant.engines import load_robot as load_offline_model
@@ -617,8 +624,10 @@ def load_robot(robot: str | Path | RobotModel, *, lock: Sequence[str] | None = N
     if not isinstance(robot, (str, Path)):
         if not hasattr(robot, "forward_dynamics") or not hasattr(robot, "joint_names"):
             raise DesignConstantError("robot", type(robot).__name__, "a robot name, a URDF path or a RobotModel")
+        if gravity_compensated and not getattr(robot, "gravity_compensated", False):
+            return load_offline_model(robot, gravity_compensated=True)
         return robot
-    return load_offline_model(robot, lock=lock, choice=PlantChoice.of(plant))
+    return load_offline_model(robot, lock=lock, choice=PlantChoice.of(plant), gravity_compensated=gravity_compensated)
 
 
 def setup(
@@ -645,6 +654,8 @@ def setup(
     command_filter_s: float | None = None,
     feedforward: float | None = None,
     rate_limit: ArrayLike | None = None,
+    gravity_compensated: bool = False,
+    home: ArrayLike | None = None,
 ) -> Setup:
     """Set up the robust adaptive controller for ``robot`` at ``rate_hz`` for |e_i| <= ``bound_deg``.
 
@@ -687,6 +698,9 @@ def setup(
             paper's torque along S only).
         rate_limit: the drive's torque-rate limit R_i [N·m/s], shape (m,) or scalar, for the
             margins (default 10 × the URDF's effort per second).
+        gravity_compensated: the arm adds g(q) to the command itself (Franka's torque interface):
+            the plant, and so the design, has no gravity term; the controller's torque excludes it.
+        home: the home pose the default sinusoids run about, shape (m,) [rad] (default the robot's).
 
     Returns:
         A :class:`Setup` (``controller``, ``digital``, ``trajectory``, ``q0``, ``constants``,
@@ -701,8 +715,10 @@ def setup(
     """
     bound = positive(bound_deg, "bound_deg")
     rate = None if rate_hz is None else positive(rate_hz, "rate_hz")
-    plant = load_robot(robot, lock=lock, plant=plant)
-    rs = robot_setup or default_setup(plant)
+    plant = load_robot(robot, lock=lock, plant=plant, gravity_compensated=gravity_compensated)
+    if home is not None and robot_setup is not None:
+        raise DesignConstantError("home", "given", "None with robot_setup (give one or the other)")
+    rs = robot_setup or default_setup(plant, home=home)
     if trajectory is not None:
         if trajectory.m != plant.m:
             raise DesignConstantError("trajectory.m", trajectory.m, f"= robot dof {plant.m}")
