@@ -441,7 +441,7 @@ def _run_designed(args: argparse.Namespace) -> int:
     custom = args.home is not None or args.amplitude is not None or args.frequency is not None
     conditioning = args.conditioning
     if conditioning is None:
-        plain = not overrides and args.design is None and not args.no_rate_rule
+        plain = not overrides and not args.no_rate_rule  # --design picks the joint-space report, not the route
         conditioning = "congruence" if args.mode == "sampled" and plain else "none"
     if conditioning == "congruence" and args.mode != "sampled":
         raise ConfigError("--conditioning congruence needs --mode sampled")

@@ -683,9 +683,10 @@ def setup(
             :class:`~pinadapt.plant.engines.PlantChoice`); only used to load an MJCF file's
             offline model. The design always uses the offline model.
 
-        conditioning: ``"congruence"`` (default at a loop rate when the design is the
-            robot's default and nothing is overridden): also make the conditioned design
-            (``Setup.conditioned``); ``"none"``: the paper's law (51) in joint coordinates only.
+        conditioning: ``"congruence"`` (default at a loop rate unless a constant is overridden or
+            the rate rule is off, whatever ``design`` says): also make the conditioned design
+            (``Setup.conditioned``) and its margins, the controller of ``make_controller()``;
+            ``"none"``: the paper's law (51) in joint coordinates only, reached only by naming it.
         bound_rule: the conditioned design's rule for its bound in z, one of
             :data:`~pinadapt.design.conditioned.BOUND_RULES`; default ``"auto"`` (the per-joint
             guarantee where the drive's torque rate allows it). ``"sqrt"`` keeps a wider layer,
@@ -765,7 +766,7 @@ def setup(
     if conditioning not in (None, "congruence", "none"):
         raise DesignConstantError("conditioning", conditioning, "'congruence', 'none' or None")
     if conditioning is None:
-        plain = rate is not None and rate_rule and design is None and not overrides
+        plain = rate is not None and rate_rule and not overrides  # the joint-space law only by name
         conditioning = "congruence" if plain else "none"
     if bound_rule is not None and conditioning != "congruence":
         raise DesignConstantError("bound_rule", bound_rule, "None without the conditioned design (conditioning='none')")

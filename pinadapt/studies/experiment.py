@@ -452,6 +452,13 @@ def run_tracking(
         status, text, failing = conditioned_label(conditioned, margins, bound_deg)
         summary["bound_status"], summary["bound_text"] = status, text
         summary["failing_conditions"] = list(failing)
+    if mode == "sampled" and conditioning == "none" and robot_server is None:  # named, never hidden
+        summary["bound_status"] = "conditions-fail"
+        summary["bound_text"] = (
+            f"{summary['bound_text']}; the margin rules (phase margin against the loop's latency and sensing, "
+            "torque noise) are NOT applied: the paper's joint-space law (--conditioning none) is not designed "
+            "for this loop"
+        )
     if mode == "sampled":
         used = arm_controller.sensing if arm_controller is not None else (sensing or Sensing())
         summary["sensing"] = {**used.to_dict(), "seed": (result.info.get("sensing") or {}).get("seed")}
