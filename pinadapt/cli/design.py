@@ -115,6 +115,7 @@ def add_parser(sub: Any) -> None:
         "pinadapt.load_controller(FILE) or `pinadapt run --config FILE`",
     )
     add_sensing_options(p)
+    p.add_argument("--no-cache", action="store_true", help="with --robot: design from scratch (no design cache)")
     p.add_argument(
         "--gravity-compensated",
         action="store_true",
@@ -212,6 +213,10 @@ def _robot_design(args: argparse.Namespace, options: dict[str, Any]) -> int:
 
     flags = {field: dest for dest, field in OPTION_FIELDS.items()}
     sources = {name: f"option --{flags[name].replace('_', '-')}" for name in options}
+    if args.no_cache:
+        from pinadapt.design import cache as design_cache
+
+        design_cache.set_enabled(False)
     if args.save is not None:
         if args.rate is None:
             raise MissingOptionError("--save needs --rate HZ (the controller is a sampled one)")

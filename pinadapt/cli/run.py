@@ -243,6 +243,11 @@ def add_parser(sub: Any) -> None:
     add_sensing_options(run)
     add_perturbation_options(run)
     run.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="design from scratch: neither read nor write the design cache (pinadapt.design.cache)",
+    )
+    run.add_argument(
         "--gravity-compensated",
         action="store_true",
         help="the arm adds g(q) to the command itself, as Franka's torque interface does: the plant and the design "
@@ -407,7 +412,11 @@ def _run_config(args: argparse.Namespace) -> int:
 
 
 def _run_designed(args: argparse.Namespace) -> int:
+    from pinadapt.design import cache as design_cache
     from pinadapt.design.setup import setup as make_setup
+
+    if args.no_cache:
+        design_cache.set_enabled(False)
     from pinadapt.plant.engines import load_robot
     from pinadapt.sim.simulate import check_sample_count
     from pinadapt.studies.experiment import write_outputs
@@ -515,6 +524,7 @@ def _run_designed(args: argparse.Namespace) -> int:
         progress.close()
     if ensemble is not None:
         run.summary["ensemble"] = ensemble.to_dict()
+    run.summary["setup_time"] = dict(s.setup_info)
     write_outputs(run, args.out, figures=not args.no_figures)
     if args.mcap is not None:
         _write_mcap(run, args.mcap)
@@ -763,6 +773,11 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         print(f"  simulation: {sampled_settings(sim)}")
     for line in sensing_lines(s):
         print(line)
+    st = s.get("setup_time")
+    if st:
+        print(
+            f"  set-up (pinadapt.setup): {st['wall_s']:.3g} s wall, {st['cpu_s']:.3g} s CPU; design cache: {st['cache']}"
+        )
     print(f"  steady-state window: {s['window_s'][0]:g}-{s['window_s'][1]:g} s, bound ±{_fmt(s['bound_deg'])} deg")
     print(f"  max |e| in window: {_fmt(s['max_abs_error_deg'])} deg  ->  spec {'MET' if s['met'] else 'NOT met'}")
     if s["reason"]:

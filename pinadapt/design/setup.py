@@ -45,8 +45,10 @@ so the same question gets the same constants everywhere:
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import time
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -63,6 +65,7 @@ from pinadapt.control.digital import DigitalController
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks
 from pinadapt.control.sensing import Sensing
+from pinadapt.design import cache as design_cache
 from pinadapt.design.auto import ChosenDesign, choose_design
 from pinadapt.design.conditioned import CONDITIONING_DEFAULTS, ConditionedDesign, conditioned_design
 from pinadapt.design.margins import LoopMargins, loop_margins
@@ -356,6 +359,7 @@ class Setup:
     margins: LoopMargins | None = None
     command_filter_s: float = 0.0
     feedforward: float = 0.0
+    setup_info: dict[str, Any] = field(default_factory=dict)
 
     @property
     def bound_status(self) -> str:
@@ -738,6 +742,13 @@ def setup(
     kind = design or rs.design
     fraction = SETUP_DEFAULTS["sampled_bound_fraction"] if rate is not None and rate_rule and kind == "auto" else 1.0
     key = _design_key(plant, traj, kind, bound * fraction, mu_kind, overrides, override_sources)
+    started, cpu_started = time.perf_counter(), time.process_time()
+    cache_used: list[str] = []
+    if key is not None and key not in _DESIGNS:
+        hit = design_cache.load(("joint-space design", key))
+        if hit is not None:
+            _DESIGNS[key] = hit
+            cache_used.append("joint-space design")
     if key is not None and key in _DESIGNS:
         chosen, fitted, tube = _DESIGNS[key]
         networks = default_networks(traj, mu_kind=mu_kind)
@@ -758,6 +769,7 @@ def setup(
         )
         if key is not None:
             _DESIGNS[key] = (chosen, fitted, tube)
+            design_cache.store(("joint-space design", key), (chosen, fitted, tube))
             while len(_DESIGNS) > _DESIGN_CACHE_SIZE:
                 _DESIGNS.popitem(last=False)
     out = _finish(
@@ -778,6 +790,11 @@ def setup(
         margin_design = c_ff_asked > 0  # the margins set the gain: (R3)/(R4) are reported, not applied
         ckey = None if key is None else (*key, rate, "conditioned", rule, margin_design)
         cd = _CONDITIONED.get(ckey) if ckey is not None else None
+        if cd is None and ckey is not None:
+            cd = design_cache.load(("conditioned design", ckey))
+            if cd is not None:
+                _CONDITIONED[ckey] = cd
+                cache_used.append("conditioned design")
         if cd is None:
             cd = conditioned_design(
                 robot=plant,
@@ -790,6 +807,7 @@ def setup(
             )
             if ckey is not None:
                 _CONDITIONED[ckey] = cd
+                design_cache.store(("conditioned design", ckey), cd)
                 while len(_CONDITIONED) > _DESIGN_CACHE_SIZE:
                     _CONDITIONED.popitem(last=False)
         sens = Sensing() if sensing is None else sensing
@@ -813,7 +831,16 @@ def setup(
         if c_ff > 0:  # the learning gain of (54a) is the margin design's
             cd = replace(cd, constants=cd.constants.replace(k_f=margins.k_f))
         out = replace(out, conditioned=cd, sensing=sens, margins=margins, command_filter_s=tau_c, feedforward=c_ff)
-    return out
+    info = {
+        "wall_s": time.perf_counter() - started,
+        "cpu_s": time.process_time() - cpu_started,
+        "cache": "off"
+        if not design_cache.enabled()
+        else (
+            "read: " + ", ".join(cache_used) if cache_used else f"designed here, stored in {design_cache.cache_dir()}"
+        ),
+    }
+    return replace(out, setup_info=info)
 
 
 #: Half-width [rad] of the neighbourhood of the reference over which the margin rules take the gain range.
@@ -919,8 +946,8 @@ def _design_key(
     if not isinstance(traj, Sinusoid) or not isinstance(plant, RobotModel):
         return None
     urdf = plant.urdf_path
-    try:
-        stamp = None if urdf is None else (str(urdf), urdf.stat().st_mtime_ns, urdf.stat().st_size)
+    try:  # the model's content, not its file's name or time: the disk cache outlives the process
+        stamp = None if urdf is None else hashlib.sha256(Path(urdf).read_bytes()).hexdigest()
     except OSError:
         return None
     model = plant.model
