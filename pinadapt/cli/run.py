@@ -775,9 +775,7 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         print(line)
     st = s.get("setup_time")
     if st:
-        print(
-            f"  set-up (pinadapt.setup): {st['wall_s']:.3g} s wall, {st['cpu_s']:.3g} s CPU; design cache: {st['cache']}"
-        )
+        print(f"  set-up (pinadapt.setup): {st['wall_s']:.3g} s wall, {st['cpu_s']:.3g} s CPU; cache: {st['cache']}")
     print(f"  steady-state window: {s['window_s'][0]:g}-{s['window_s'][1]:g} s, bound ±{_fmt(s['bound_deg'])} deg")
     print(f"  max |e| in window: {_fmt(s['max_abs_error_deg'])} deg  ->  spec {'MET' if s['met'] else 'NOT met'}")
     if s["reason"]:
