@@ -465,10 +465,29 @@ def _run_designed(args: argparse.Namespace) -> int:
         rl = args.rate_limit if len(args.rate_limit) > 1 else args.rate_limit[0]
         drive = actuator_model(robot.effort_limit, rate=rl)
     robot_setup = default_setup(robot, home=args.home, rule=_sinusoid_rule(args)) if custom else None
+    if args.mode == "continuous" and args.t_final is None and args.window is None:
+        # the paper's idealised loop runs as the paper ran it: two periods (2 s on its arm), the second the window
+        period = float(getattr((robot_setup or default_setup(robot)).trajectory, "period", 1.0))
+        args.t_final, args.window = 2.0 * period, [period, 2.0 * period]
     t_final = (robot_setup or default_setup(robot)).t_final if args.t_final is None else args.t_final
     dt = RUN_DEFAULTS["output_dt"]
     check_sample_count(t_final=t_final, mode=args.mode, rate_hz=args.rate, output_dt=dt, m=robot.m)  # before work
-    sensing = sensing_from_args(args)
+    if args.mode == "continuous":
+        given = [
+            f
+            for f, v in (
+                ("--delay", args.delay),
+                ("--encoder-bits", args.encoder_bits),
+                ("--noise-q", args.noise_q),
+                ("--velocity-filter", args.velocity_filter),
+            )
+            if v is not None
+        ]
+        if given:
+            raise ConfigError(
+                f"{', '.join(given)}: the sensing model is the sampled loop's; --mode continuous has none"
+            )
+    sensing = sensing_from_args(args) if args.mode == "sampled" else None
     perturbation = perturbation_from_args(args, robot.effort_limit)
     s = make_setup(
         robot,

@@ -209,7 +209,9 @@ def simulate(
         controller.initial_weights() if weights0 is None else as_array(weights0, (controller.n_weights,), "weights0")
     )
     limit = None if torque_limit is None else as_array(torque_limit, (m,), "torque_limit")
-    if mode == "sampled":
+    if mode != "sampled":  # continuous time is the exact state: the sensing model is the sampled loop's
+        sensing = None
+    else:
         sensing = Sensing() if sensing is None else sensing
         if arm_controller is not None:
             sensing = arm_controller.sensing
