@@ -25,6 +25,30 @@ def rho_settle_time(t: np.ndarray, rho: np.ndarray, tol: float = 1e-3) -> float:
     return float(t[min(int(off[-1]) + 1, t.size - 1)])
 
 
+def covers_window_end(t: ArrayLike, t1: float) -> bool:
+    """True when the record ``t`` (shape (N,) [s], increasing) holds every sample of its grid up to ``t1`` [s].
+
+    The comparison is in samples, not in seconds: a run on the grid t_k = t_0 + kΔ
+    (Δ the median sample step) reaches ``t1`` when its last index is at least
+    ⌊(t1 - t_0)/Δ⌋, the last grid sample at or before ``t1`` (with a tolerance
+    of 10⁻⁶ sample for the rounding of the division). So a window that ends
+    between two samples (t1 = 4.28399 s on a 1 ms grid, whose last sample is
+    4.283 s) is reached, and a run that stopped one sample short is not. A
+    record of one sample reaches ``t1`` only at t[0] >= t1 (within 10⁻⁹ s).
+    """
+    ts = np.asarray(t, dtype=np.float64)
+    if ts.size == 0:
+        return False
+    if ts.size < 2:
+        return bool(ts[-1] >= t1 - 1e-9)
+    step = float(np.median(np.diff(ts)))
+    if not (math.isfinite(step) and step > 0.0):
+        return bool(ts[-1] >= t1 - 1e-9)
+    last_needed = math.floor((t1 - float(ts[0])) / step + 1e-6)
+    last_held = round((float(ts[-1]) - float(ts[0])) / step)
+    return bool(last_held >= last_needed)
+
+
 def summarize(
     result: SimulationResult,
     *,
@@ -52,7 +76,7 @@ def summarize(
     if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1):
         raise DesignConstantError("window", [t0, t1], "0 <= t0 < t1")
     mask = result.window(t0, t1)
-    reached = bool(result.completed and result.t.size and result.t[-1] >= t1 - 1e-9 and mask.any())
+    reached = bool(result.completed and mask.any() and covers_window_end(result.t, t1))
     if mask.any():
         max_err = np.degrees(np.abs(result.e[mask]).max(axis=0))
         rms_err = np.degrees(np.sqrt(np.mean(result.e[mask] ** 2, axis=0)))
@@ -64,7 +88,8 @@ def summarize(
     if not result.completed:
         reason = result.failure
     elif not reached:
-        reason = f"the run ended at t={float(result.t[-1]):.4g} s, before the window end {t1} s"
+        last = float(result.t[-1])
+        reason = f"the run ended at t={last:.6g} s, before the last sample of the window (end {t1:.6g} s)"
     elif not bool(met_joint.all()):
         names = (robot or {}).get("joint_names") or [f"q{i + 1}" for i in range(m)]
         bad = [f"{names[i]} (#{i + 1})" for i in range(m) if not met_joint[i]]
