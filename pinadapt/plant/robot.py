@@ -96,6 +96,11 @@ class RobotModel:
         urdf_path: path of the URDF the model was built from.
         reference_q: a named reference pose of the source, shape (m,) [rad]
             (example-robot-data's ``q0``, e.g. Panda's ready pose), or None.
+        reference_source: where ``reference_q`` comes from, in words, or None.
+        reference_states: every named state (SRDF ``group_state``) of the source
+            that example-robot-data loaded, name -> pose of shape (m,) [rad].
+        load_notes: what loading changed from the source, in words (e.g. a
+            free-flyer root that example-robot-data's loader adds, fixed to the world).
     """
 
     def __init__(
@@ -118,6 +123,12 @@ class RobotModel:
         self.locked = tuple(locked)
         self.urdf_path = urdf_path
         self.reference_q: FloatArray | None = None
+        #: where ``reference_q`` comes from (plain words), or None
+        self.reference_source: str | None = None
+        #: the named states of the source's SRDF, name -> pose, each shape (m,) [rad]
+        self.reference_states: dict[str, FloatArray] = {}
+        #: what loading changed from the source (a fixed free-flyer root, a loader's quirk), plain words
+        self.load_notes: list[str] = []
         #: why the visual geometry could not be loaded (a missing mesh), or None
         self.visual_error: str | None = None
         slots = []
@@ -294,7 +305,7 @@ class RobotModel:
             ) from None
         with _captured_stderr():
             try:
-                wrapper = erd.load(name)
+                wrapper = _erd_robot(erd, name)
             except ValueError:
                 raise RobotModelError(
                     f"unknown robot {name!r}: give a shipped name ({', '.join(SHIPPED_ROBOTS)}), "
@@ -313,7 +324,18 @@ class RobotModel:
             gravity,
             name,
             f"example-robot-data:{name}",
+            fix_root=True,
         )
+        robot.reference_states = _named_states(wrapper.model, robot.joint_names)
+        robot.reference_source = (
+            f"example-robot-data's reference pose q0 (SRDF state {wrapper_posture(erd, name)!r})"
+            if wrapper_posture(erd, name)
+            else "example-robot-data's reference pose q0 (its neutral configuration: no SRDF state)"
+        )
+        if name == "ur3":
+            robot.load_notes.append(
+                "ur3: loaded from ur3_robot.urdf (example-robot-data 5.0's loader table maps 'ur3' to the UR5 loader)"
+            )
         robot.urdf_path = Path(urdf) if isinstance(urdf, str) else None
         return robot
 
@@ -328,10 +350,14 @@ class RobotModel:
         gravity: bool,
         name: str,
         source: str,
+        *,
+        fix_root: bool = False,
     ) -> RobotModel:
+        """The model with ``lock`` locked at ``q_ref`` (and, with ``fix_root``, a free-flyer root fixed there)."""
+        root_fixed = fix_root and model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
         if lock is None:  # the grippers, unless nothing would be left to move
             found = gripper_joints(model)
-            lock = found if len(found) < model.njoints - 1 else ()
+            lock = found if len(found) < model.njoints - 1 - int(root_fixed) else ()
         lock = tuple(lock)
         repeated = sorted({j for j in lock if lock.count(j) > 1})
         if repeated:
@@ -342,16 +368,25 @@ class RobotModel:
             if missing:
                 movable = ", ".join(names[1:])
                 raise RobotModelError(f"cannot lock unknown joint(s) {', '.join(missing)}; joints: {movable}")
+        if root_fixed and model.names[1] in lock:
+            raise RobotModelError(f"joint {model.names[1]!r} is the free-flyer root, fixed to the world anyway")
         angles = _joint_angles(model, q_ref)  # before reduction: the locked joints' entries drop out below
-        if lock:
-            ids = [model.getJointId(j) for j in lock]
+        ids = [model.getJointId(j) for j in lock] + ([1] if root_fixed else [])
+        if ids:
+            model = model.copy()
+            renamed = _unique_frame_names(model)  # buildReducedModel refuses a joint whose name a body shares
             if visual is not None and collision is not None:
                 model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q_ref)
             else:
                 model = pin.buildReducedModel(model, ids, q_ref)
+            _restore_frame_names(model, renamed)
         if not gravity:
             model.gravity = pin.Motion.Zero()
         robot = cls(model, name=name, source=source, visual_model=visual, collision_model=collision, locked=lock)
+        if root_fixed:
+            robot.load_notes.append(
+                "the loader's free-flyer root joint is fixed to the world at its reference placement (a bolted base)"
+            )
         if source.startswith("example-robot-data:"):
             robot.reference_q = np.array([angles[j] for j in robot.joint_names])
         return robot
@@ -458,6 +493,75 @@ class RobotModel:
             except PinadaptError as exc:
                 return exc
         return RobotModelError(f"Pinocchio refused the arguments {', '.join(arrays)} of shape ({self.m},)")
+
+
+def _erd_robot(erd: Any, name: str) -> Any:
+    """example-robot-data's RobotWrapper of ``name`` (ValueError: unknown name).
+
+    ``ur3`` is loaded with the UR3 loader: example-robot-data 5.0's table maps it
+    to the UR5 loader (ur5_robot.urdf), so ``load("ur3")`` would give a UR5.
+    """
+    loaders = getattr(erd, "robots_loader", None)
+    table = getattr(loaders, "ROBOTS", {})
+    ur3, ur5 = getattr(loaders, "UR3Loader", None), getattr(loaders, "UR5Loader", None)
+    if name == "ur3" and ur3 is not None and table.get("ur3") is ur5:
+        return ur3().robot
+    return erd.load(name)
+
+
+def wrapper_posture(erd: Any, name: str) -> str | None:
+    """The SRDF state example-robot-data's loader of ``name`` takes as its ``q0`` (None: neutral, no SRDF)."""
+    table = getattr(getattr(erd, "robots_loader", None), "ROBOTS", {})
+    loader = table.get(name)
+    if loader is None or not getattr(loader, "srdf_filename", ""):
+        return None
+    posture = getattr(loader, "ref_posture", None)
+    return str(posture) if posture else None
+
+
+def _named_states(model: pin.Model, joint_names: Sequence[str]) -> dict[str, FloatArray]:
+    """The SRDF states example-robot-data loaded into ``model.referenceConfigurations``, as joint angles."""
+    out: dict[str, FloatArray] = {}
+    for item in model.referenceConfigurations:
+        q = np.asarray(item.data(), dtype=np.float64)
+        if q.shape != (model.nq,):
+            continue
+        angles = _joint_angles(model, q)
+        if all(j in angles for j in joint_names):
+            out[str(item.key())] = np.array([angles[j] for j in joint_names])
+    return out
+
+
+_RENAMED = "\x00pinadapt-renamed:"
+
+
+def _unique_frame_names(model: pin.Model) -> dict[str, str]:
+    """Give every frame that shares its name with another frame a unique temporary name (in place).
+
+    Pinocchio's buildReducedModel looks frames up by name and refuses a name
+    that several frames share (so100: the body ``gripper`` and its joint
+    ``gripper``); joint frames keep their names, the others are renamed.
+    Returns temporary name -> original name, for :func:`_restore_frame_names`.
+    """
+    counts: dict[str, int] = {}
+    for frame in model.frames:
+        counts[frame.name] = counts.get(frame.name, 0) + 1
+    renamed: dict[str, str] = {}
+    for i, frame in enumerate(model.frames):
+        if counts[frame.name] > 1 and frame.type != pin.FrameType.JOINT:
+            tmp = f"{frame.name}{_RENAMED}{i}"
+            renamed[tmp] = frame.name
+            frame.name = tmp
+            model.frames[i] = frame
+    return renamed
+
+
+def _restore_frame_names(model: pin.Model, renamed: dict[str, str]) -> None:
+    """Undo :func:`_unique_frame_names` on the (reduced) model, in place."""
+    for i, frame in enumerate(model.frames):
+        if frame.name in renamed:
+            frame.name = renamed[frame.name]
+            model.frames[i] = frame
 
 
 def _joint_angles(model: pin.Model, q: FloatArray) -> dict[str, float]:
