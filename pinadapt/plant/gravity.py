@@ -72,6 +72,10 @@ class GravityCompensatedRobot(RobotModel):
             urdf_path=robot.urdf_path,
         )
         self.reference_q = None if robot.reference_q is None else robot.reference_q.copy()
+        self.reference_source = robot.reference_source
+        self.reference_named = robot.reference_named
+        self.reference_states = {k: v.copy() for k, v in robot.reference_states.items()}
+        self.load_notes = list(robot.load_notes)
         self.visual_error = robot.visual_error
         self.plant = robot
         self.compensated_gravity_m_s2: FloatArray = np.asarray(robot.model.gravity.linear, dtype=np.float64).copy()

@@ -97,6 +97,8 @@ class RobotModel:
         reference_q: a named reference pose of the source, shape (m,) [rad]
             (example-robot-data's ``q0``, e.g. Panda's ready pose), or None.
         reference_source: where ``reference_q`` comes from, in words, or None.
+        reference_named: True when ``reference_q`` is a state the description names
+            (an SRDF ``group_state``), False for a neutral configuration.
         reference_states: every named state (SRDF ``group_state``) of the source
             that example-robot-data loaded, name -> pose of shape (m,) [rad].
         load_notes: what loading changed from the source, in words (e.g. a
@@ -125,6 +127,8 @@ class RobotModel:
         self.reference_q: FloatArray | None = None
         #: where ``reference_q`` comes from (plain words), or None
         self.reference_source: str | None = None
+        #: ``reference_q`` is a state the description names (an SRDF group_state), not its neutral pose
+        self.reference_named = False
         #: the named states of the source's SRDF, name -> pose, each shape (m,) [rad]
         self.reference_states: dict[str, FloatArray] = {}
         #: what loading changed from the source (a fixed free-flyer root, a loader's quirk), plain words
@@ -327,9 +331,11 @@ class RobotModel:
             fix_root=True,
         )
         robot.reference_states = _named_states(wrapper.model, robot.joint_names)
+        posture = wrapper_posture(erd, name)
+        robot.reference_named = posture is not None and posture in robot.reference_states
         robot.reference_source = (
-            f"example-robot-data's reference pose q0 (SRDF state {wrapper_posture(erd, name)!r})"
-            if wrapper_posture(erd, name)
+            f"example-robot-data's reference pose q0 (the SRDF state {posture!r})"
+            if robot.reference_named
             else "example-robot-data's reference pose q0 (its neutral configuration: no SRDF state)"
         )
         if name == "ur3":
@@ -429,6 +435,42 @@ class RobotModel:
             else:
                 out[s.idx_q] = q[i]
         return out
+
+    # ------------------------------------------------------------ kinematics
+    @functools.cached_property
+    def tip_frame(self) -> int:
+        """Id of the tip frame: the last frame of the model carried by the last joint (UR's tool0, a flange)."""
+        last = self.model.njoints - 1
+        ids = [i for i, f in enumerate(self.model.frames) if f.parentJoint == last]
+        return ids[-1]
+
+    @functools.cached_property
+    def reach(self) -> float:
+        """The arm's length [m]: the sum of the joint-to-joint offsets and the tip's offset from the last joint.
+
+        The scale :meth:`tip_jacobian` divides the linear rows by (at least 1 mm).
+        """
+        offsets = [self.model.jointPlacements[j].translation for j in range(2, self.model.njoints)]
+        length = sum(float(np.linalg.norm(t)) for t in offsets)
+        length += float(np.linalg.norm(self.model.frames[self.tip_frame].placement.translation))
+        return max(length, 1e-3)
+
+    def tip_jacobian(self, q: ArrayLike, *, scaled: bool = True) -> FloatArray:
+        """The tip frame's Jacobian at ``q``, shape (6, m): linear rows [m/rad] over angular rows [rad/rad].
+
+        Expressed at the tip point in the world's axes (Pinocchio's LOCAL_WORLD_ALIGNED).
+        With ``scaled`` the linear rows are divided by :attr:`reach`, so every entry is
+        dimensionless and the singular values of arms of different sizes compare.
+        """
+        qa = self.pin_configuration(as_array(q, (self.m,), "q"))
+        pin.computeJointJacobians(self.model, self.data, qa)
+        pin.updateFramePlacements(self.model, self.data)
+        J = np.asarray(
+            pin.getFrameJacobian(self.model, self.data, self.tip_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        ).copy()
+        if scaled:
+            J[:3] /= self.reach
+        return J
 
     # ------------------------------------------------------------ dynamics
     def forward_dynamics(self, q: FloatArray, qdot: FloatArray, tau: FloatArray) -> FloatArray:

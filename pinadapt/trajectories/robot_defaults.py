@@ -10,12 +10,31 @@ operating region for a robot.
   pose, q_d,i(t) = home_i + A_i cos(2π f t), with one frequency for all joints
   so that y_d has the period 1/f, over which the networks are placed:
 
-  - home: pinadapt's pose for a few named arms (:data:`HOME_POSES`; UR5's
-    q = 0 is the arm stretched out horizontally, a singular pose, so UR5 gets
-    the elbow-bent ready pose [0, -90°, 90°, -90°, -90°, 0]); else
-    example-robot-data's reference pose ``q0`` when it lies strictly inside
-    the limits (Panda: its ready pose); else the midpoint of the joint limits
-    (0 for continuous joints);
+  - home (:func:`home_pose`), the first of these that is strictly inside the
+    limits and not near a singularity (the tip Jacobian's smallest singular
+    value, linear rows scaled by the arm's reach, at least
+    :data:`HOME_SIGMA_MIN`):
+
+    1. pinadapt's pose for a few named arms (:data:`HOME_POSES`): every UR
+       (ur3, ur5, ur10 and their variants) gets the elbow-bent ready pose
+       [0, -90°, 90°, -90°, -90°, 0], because example-robot-data's q = 0 is
+       the arm stretched out horizontally, a singular pose;
+    2. a state the robot's description names (SRDF ``group_state``, as
+       example-robot-data loads them): the loader's reference posture ``q0``
+       (Panda's 'default' ready pose, Z1's and Kinova's 'arm_up'), then one
+       named 'ready', then 'home', then the others in name order (xArm7: its
+       'home' is q = 0, the arm stretched upright and singular, so its
+       'hold-up' is taken); an MJCF's ``home`` keyframe as the plant gives it;
+    3. the midpoint of the joint limits (0 for continuous joints);
+    4. else a pose chosen for manipulability near the first named state inside
+       the limits (else the midpoint): greedy single-joint moves over the candidates
+       lower + k/8 (upper - lower), k = 1..7, per joint, raising that smallest
+       singular value up to :data:`HOME_SIGMA_TARGET` (:func:`manipulable_pose`).
+
+    A named state that puts a revolute joint a whole turn outside its range is
+    moved by whole turns into it (the same configuration: Kinova's 'arm_up').
+
+    The set-up's notes say which one was taken and why the ones before were not;
   - amplitude: A_i = min(0.3 rad, ½ × the distance from home to the nearer
     limit) (:data:`SINUSOID_RULE`; 0.3 rad = 17°, the scale of the paper's
     30° and 45°);
@@ -50,10 +69,19 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 
+#: The UR arms' elbow-bent ready pose [rad]: shoulder lifted -90°, elbow 90°, wrist 1 -90°, wrist 2 -90°.
+UR_READY: tuple[float, ...] = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
+
 #: Home poses chosen by pinadapt [rad], by robot name (the module docstring says why).
 HOME_POSES: dict[str, tuple[float, ...]] = {
-    "ur5": (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0),
+    name: UR_READY
+    for name in ("ur3", "ur3_gripper", "ur3_limited", "ur5", "ur5_gripper", "ur5_limited", "ur10", "ur10_limited")
 }
+
+#: The smallest singular value of the scaled tip Jacobian (linear rows / reach, dimensionless) a home pose must
+#: have: below it the pose counts as singular. Measured: UR3/UR5/UR10 ready 0.145/0.183/0.188, Panda ready 0.204,
+#: Z1 arm_up 0.042, so100 at q = 0 0.055; every stretched q = 0 (UR, xArm7, talos_arm) is 0 to 1e-16.
+HOME_SIGMA_MIN = 0.02
 
 #: The rule of :func:`home_sinusoid` (printed with every result).
 SINUSOID_RULE: dict[str, float] = {
@@ -69,19 +97,154 @@ SINUSOID_RULE: dict[str, float] = {
 PAPER_ROBOT = "two_link"
 
 
+def home_sigma(robot: Any, q: ArrayLike) -> float | None:
+    """The smallest singular value of ``robot``'s scaled tip Jacobian at ``q`` (None: no kinematic model).
+
+    The Jacobian is :meth:`RobotModel.tip_jacobian <pinadapt.plant.robot.RobotModel.tip_jacobian>`
+    (linear rows divided by the reach, so dimensionless), of the plant's nominal
+    Pinocchio model for a MuJoCo plant built from one; shape (6, m), so the
+    smallest of min(6, m) singular values.
+    """
+    kin = robot if hasattr(robot, "tip_jacobian") else getattr(robot, "nominal", None)
+    if kin is None or not hasattr(kin, "tip_jacobian"):
+        return None
+    return float(np.linalg.svd(kin.tip_jacobian(np.asarray(q, dtype=np.float64)), compute_uv=False)[-1])
+
+
+#: The smallest singular value :func:`manipulable_pose` stops at (a comfortable margin over
+#: :data:`HOME_SIGMA_MIN`; xArm7's 'hold-up' state has 0.107, the UR ready poses 0.145-0.188).
+HOME_SIGMA_TARGET = 0.1
+
+
+def manipulable_pose(robot: Any, limits: JointLimits, start: ArrayLike, *, sweeps: int = 3) -> FloatArray:
+    """A pose inside ``limits`` of large :func:`home_sigma`, near ``start``, shape (m,) [rad].
+
+    Greedy single-joint moves from ``start``: each step tries, for every joint,
+    the candidates lower + k/8 (upper - lower), k = 1..7 (continuous joints:
+    over (-π, π)), holding the others, and makes the one move that raises the
+    value most (joints that need not move stay at ``start``); it stops as soon
+    as the value reaches :data:`HOME_SIGMA_TARGET`, when no move raises it, or
+    after ``sweeps`` × m steps. A start where two singularities meet (no single
+    joint leaves them) is then replaced by the best of 64 poses drawn uniformly
+    inside the candidates' range (seed 0, so the choice is reproducible) and the
+    moves resume. About 7 m Jacobians per step.
+    """
+    q = np.array(start, dtype=np.float64)
+    lo = np.where(np.isfinite(limits.lower), limits.lower, -math.pi)
+    hi = np.where(np.isfinite(limits.upper), limits.upper, math.pi)
+    best = home_sigma(robot, q)
+    if best is None:
+        return q
+    for attempt in range(2):
+        for _ in range(sweeps * q.size):  # one joint moved per step: the best single move of all
+            step = None
+            for i in range(q.size):
+                for k in range(1, 8):
+                    trial = q.copy()
+                    trial[i] = lo[i] + k / 8.0 * (hi[i] - lo[i])
+                    sigma = home_sigma(robot, trial)
+                    if sigma is not None and sigma > best + 1e-9:
+                        step, best = trial, sigma
+            if step is None:
+                break
+            q = step
+            if best >= HOME_SIGMA_TARGET:
+                return q
+        if attempt == 0 and best < HOME_SIGMA_MIN:
+            draws = np.random.default_rng(0).uniform(lo + (hi - lo) / 8, hi - (hi - lo) / 8, size=(64, q.size))
+            sigmas = [home_sigma(robot, d) or 0.0 for d in draws]
+            j = int(np.argmax(sigmas))
+            if sigmas[j] > best:
+                q, best = draws[j].copy(), sigmas[j]
+        else:
+            break
+    return q
+
+
+def _wrapped_into(q: FloatArray, lower: FloatArray, upper: FloatArray) -> FloatArray:
+    """``q`` with each angle outside [lower, upper] moved by whole turns (2π) inside when that fits.
+
+    A named state may give a revolute joint an angle a full turn away from its
+    range (Kinova's 'arm_up': joint 3 at -π/2, range [0.33, 5.95] rad, so 3π/2):
+    the same configuration of the arm.
+    """
+    out = q.copy()
+    for i in range(q.size):
+        if not (lower[i] <= out[i] <= upper[i]) and np.isfinite(lower[i]):
+            turns = math.ceil((lower[i] - out[i]) / (2 * math.pi))
+            moved = out[i] + 2 * math.pi * turns
+            if lower[i] <= moved <= upper[i]:
+                out[i] = moved
+    return out
+
+
+def _named_candidates(robot: Any) -> list[tuple[str, FloatArray]]:
+    """The named states of ``robot`` in the order :func:`home_pose` tries them (module docstring)."""
+    out: list[tuple[str, FloatArray]] = []
+    nominal = getattr(robot, "nominal", None)
+    ref = getattr(robot, "reference_q", None)
+    named = getattr(robot, "reference_named", getattr(nominal, "reference_named", True))
+    if ref is not None and named:
+        out.append((getattr(robot, "reference_source", None) or "the description's reference pose", np.asarray(ref)))
+    states = dict(getattr(robot, "reference_states", None) or getattr(nominal, "reference_states", None) or {})
+    order = [n for n in ("ready", "home") if n in states] + sorted(n for n in states if n not in ("ready", "home"))
+    out += [(f"the description's named state {n!r} (SRDF group_state)", np.asarray(states[n])) for n in order]
+    return out
+
+
 def home_pose(robot: RobotModel) -> tuple[FloatArray, str]:
-    """The home pose of ``robot``, shape (m,) [rad], and where it came from (module docstring)."""
+    """The home pose of ``robot``, shape (m,) [rad], and where it came from and why (module docstring)."""
     limits = JointLimits.from_robot(robot)
     lower, upper = limits.lower, limits.upper
+    skipped: list[str] = []
+
+    def usable(label: str, q: FloatArray) -> bool:
+        if q.shape != (robot.m,) or not bool(np.all((q > lower) & (q < upper))):
+            skipped.append(f"{label} is not strictly inside the joint limits")
+            return False
+        sigma = home_sigma(robot, q)
+        if sigma is not None and sigma < HOME_SIGMA_MIN:
+            skipped.append(f"{label} is singular (tip Jacobian sigma_min {sigma:.3g} < {HOME_SIGMA_MIN:g})")
+            return False
+        return True
+
+    def said(where: str, q: FloatArray) -> str:
+        sigma = home_sigma(robot, q)
+        why = ""
+        if sigma is not None:
+            why = f"; tip Jacobian sigma_min {sigma:.3g} " + (
+                f">= {HOME_SIGMA_MIN:g}" if sigma >= HOME_SIGMA_MIN else f"< {HOME_SIGMA_MIN:g}: NEAR A SINGULARITY"
+            )
+        return where + why + (f" (not: {'; '.join(skipped)})" if skipped else "")
+
     if robot.name in HOME_POSES and len(HOME_POSES[robot.name]) == robot.m:
-        return np.array(HOME_POSES[robot.name]), f"pinadapt's home pose for {robot.name}"
-    ref = robot.reference_q
-    if ref is not None and bool(np.all((ref > lower) & (ref < upper))):
-        where = getattr(robot, "reference_source", "example-robot-data's reference pose q0")
-        return np.asarray(ref, dtype=np.float64).copy(), where
+        q = np.array(HOME_POSES[robot.name])
+        if usable(f"pinadapt's home pose for {robot.name}", q):
+            return q, said(f"pinadapt's home pose for {robot.name} (the elbow-bent ready pose; q = 0 is singular)", q)
+    seen: list[FloatArray] = []
+    start: tuple[str, FloatArray] | None = None  # the first named state inside the limits, singular or not
+    for label, given in _named_candidates(robot):
+        q = np.asarray(given, dtype=np.float64)
+        if q.shape == (robot.m,):
+            wrapped = _wrapped_into(q, lower, upper)
+            if not np.array_equal(wrapped, q):
+                q, label = wrapped, f"{label}, moved by whole turns into the joint limits"
+        if any(q.shape == s.shape and np.allclose(q, s) for s in seen):
+            continue
+        seen.append(q)
+        if usable(label, q):
+            return q.copy(), said(label, q)
+        if start is None and q.shape == (robot.m,) and bool(np.all((q > lower) & (q < upper))):
+            start = (label, q)
     bounded = np.isfinite(lower) & np.isfinite(upper)
     mid = np.where(bounded, 0.5 * (np.where(bounded, lower, 0.0) + np.where(bounded, upper, 0.0)), 0.0)
-    return mid, "midpoint of the joint limits (0 for continuous joints)"
+    if usable("the midpoint of the joint limits", mid):
+        return mid, said("midpoint of the joint limits (0 for continuous joints)", mid)
+    label, q0 = start if start is not None else ("the midpoint of the joint limits", mid)
+    q = manipulable_pose(robot, limits, q0)
+    return q, said(
+        f"a pose chosen for manipulability near {label} (pinadapt.trajectories.robot_defaults.manipulable_pose)", q
+    )
 
 
 def home_sinusoid(
