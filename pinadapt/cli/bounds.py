@@ -14,6 +14,7 @@ from typing import Any
 from pinadapt._atomic import check_writable_dir, json_text
 from pinadapt.cli._common import add_lock_option, finite_float, positive_float, whole_number
 from pinadapt.design.approximation import MIN_FIT_SAMPLES, PSI_DEFAULTS
+from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.procedure import DESIGN_DEFAULTS
 from pinadapt.errors import DesignConstantError
 from pinadapt.plant.bounds import BOUNDS_DEFAULTS
@@ -78,6 +79,29 @@ def add_parser(sub: Any) -> None:
         help="half-widths of the operating region, in half-activation distances of the f̂ nodes (default 1)",
     )
     grp.add_argument(
+        "--f-nodes",
+        type=whole_number,
+        default=None,
+        metavar="N",
+        help=f"f̂ nodes (default {PLACEMENT_DEFAULTS['n_f']})",
+    )
+    grp.add_argument(
+        "--mu-nodes",
+        type=whole_number,
+        default=None,
+        metavar="N",
+        help=f"b̂ nodes of μ̂: Sobol nodes over the tube for m > 2 (default {PLACEMENT_DEFAULTS['n_b_tube']}), "
+        f"grid points per axis for m <= 2 (default {PLACEMENT_DEFAULTS['n_b_grid']})",
+    )
+    grp.add_argument(
+        "--width-fraction",
+        type=positive_float,
+        default=None,
+        metavar="W",
+        help="the tube's half-width as a fraction of each input's span over the trajectory (default 0.25 for "
+        "m <= 2, 0.1 for m > 2; smaller: a narrower region)",
+    )
+    grp.add_argument(
         "--lambda",
         dest="lam",
         type=positive_float,
@@ -135,9 +159,12 @@ def bounds_and_psi(args: argparse.Namespace, robot: Any, ranges: dict[str, tuple
         out["message"] = b.indefinite_message()
     else:
         from pinadapt.design.approximation import OperatingRegion, estimate_psi, save_weights
-        from pinadapt.design.placement import default_networks
+        from pinadapt.design.placement import default_networks, region_options
 
-        networks = default_networks(trajectory, mu_kind=args.mu_network)
+        options = region_options(
+            robot.m, f_nodes=args.f_nodes, mu_nodes=args.mu_nodes, width_fraction=args.width_fraction
+        )
+        networks = default_networks(trajectory, mu_kind=args.mu_network, **options)
         fit = estimate_psi(
             plant=robot,
             networks=networks,
@@ -150,6 +177,7 @@ def bounds_and_psi(args: argparse.Namespace, robot: Any, ranges: dict[str, tuple
         out.update({"psi_f": fit.psi_f, "psi_mu": fit.psi_mu, "psi_fit": fit.to_dict()})
         out.update({"fit_samples": fit.fit_samples, "held_out_samples": fit.held_out_samples})
         out["psi_fit"]["tube_scale"] = args.tube_scale
+        out["psi_fit"]["region_options"] = options
         out["psi_fit"]["networks"] = {"f_nodes": networks.f_layer.size, "mu_weights": networks.mu.n_weights}
         if args.save_weights:
             out["weights_file"] = str(save_weights(args.save_weights, fit, networks))
@@ -183,7 +211,8 @@ def print_report(r: dict[str, Any]) -> None:
     fit = r["psi_fit"]
     print(
         f"  ψ_f = {r['psi_f']:.6g} rad/s² (per joint {_vec(fit['psi_f_per_output'])}), ψ_μ = {r['psi_mu']:.6g}: "
-        f"max |residual| of a least-squares fit of the default networks ({fit['networks']['f_nodes']} f̂ nodes, "
+        f"max |residual| of a least-squares fit of the {'default ' if not fit['region_options'] else ''}networks "
+        f"({fit['networks']['f_nodes']} f̂ nodes, "
         f"{fit['mu_kind']} μ̂ with {fit['networks']['mu_weights']} weights)"
     )
     print(
@@ -192,7 +221,12 @@ def print_report(r: dict[str, Any]) -> None:
         f"{fit['tube_scale']:g})"
     )
     three = 3 * r["psi_mu"]
-    verdict = "holds" if r["b_lower_refined"] > three else "FAILS: the design procedure cannot start (more nodes)"
+    verdict = (
+        "holds"
+        if r["b_lower_refined"] > three
+        else "FAILS: the design procedure cannot start (more μ̂ nodes or a narrower region make ψ_μ smaller: "
+        "--mu-nodes N, --tube-scale S < 1, --width-fraction W)"
+    )
     print(f"  step (1) b̲ > 3ψ_μ: {r['b_lower_refined']:.6g} vs {three:.6g} -> {verdict}")
     if r["weights_file"]:
         print(f"  wrote the fitted weights to {r['weights_file']} (controller layout; the default start stays zero)")

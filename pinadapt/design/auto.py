@@ -19,12 +19,19 @@ from pinadapt.control.networks import Networks
 from pinadapt.design.approximation import PSI_DEFAULTS, ApproximationFit, OperatingRegion, estimate_psi
 from pinadapt.design.paper import DEFAULT_K_F, DEFAULT_K_MU
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
-from pinadapt.design.placement import default_networks
+from pinadapt.design.placement import default_networks, region_options
 from pinadapt.design.procedure import DESIGN_DEFAULTS, DesignReport, design_constants
 from pinadapt.errors import DesignConstantError, InfeasibleDesignError
 from pinadapt.plant.bounds import BOUNDS_DEFAULTS, BBounds, robot_b_bounds
 from pinadapt.plant.robot import RobotModel
 from pinadapt.trajectories.base import Trajectory
+
+#: What a refusal of step (1) or (77) advises, naming the options that exist.
+REGION_ADVICE = (
+    "more μ̂ nodes or a narrower region make ψ_μ smaller: auto_design(mu_nodes=N, tube_scale=S, "
+    "width_fraction=W), `pinadapt bounds --robot NAME --mu-nodes N --tube-scale S --width-fraction W` "
+    "shows the fit they give"
+)
 
 #: Constants the procedure may take as given (the rest are estimated or chosen).
 GIVEN = (
@@ -79,6 +86,9 @@ def auto_design(
     tube_scale: float = 1.0,
     fit_samples: int = PSI_DEFAULTS["fit_samples"],
     held_out_samples: int = PSI_DEFAULTS["held_out_samples"],
+    f_nodes: int | None = None,
+    mu_nodes: int | None = None,
+    width_fraction: float | None = None,
 ) -> AutoDesign:
     """Estimate b̲, sgn(μ), ψ_f, ψ_μ for ``robot`` and ``trajectory`` and design constants for ``bound_deg``.
 
@@ -92,8 +102,11 @@ def auto_design(
         given_sources: how to describe each given constant (default "given").
         margin: see :func:`~pinadapt.design.procedure.design_constants`.
         samples, seed: workspace sampling for b̲. tube_scale: half-widths of the
-            operating region in node half-activation distances.
+            operating region in node half-activation distances (smaller: a narrower
+            region, over which ψ is estimated).
         fit_samples, held_out_samples: sample counts of the ψ fit.
+        f_nodes, mu_nodes, width_fraction: the default networks' node counts and tube
+            width (:func:`~pinadapt.design.placement.region_options`; None: the defaults).
 
     Raises:
         AssumptionError: ½(B+Bᵀ) is not uniformly definite.
@@ -105,7 +118,8 @@ def auto_design(
         raise DesignConstantError("given", unknown, f"names among {list(GIVEN)}")
     described = {name: (given_sources or {}).get(name, "given") for name in fixed}
     bounds = robot_b_bounds(robot=robot, samples=samples, seed=seed).require_definite()
-    networks = default_networks(trajectory, mu_kind=mu_kind)
+    options = region_options(trajectory.m, f_nodes=f_nodes, mu_nodes=mu_nodes, width_fraction=width_fraction)
+    networks = default_networks(trajectory, mu_kind=mu_kind, **options)
     lam = fixed.pop("lambdas", None)
     k_f, k_mu = fixed.pop("k_f", DEFAULT_K_F), fixed.pop("k_mu", DEFAULT_K_MU)
     region = OperatingRegion.around(trajectory, networks, scale=tube_scale)
@@ -123,7 +137,8 @@ def auto_design(
         "b_lower": f"bounds (refined): {bounds.samples} workspace samples, seed {bounds.seed}, "
         f"{bounds.refine['starts']} {bounds.refine['optimizer']} refinements",
         "psi_f": f"least-squares fit of the default networks: max |residual| on {approx.held_out_samples} "
-        f"held-out samples ({approx.fit_samples} fitted), tube scale {tube_scale:g}",
+        f"held-out samples ({approx.fit_samples} fitted), tube scale {tube_scale:g}"
+        + "".join(f", {k} {v:g}" for k, v in options.items()),
         "mu_sign": f"bounds: ½(B+Bᵀ) uniformly {bounds.definite} definite",
         "k_f": "pinadapt default (not part of the procedure)",
         "k_mu": "pinadapt default (not part of the procedure)",
@@ -149,8 +164,8 @@ def auto_design(
         if "psi_mu" in described:
             raise
         where = (
-            f"ψ_μ = {approx.psi_mu:.4g} is the fit's largest held-out error over the tube (scale {tube_scale:g}); "
-            "`pinadapt bounds` shows the fit, and --psi-mu overrides it"
+            f"ψ_μ = {approx.psi_mu:.4g} is the fit's largest held-out error over the tube (scale {tube_scale:g}, "
+            f"{networks.mu.n_weights} μ̂ weights); {REGION_ADVICE}"
         )
         raise InfeasibleDesignError(exc.inequality, exc.lhs, exc.rhs, f"{exc.advice}; {where}") from None
     chosen = dict(report.chosen)
@@ -184,6 +199,10 @@ def choose_design(
     mu_kind: str = PLACEMENT_DEFAULTS["mu_kind"],
     overrides: Mapping[str, Any] | None = None,
     override_sources: Mapping[str, str] | None = None,
+    tube_scale: float = 1.0,
+    f_nodes: int | None = None,
+    mu_nodes: int | None = None,
+    width_fraction: float | None = None,
 ) -> ChosenDesign:
     """The constants for a run: the paper's Section 4 set (``"paper"``) or :func:`auto_design` (``"auto"``).
 
@@ -193,6 +212,8 @@ def choose_design(
             is a robot's default).
         overrides: constants fixed by the caller (names of :class:`DesignConstants`).
         override_sources: how to describe each override (default "override").
+        tube_scale, f_nodes, mu_nodes, width_fraction: the design region (``"auto"`` only, as
+            for :func:`auto_design`).
     """
     if kind not in DESIGN_KINDS:
         raise DesignConstantError("design", kind, f"one of {DESIGN_KINDS}")
@@ -206,6 +227,10 @@ def choose_design(
             mu_kind=mu_kind,
             given=fixed,
             given_sources=described,
+            tube_scale=tube_scale,
+            f_nodes=f_nodes,
+            mu_nodes=mu_nodes,
+            width_fraction=width_fraction,
         )
         return ChosenDesign("auto", auto.constants, auto.sources, auto.to_dict())
     from pinadapt.design.paper import PAPER_CASES, paper_constants

@@ -88,6 +88,37 @@ DEFAULTS: dict[str, Any] = {
 }
 
 
+def region_options(
+    m: int, *, f_nodes: int | None = None, mu_nodes: int | None = None, width_fraction: float | None = None
+) -> dict[str, Any]:
+    """Keyword arguments of :func:`default_networks` for the design-region options, None ones left out.
+
+    The options ``pinadapt bounds`` and :func:`~pinadapt.design.auto.auto_design` take to make ψ smaller
+    or the region narrower, by name:
+
+    * ``f_nodes``: f̂'s node count ``n_f``;
+    * ``mu_nodes``: b̂'s nodes: ``n_b_tube`` (the Sobol nodes over the tube, m > ``grid_max_dof``) or,
+      for m <= ``grid_max_dof``, ``n_b_grid`` (grid points per axis);
+    * ``width_fraction``: w, the tube's half-width as a fraction of each input's span (smaller: narrower).
+
+    Raises:
+        DesignConstantError: a count below 1 (2 for a grid), a width not positive.
+    """
+    out: dict[str, Any] = {}
+    if f_nodes is not None:
+        if int(f_nodes) != f_nodes or int(f_nodes) < 1:
+            raise DesignConstantError("f_nodes", f_nodes, "a whole number >= 1")
+        out["n_f"] = int(f_nodes)
+    if mu_nodes is not None:
+        grid = m <= int(DEFAULTS["grid_max_dof"])
+        if int(mu_nodes) != mu_nodes or int(mu_nodes) < (2 if grid else 1):
+            raise DesignConstantError("mu_nodes", mu_nodes, f"a whole number >= {2 if grid else 1}")
+        out["n_b_grid" if grid else "n_b_tube"] = int(mu_nodes)
+    if width_fraction is not None:
+        out["width_fraction"] = positive(width_fraction, "width_fraction")
+    return out
+
+
 def resolved_defaults(m: int) -> dict[str, Any]:
     """:data:`DEFAULTS` with the rules that depend on m resolved (b_placement, width_fraction), for summaries."""
     out = dict(DEFAULTS)

@@ -54,8 +54,9 @@ DESIGN_DEFAULTS: dict[str, Any] = {
 }
 
 ADVICE_STEP_1 = (
-    "ψ_μ is too large for b̲ (step (1)): increase the number of nodes l_0 of μ̂ so that it approximates μ "
-    "more closely over the operating region, or narrow the region"
+    "ψ_μ is too large for b̲ (step (1)): more nodes of μ̂ (it then approximates μ more closely over the "
+    "operating region) or a narrower region make it smaller (auto_design's mu_nodes, tube_scale, width_fraction; "
+    "`pinadapt bounds --mu-nodes N --tube-scale S --width-fraction W` shows the fit they give)"
 )
 
 
@@ -265,7 +266,11 @@ def design_constants(
     dm, Dl = positive(delta_mu, "delta_mu"), positive(Delta, "Delta")
     eq77 = Inequality("(77)", "b̲", ">", "√δ_μ + 3ψ_μ + Δ", b, math.sqrt(dm) + 3 * pm + Dl)
     if not eq77.holds:
-        raise eq77.error("choose smaller δ_μ, Δ (step (1)), or make ψ_μ smaller with more nodes in μ̂")
+        raise eq77.error(
+            "choose smaller δ_μ, Δ (step (1): --delta-mu, --Delta), or make ψ_μ smaller with more nodes of μ̂ or "
+            "a narrower region (auto_design's mu_nodes, tube_scale, width_fraction; `pinadapt bounds --mu-nodes N "
+            "--tube-scale S --width-fraction W`)"
+        )
     steps.append(f"step (1): b̲ = {b:.6g} > 3ψ_μ = {3 * pm:.6g}; δ_μ = {dm:.6g}, Δ = {Dl:.6g}; (77) {_sides(eq77)}")
 
     lam_vec = np.broadcast_to(np.asarray(DESIGN_DEFAULTS["lambda"] if lam is None else lam, dtype=np.float64), (m,))
@@ -281,13 +286,16 @@ def design_constants(
     d, rows, guaranteed = conditions(trial, dof=m, bound_deg=bound, relative_degrees=rd)
     for row in rows:
         if row.label.startswith(("step (2)", "(74a)")) and not row.holds:
-            raise row.error("choose a smaller Φ or a larger λ (step (2))" if "step" in row.label else "see (77)")
+            raise row.error(
+                "choose a smaller Φ or a larger λ (step (2): --phi, --lambda)" if "step" in row.label else "see (77)"
+            )
     steps.append(f"step (2): λ = {_fmt(lambdas)}, Φ = {trial.Phi:.6g}: λ^(1-r)Φ = {_fmt(guaranteed)}° <= bound")
     steps.append(f"step (3): δ_1 = {d.delta_1:.6g}, δ_2 = {d.delta_2:.6g}, δ_3 = {d.delta_3:.6g} by (65a-c)")
 
     given = {"k_s": k_s, "sigma_v": sigma_v, "sigma_f": sigma_f, "sigma_mu": sigma_mu}
     lower = {row.left: row for row in rows if row.label in ("(78a)", "(78b)", "(78c)", "(78d)")}
     values: dict[str, float] = {}
+    flags = {"sigma_mu": "--sigma-mu", "k_s": "--k-s", "sigma_v": "--sigma-v", "sigma_f": "--sigma-f"}
     for name, symbol in (("sigma_mu", "σ_μ"), ("k_s", "k_s"), ("sigma_v", "σ_v"), ("sigma_f", "σ_f")):
         row = lower[symbol]
         if given[name] is None:
@@ -297,7 +305,7 @@ def design_constants(
             values[name] = float(given[name])  # type: ignore[arg-type]
             fixed = Inequality(row.label, symbol, row.relation, row.right, values[name], row.rhs)
             if not fixed.holds:
-                raise fixed.error(f"choose {symbol} >= {row.rhs:.6g} or leave it to the procedure")
+                raise fixed.error(f"choose {symbol} >= {row.rhs:.6g} ({flags[name]}) or leave it to the procedure")
     c = trial.replace(**values)
     steps.append(f"step (4): σ_μ = {c.sigma_mu:.6g} >= max(δ_2, δ_3) = {lower['σ_μ'].rhs:.6g} (78d)")
     steps.append(
