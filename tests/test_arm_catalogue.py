@@ -34,3 +34,10 @@ def test_ur3_is_the_ur3_not_the_ur5() -> None:
     assert ur3.urdf_path is not None and ur3.urdf_path.name == "ur3_robot.urdf"
     mass = [sum(i.mass for i in r.model.inertias) for r in (ur3, ur5)]
     assert mass[0] < 0.7 * mass[1]
+
+
+def test_a_legged_robot_with_a_free_flyer_root_is_refused_not_bolted_down() -> None:
+    from pinadapt.errors import RobotModelError
+
+    with pytest.raises(RobotModelError, match="free-flyer root and its joints are not one serial chain"):
+        RobotModel.load("solo8")

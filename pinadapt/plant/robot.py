@@ -376,6 +376,12 @@ class RobotModel:
                 raise RobotModelError(f"cannot lock unknown joint(s) {', '.join(missing)}; joints: {movable}")
         if root_fixed and model.names[1] in lock:
             raise RobotModelError(f"joint {model.names[1]!r} is the free-flyer root, fixed to the world anyway")
+        if root_fixed and not _is_serial_chain(model, skip={1, *(model.getJointId(j) for j in lock)}):
+            raise RobotModelError(
+                f"robot {name!r} has a free-flyer root and its joints are not one serial chain (a legged, "
+                "humanoid or mobile robot): pinadapt controls fixed-base arms; the free-flyer root is fixed to "
+                "the world only for an arm (so100, so101, a flying or underwater arm)"
+            )
         angles = _joint_angles(model, q_ref)  # before reduction: the locked joints' entries drop out below
         ids = [model.getJointId(j) for j in lock] + ([1] if root_fixed else [])
         if ids:
@@ -535,6 +541,21 @@ class RobotModel:
             except PinadaptError as exc:
                 return exc
         return RobotModelError(f"Pinocchio refused the arguments {', '.join(arrays)} of shape ({self.m},)")
+
+
+def _is_serial_chain(model: pin.Model, *, skip: set[int]) -> bool:
+    """True when the joints of ``model`` but ``skip`` form one chain, each the child of the one before."""
+    previous: int | None = None
+    for jid in range(1, model.njoints):
+        if jid in skip:
+            continue
+        parent = int(model.parents[jid])
+        while parent in skip:  # a skipped joint between two kept ones (the free-flyer root) is transparent
+            parent = int(model.parents[parent])
+        if parent != (0 if previous is None else previous):
+            return False
+        previous = jid
+    return previous is not None
 
 
 def _erd_robot(erd: Any, name: str) -> Any:
