@@ -60,3 +60,14 @@ def test_kinova_named_state_is_moved_by_whole_turns_into_its_limits() -> None:
 def test_two_link_paper_setup_is_untouched() -> None:
     setup = default_setup(RobotModel.load("two_link"))
     assert setup.design == "paper" and np.array_equal(setup.q0, np.zeros(2)) and setup.window == (1.0, 2.0)
+
+
+def test_a_urdf_arm_whose_limits_midpoint_is_stretched_gets_a_manipulable_home() -> None:
+    from pathlib import Path
+
+    robot = RobotModel.load(str(Path(__file__).resolve().parent.parent / "examples" / "planar3.urdf"))
+    assert _sigma_min(robot, np.zeros(3), "link3", 0.9) < 1e-9  # the midpoint of its limits: stretched
+    home, why = home_pose(robot)
+    assert _sigma_min(robot, home, "link3", 0.9) > SIGMA_MIN
+    assert np.all((home > robot.lower_limit) & (home < robot.upper_limit))
+    assert "manipulability" in why and "midpoint of the joint limits is singular" in why
