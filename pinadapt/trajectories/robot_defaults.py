@@ -27,9 +27,10 @@ operating region for a robot.
        'hold-up' is taken); an MJCF's ``home`` keyframe as the plant gives it;
     3. the midpoint of the joint limits (0 for continuous joints);
     4. else a pose chosen for manipulability near the first named state inside
-       the limits (else the midpoint): greedy single-joint moves over the candidates
-       lower + k/8 (upper - lower), k = 1..7, per joint, raising that smallest
-       singular value up to :data:`HOME_SIGMA_TARGET` (:func:`manipulable_pose`).
+       the limits (else the midpoint): single-joint moves, the smallest that
+       raises that smallest singular value to :data:`HOME_SIGMA_TARGET`, each
+       pose holding the arm against gravity with at most half of every effort
+       limit (:func:`manipulable_pose`).
 
     A named state that puts a revolute joint a whole turn outside its range is
     moved by whole turns into it (the same configuration: Kinova's 'arm_up').
@@ -105,54 +106,91 @@ def home_sigma(robot: Any, q: ArrayLike) -> float | None:
     Pinocchio model for a MuJoCo plant built from one; shape (6, m), so the
     smallest of min(6, m) singular values.
     """
-    kin = robot if hasattr(robot, "tip_jacobian") else getattr(robot, "nominal", None)
-    if kin is None or not hasattr(kin, "tip_jacobian"):
+    kin = _kinematic_model(robot)
+    if kin is None:
         return None
     return float(np.linalg.svd(kin.tip_jacobian(np.asarray(q, dtype=np.float64)), compute_uv=False)[-1])
 
 
-#: The smallest singular value :func:`manipulable_pose` stops at (a comfortable margin over
-#: :data:`HOME_SIGMA_MIN`; xArm7's 'hold-up' state has 0.107, the UR ready poses 0.145-0.188).
-HOME_SIGMA_TARGET = 0.1
+#: The smallest singular value :func:`manipulable_pose` stops at: 2.5 × :data:`HOME_SIGMA_MIN`, so the pose stays
+#: near the named state it starts from (talos_arm: only the upper-arm yaw moves; UR ready poses have 0.145-0.188).
+HOME_SIGMA_TARGET = 0.05
+
+
+#: A pose :func:`manipulable_pose` moves to must hold the arm against gravity with at most this fraction of
+#: each joint's effort limit (|g_i(q)| <= fraction × effort_i; where the limit is known).
+HOME_GRAVITY_FRACTION = 0.5
+
+
+def _kinematic_model(robot: Any) -> Any:
+    """The Pinocchio model behind ``robot`` (itself, or a MuJoCo plant's nominal one), or None."""
+    kin = robot if hasattr(robot, "tip_jacobian") else getattr(robot, "nominal", None)
+    return kin if kin is not None and hasattr(kin, "tip_jacobian") else None
+
+
+def holds_gravity(robot: Any, q: ArrayLike, fraction: float = HOME_GRAVITY_FRACTION) -> bool:
+    """True when the gravity torque g(q) is within ``fraction`` of every known effort limit (True: no model)."""
+    kin = _kinematic_model(robot)
+    if kin is None:
+        return True
+    qa = np.asarray(q, dtype=np.float64)
+    g = np.abs(np.asarray(kin.bias(qa, np.zeros_like(qa))))
+    effort = np.asarray(kin.effort_limit, dtype=np.float64)
+    known = np.isfinite(effort) & (effort > 0)
+    return bool(np.all(g[known] <= fraction * effort[known]))
 
 
 def manipulable_pose(robot: Any, limits: JointLimits, start: ArrayLike, *, sweeps: int = 3) -> FloatArray:
     """A pose inside ``limits`` of large :func:`home_sigma`, near ``start``, shape (m,) [rad].
 
-    Greedy single-joint moves from ``start``: each step tries, for every joint,
-    the candidates lower + k/8 (upper - lower), k = 1..7 (continuous joints:
-    over (-π, π)), holding the others, and makes the one move that raises the
-    value most (joints that need not move stay at ``start``); it stops as soon
-    as the value reaches :data:`HOME_SIGMA_TARGET`, when no move raises it, or
-    after ``sweeps`` × m steps. A start where two singularities meet (no single
-    joint leaves them) is then replaced by the best of 64 poses drawn uniformly
-    inside the candidates' range (seed 0, so the choice is reproducible) and the
-    moves resume. About 7 m Jacobians per step.
+    Single-joint moves from ``start``. A joint's candidates are lower + k/8
+    (upper - lower), k = 1..7, and its present angle ± 0.25 and ± 0.5 rad, kept
+    at least 1/16 of its range inside it (continuous joints: over (-π, π)); a
+    candidate must hold the arm against gravity with at most
+    :data:`HOME_GRAVITY_FRACTION` of each effort limit (:func:`holds_gravity`).
+    Each step makes, among the moves that reach :data:`HOME_SIGMA_TARGET`, the
+    smallest one; if none does, the move that raises the value most. It stops at
+    the target, when no move raises the value, or after ``sweeps`` × m steps. A
+    start where two singularities meet (no single joint leaves them) is then
+    replaced by the best of 64 poses drawn uniformly inside the candidates' range
+    (seed 0, so the choice is reproducible) and the moves resume. About 11 m
+    Jacobians per step.
     """
     q = np.array(start, dtype=np.float64)
     lo = np.where(np.isfinite(limits.lower), limits.lower, -math.pi)
     hi = np.where(np.isfinite(limits.upper), limits.upper, math.pi)
+    inner_lo, inner_hi = lo + (hi - lo) / 16, hi - (hi - lo) / 16
     best = home_sigma(robot, q)
     if best is None:
         return q
     for attempt in range(2):
-        for _ in range(sweeps * q.size):  # one joint moved per step: the best single move of all
-            step = None
+        for _ in range(sweeps * q.size):
+            reach: tuple[float, FloatArray] | None = None  # (size of the move, pose) reaching the target
+            raise_: tuple[float, FloatArray] | None = None  # (value, pose) of the best move otherwise
             for i in range(q.size):
-                for k in range(1, 8):
+                grid = lo[i] + np.arange(1, 8) / 8.0 * (hi[i] - lo[i])
+                near = q[i] + np.array([-0.5, -0.25, 0.25, 0.5])
+                for v in np.concatenate([grid, near]):
+                    if not (inner_lo[i] <= v <= inner_hi[i]) or v == q[i]:
+                        continue
                     trial = q.copy()
-                    trial[i] = lo[i] + k / 8.0 * (hi[i] - lo[i])
+                    trial[i] = v
                     sigma = home_sigma(robot, trial)
-                    if sigma is not None and sigma > best + 1e-9:
-                        step, best = trial, sigma
-            if step is None:
+                    if sigma is None or sigma <= best + 1e-9 or not holds_gravity(robot, trial):
+                        continue
+                    size = abs(v - q[i])
+                    if sigma >= HOME_SIGMA_TARGET and (reach is None or size < reach[0]):
+                        reach = (size, trial)
+                    if raise_ is None or sigma > raise_[0]:
+                        raise_ = (sigma, trial)
+            if reach is not None:
+                return reach[1]
+            if raise_ is None:
                 break
-            q = step
-            if best >= HOME_SIGMA_TARGET:
-                return q
+            best, q = raise_
         if attempt == 0 and best < HOME_SIGMA_MIN:
             draws = np.random.default_rng(0).uniform(lo + (hi - lo) / 8, hi - (hi - lo) / 8, size=(64, q.size))
-            sigmas = [home_sigma(robot, d) or 0.0 for d in draws]
+            sigmas = [(home_sigma(robot, d) or 0.0) if holds_gravity(robot, d) else 0.0 for d in draws]
             j = int(np.argmax(sigmas))
             if sigmas[j] > best:
                 q, best = draws[j].copy(), sigmas[j]
