@@ -19,6 +19,7 @@ from pinadapt import (
 from pinadapt.control.digital import implicit_mu_step, zoh_mu_floor
 from pinadapt.control.layout import manipulator_state
 from pinadapt.design.sampled import sampled_design, tube_bounds
+from pinadapt.control.sensing import Sensing
 from pinadapt.studies.experiment import run_tracking
 
 
@@ -31,7 +32,9 @@ def rule_1khz(two_link):
 
 
 def test_rule_constants_meet_one_degree_at_1khz(two_link, rule_1khz):
-    run = run_tracking(robot=two_link, constants=rule_1khz, mode="sampled", rate_hz=1000.0, actuators=False)
+    run = run_tracking(
+        robot=two_link, constants=rule_1khz, mode="sampled", rate_hz=1000.0, actuators=False, sensing=Sensing.exact()
+    )
     s = run.summary
     assert s["met"], s["max_abs_error_deg"]
     assert max(s["max_abs_error_deg"]) <= 1.0
@@ -50,6 +53,7 @@ def test_without_the_gain_limit_1khz_diverges_and_with_it_stays_bounded(two_link
 
 def test_noise_and_one_sample_of_delay_keep_the_loop_bounded(two_link, rule_1khz):
     kw = {"robot": two_link, "constants": rule_1khz, "mode": "sampled", "rate_hz": 1000.0, "actuators": False}
+    kw["sensing"] = Sensing.exact()  # the exact state, then white noise and one sample of delay on top
     a = run_tracking(noise=(1e-4, 1e-3), delay_samples=1, seed=7, **kw)
     s = a.summary
     sim = s["params"]["simulation"]
@@ -95,7 +99,8 @@ def test_gain_limit_keeps_T_K_at_most_kappa_with_the_measured_gain():
     S_e = tm.S / tm.norm_S
     mu_b = max(abs(est.mu(x, S_e)), c.b_lower)
     assert abs(tm.mu_law) > abs(tm.mu_hat)  # the limit acted
-    assert T * mu_b * abs(tm.u_bar) / (c.Phi * abs(tm.mu_law)) == pytest.approx(dig.kappa)
+    edge = max(c.Phi, tm.norm_S)  # the loop gain of u = S_1 u_0 at max(‖S‖, Φ)
+    assert T * mu_b * abs(tm.u_bar) / (edge * abs(tm.mu_law)) == pytest.approx(dig.kappa)
     assert np.all(np.isfinite(u))
 
 

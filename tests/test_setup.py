@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import multiprocessing
 import re
@@ -141,7 +140,7 @@ def test_run_starts_gives_per_joint_worst_and_median_under_ensemble(tmp_path, ca
     main([*argv, "--no-figures", "--out", str(out), "--json"])
     s = json.loads(capsys.readouterr().out)
     e = s["ensemble"]
-    assert e["starts"] == 20 and len(e["runs"]) == 20 and e["perturb_start_rad"] == 1e-6 and e["seed"] == 0
+    assert e["starts"] == 20 and len(e["runs"]) == 20 and e["perturb_start_rad"] == 0.01 and e["seed"] == 0
     err = e["max_abs_error_deg"]
     assert len(err["worst"]) == len(err["median"]) == len(err["spread"]) == 2
     runs = np.array([r["max_abs_error_deg"] for r in e["runs"]])
@@ -149,7 +148,12 @@ def test_run_starts_gives_per_joint_worst_and_median_under_ensemble(tmp_path, ca
     assert err["median"] == pytest.approx(np.median(runs, axis=0).tolist())
     assert runs[0].tolist() == pytest.approx(s["max_abs_error_deg"])  # the first start is the run written
     starts = np.array([r["q0_rad"] for r in e["runs"]])
-    assert np.all(np.abs(starts - 0.0) < 1e-5) and len({tuple(q) for q in starts.tolist()}) == 20
+    assert np.all(np.abs(starts - 0.0) < 0.06) and len({tuple(q) for q in starts.tolist()}) == 20
+    # what the blended start does not erase varies too: the sensor-noise seed and the initial velocity
+    assert [r["noise_seed"] for r in e["runs"]] == list(range(20))
+    v0 = np.array([r["qdot0_rad_s"] for r in e["runs"]])
+    assert np.all(v0[0] == 0.0) and len({tuple(v) for v in v0.tolist()}) == 20
+    assert err["spread"][0] > 0.0 or err["spread"][1] > 0.0  # the members differ
     assert json.loads((out / "summary.json").read_text())["ensemble"]["met"] == e["met"]
 
 

@@ -59,7 +59,13 @@ def add_parser(sub: Any) -> None:
         metavar=("SQ", "SQD"),
         help="white measurement noise: std on q [rad] and on qdot [rad/s], e.g. 1e-4 1e-3",
     )
-    p.add_argument("--delay", type=_count, default=0, metavar="N", help="torque delay in samples (default 0)")
+    p.add_argument(
+        "--delay",
+        type=_count,
+        default=None,
+        metavar="N",
+        help="torque delay in samples (default the loop's sensing: 1; see docs/real-loop.md)",
+    )
     p.add_argument("--seed", type=_count, metavar="N", help="noise seed (default: drawn and printed)")
     p.add_argument("--no-gain-limit", action="store_true", help="evaluate the paper's law at the samples, unlimited")
     p.add_argument("--t-final", type=t_final_type, default=None, metavar="S", help="default: the robot's")

@@ -32,6 +32,7 @@ class LoopConditions:
     noise: tuple[float, float] | None
     delay: int
     seed: int | None
+    delay_given: bool = True
 
     def generator(self) -> np.random.Generator | None:
         """A fresh generator seeded with :attr:`seed` (None without noise)."""
@@ -57,7 +58,7 @@ class LoopConditions:
 
 
 def loop_conditions(
-    *, mode: str, noise: tuple[float, float] | None = None, delay_samples: int = 0, seed: int | None = None
+    *, mode: str, noise: tuple[float, float] | None = None, delay_samples: int | None = 0, seed: int | None = None
 ) -> LoopConditions:
     """Validate the options; draw a seed when there is noise and none is given.
 
@@ -65,6 +66,9 @@ def loop_conditions(
         DesignConstantError: a negative or non-integer delay or seed, a
             negative noise level, or noise/delay outside ``mode="sampled"``.
     """
+    given = delay_samples is not None
+    if delay_samples is None:  # not asked: the loop's sensing decides (pinadapt.control.sensing)
+        delay_samples = 0
     if isinstance(delay_samples, bool) or int(delay_samples) != delay_samples or delay_samples < 0:
         raise DesignConstantError("delay_samples", delay_samples, "an integer >= 0")
     sd: tuple[float, float] | None = None
@@ -77,4 +81,4 @@ def loop_conditions(
         raise DesignConstantError("seed", seed, "an integer >= 0 or None")
     if sd is not None and seed is None:
         seed = int(np.random.SeedSequence().generate_state(1)[0])  # drawn, then recorded and printed
-    return LoopConditions(sd, int(delay_samples), None if seed is None else int(seed))
+    return LoopConditions(sd, int(delay_samples), None if seed is None else int(seed), given)

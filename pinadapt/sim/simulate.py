@@ -217,6 +217,12 @@ def simulate(
             sensing = arm_controller.sensing
         if delay_samples is not None and arm_controller is None:
             sensing = sensing.with_delay(delay_samples)
+        elif delay_samples is not None and arm_controller is not None and delay_samples != sensing.delay_samples:
+            raise DesignConstantError(
+                "delay_samples",
+                delay_samples,
+                f"the controller's own latency ({sensing.delay_samples} samples, arm_controller.sensing) or None",
+            )
     loop = loop_conditions(
         mode=mode,
         noise=noise,

@@ -38,6 +38,7 @@ import numpy as np
 from pinadapt.baselines.pd import PDController, pd_gain_from_design
 from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.layout import OutputLayout
+from pinadapt.control.sensing import Sensing
 from pinadapt.design.conditioned import BOUND_RULES, CONDITIONING_DEFAULTS, ConditionedDesign, conditioned_design
 from pinadapt.plant.actuators import DEFAULT_RATE_PER_EFFORT, actuator_model
 from pinadapt.plant.robot import RobotModel
@@ -157,6 +158,7 @@ def run_case(
         delay_samples=delay,
         noise=noise,
         seed=None if noise is None else 1000 + seed,
+        sensing=Sensing.exact(),  # this table is the ideal sampled loop's (the real loop's: real_loop_table)
     )
     w = res.window(*setup.window)
     err = np.degrees(np.abs(res.e[w]).max(axis=0)) if w.any() and res.completed else np.full(robot.m, math.inf)

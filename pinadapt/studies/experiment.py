@@ -128,7 +128,7 @@ def run_tracking(
     design: dict[str, Any] | None = None,
     design_kind: str | None = None,
     noise: tuple[float, float] | None = None,
-    delay_samples: int = 0,
+    delay_samples: int | None = None,
     seed: int | None = None,
     gain_limit: bool = True,
     qdot0: ArrayLike | None = None,
@@ -262,6 +262,9 @@ def run_tracking(
     start = as_array(start, (arm.m,), "q0")
     if perturb_start:
         start = start + np.random.default_rng(start_seed).normal(0.0, float(perturb_start), arm.m)
+    if delay_samples is not None and mode == "sampled" and robot_server is None:  # the loop's latency, by name
+        sensing = (sensing or Sensing()).with_delay(delay_samples)
+        delay_samples = None
     if robot_server is not None:  # the robot applies its own limits; the law runs in joint coordinates there
         actuators = False if actuators is None else actuators
         conditioning = "none" if conditioning is None else conditioning
