@@ -117,7 +117,7 @@ class DigitalController:
             ``kernel``. See :mod:`pinadapt.control.kernels`.
 
     Attributes:
-        weights: θ, updated by every :meth:`step`.
+        weights: θ (a checked property), updated in place by every :meth:`step`.
         estimator: the gain estimator (None with ``gain_limit=False``).
         last: the :class:`ControlTerms` of the last step (None before).
     """
@@ -160,7 +160,7 @@ class DigitalController:
             if weights is None
             else as_array(weights, (controller.n_weights,), "weights").copy()
         )
-        self.weights = self._initial.copy()
+        self._weights: FloatArray = self._initial.copy()
         self.last: ControlTerms | None = None
         self._u_hold = np.zeros(controller.layout.m)
         self._pending: deque[FloatArray] = deque()
@@ -187,6 +187,26 @@ class DigitalController:
             )
 
     @property
+    def weights(self) -> FloatArray:
+        """θ, shape (n_weights,): the controller's own buffer, updated in place by every :meth:`step`.
+
+        Writing into it (``dig.weights[i] = w``) changes the weights. Assigning
+        (``dig.weights = w``) copies ``w`` into that buffer after checking it:
+        any real-valued array-like of shape (n_weights,) with finite values
+        (float32, integer, read-only or strided arrays are converted);
+        anything else raises a :class:`~pinadapt.errors.PinadaptError` naming
+        ``weights`` and the expected shape. The compiled kernel therefore
+        always reads and writes exactly n_weights float64 values of one
+        writeable, C-contiguous array (no second compilation inside ``step``).
+        """
+        return self._weights
+
+    @weights.setter
+    def weights(self, value: ArrayLike) -> None:
+        new = as_array(value, (self.controller.n_weights,), "weights")
+        self._weights[...] = new
+
+    @property
     def compiled(self) -> bool:
         """True if :meth:`step` runs the compiled kernel (:mod:`pinadapt.control.kernels`)."""
         return self._kernel_args is not None
@@ -197,7 +217,7 @@ class DigitalController:
 
     def reset(self) -> None:
         """Back to the initial weights, zero held torque, no gain measured."""
-        self.weights = self._initial.copy()
+        self._weights[...] = self._initial
         self.last = None
         self._u_hold = np.zeros(self.controller.layout.m)
         self._reset_pending()
@@ -250,7 +270,7 @@ class DigitalController:
         x_c, d_c = np.ascontiguousarray(x), np.ascontiguousarray(desired).ravel()
         if not (x_c.flags.writeable and d_c.flags.writeable):  # a read-only array is another numba type
             x_c, d_c = x_c.copy(), d_c.copy()
-        status = mod.digital_step(x_c, d_c, self.weights, *args, state, out, self._work)
+        status = mod.digital_step(x_c, d_c, self._weights, *args, state, out, self._work)
         if status & kernels.ST_NONFINITE_INPUT:  # nothing changed; step() applies on_nonfinite
             return None
         if status & kernels.ST_NLMS and est is not None:
@@ -282,7 +302,7 @@ class DigitalController:
         ctl = self.controller
         c = ctl.constants
         T = self.sample_time
-        terms, zeta_f, zeta_0 = ctl._evaluate(x, desired, self.weights)
+        terms, zeta_f, zeta_0 = ctl._evaluate(x, desired, self._weights)
         if self.estimator is not None:
             zeta_b = self.estimator.update(x)
             if self.gain_limit:
@@ -292,7 +312,7 @@ class DigitalController:
             return self._nonfinite(f"controller output not finite: u={terms.u.tolist()} for x={x.tolist()}")
         if terms.s_phi > 0.0:
             n_f = ctl.n_f
-            self.weights[:n_f] += (
+            self._weights[:n_f] += (
                 T * np.outer(ctl.k_f * terms.S * (terms.s_phi / (terms.s_phi + c.Phi)), zeta_f).ravel()
             )  # (54a), Euler
             zz = float(zeta_0 @ zeta_0)
@@ -308,7 +328,7 @@ class DigitalController:
                     c.psi_mu,
                     c.Delta,
                 )
-                self.weights[n_f:] += ((mu_next - terms.mu_hat) / zz) * zeta_0  # (54b), backward Euler
+                self._weights[n_f:] += ((mu_next - terms.mu_hat) / zz) * zeta_0  # (54b), backward Euler
         u = terms.u
         self._u_hold = u
         self._applied(u)

@@ -1,0 +1,109 @@
+"""Library calls under hostile input: every refusal is a PinadaptError naming the argument.
+
+Each test pins one line of the "Library hardening" section of docs/guarantees.md.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pinadapt import (
+    DigitalController,
+    OutputLayout,
+    PinadaptError,
+    RobustAdaptiveController,
+    default_networks,
+    paper_constants,
+    paper_trajectory,
+)
+
+
+@pytest.fixture(scope="module")
+def small_law():
+    nets = default_networks(paper_trajectory(), n_f=16, n_b=4)
+    return nets
+
+
+def _digital(nets, kernel: str) -> DigitalController:
+    if kernel == "compiled":
+        pytest.importorskip("numba")
+    ctl = RobustAdaptiveController(paper_constants(1.0), nets, OutputLayout.manipulator(2), kernel=kernel)
+    return DigitalController(ctl, 1e-3, kernel=kernel)
+
+
+def _sample(dig: DigitalController):
+    traj = paper_trajectory()
+    d = traj.sample(0.3)
+    x = np.array([d[0, 0] + 0.1, d[1, 0] - 0.2, d[0, 1], d[1, 1]])
+    return x, d
+
+
+@pytest.mark.parametrize("kernel", ["compiled", "numpy"])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        pytest.param(lambda n: np.zeros(3 * n)[:3], id="short view of a larger buffer"),
+        pytest.param(lambda n: np.zeros(n + 1), id="one too many"),
+        pytest.param(lambda n: np.zeros((n, 1)), id="2-d"),
+        pytest.param(lambda n: np.full(n, np.nan), id="nan"),
+        pytest.param(lambda n: ["a"] * n, id="text"),
+    ],
+)
+def test_assigning_bad_weights_is_refused_naming_weights(small_law, kernel, bad):
+    dig = _digital(small_law, kernel)
+    n = dig.controller.n_weights
+    buffer = dig.weights
+    with pytest.raises(PinadaptError, match="weights") as info:
+        dig.weights = bad(n)
+    assert "nan" in str(bad(n)) or f"({n},)" in str(info.value)  # the expected shape is named
+    assert dig.weights is buffer and dig.weights.shape == (n,)
+    x, d = _sample(dig)
+    assert np.all(np.isfinite(dig.step(0.3, x, d)))  # the controller still works
+
+
+@pytest.mark.parametrize("kernel", ["compiled", "numpy"])
+def test_float32_read_only_and_strided_weights_are_copied_into_the_controllers_buffer(small_law, kernel):
+    ref = _digital(small_law, kernel)
+    n = ref.controller.n_weights
+    w = 0.01 * np.arange(n, dtype=np.float64)
+    x, d = _sample(ref)
+    ref.weights = w
+    u_ref = ref.step(0.3, x, d).copy()
+    w_ref = ref.weights.copy()
+    ro = w.copy()
+    ro.setflags(write=False)
+    big = np.zeros(2 * n)
+    big[::2] = w
+    for value in (ro, big[::2], list(w)):
+        dig = _digital(small_law, kernel)
+        buffer = dig.weights
+        dig.weights = value
+        assert dig.weights is buffer  # copied in, not aliased
+        assert dig.weights.flags.writeable and dig.weights.flags.c_contiguous and dig.weights.dtype == np.float64
+        np.testing.assert_array_equal(dig.step(0.3, x, d), u_ref)
+        np.testing.assert_array_equal(dig.weights, w_ref)
+    np.testing.assert_array_equal(ro, w)  # the caller's array is untouched
+    dig = _digital(small_law, kernel)
+    dig.weights = w.astype(np.float32)  # converted on assignment
+    assert dig.weights.dtype == np.float64
+    assert np.all(np.isfinite(dig.step(0.3, x, d)))
+
+
+def test_a_compiled_step_after_assigning_float32_weights_compiles_nothing_new(small_law):
+    numba = pytest.importorskip("numba")
+    del numba
+    dig = _digital(small_law, "compiled")
+    x, d = _sample(dig)
+    dig.step(0.3, x, d)
+    from pinadapt.control import kernels
+
+    mod = kernels.compiled_module()
+    before = len(mod.digital_step.signatures)
+    dig.weights = np.zeros(dig.controller.n_weights, dtype=np.float32)
+    dig.step(0.301, x, d)
+    ro = np.zeros(dig.controller.n_weights)
+    ro.setflags(write=False)
+    dig.weights = ro
+    dig.step(0.302, x, d)
+    assert len(mod.digital_step.signatures) == before
