@@ -107,3 +107,88 @@ def test_a_compiled_step_after_assigning_float32_weights_compiles_nothing_new(sm
     dig.weights = ro
     dig.step(0.302, x, d)
     assert len(mod.digital_step.signatures) == before
+
+
+# ------------------------------------------------------------------ MJCF actuator limits
+_ARM = """<mujoco model="one">
+  <worldbody>
+    <body name="link">
+      <joint name="j" type="hinge" axis="0 0 1" {joint}/>
+      <geom type="capsule" size="0.05" fromto="0 0 0 0.5 0 0" mass="1"/>
+    </body>
+  </worldbody>
+  <actuator>
+    {actuators}
+  </actuator>
+</mujoco>
+"""
+
+_ACTUATORS = {
+    "motor gear 0.01, forcerange 500": ('<motor joint="j" gear="0.01" forcerange="-500 500"/>', ""),
+    "general gain 0.01, ctrlrange 500": ('<general joint="j" gainprm="0.01" ctrlrange="-500 500"/>', ""),
+    "motor gear -3, forcerange 2": ('<motor joint="j" gear="-3" forcerange="-2 2"/>', ""),
+    "general gain 4 gear 0.5, ctrlrange 10 and forcerange 30": (
+        '<general joint="j" gainprm="4" gear="0.5" ctrlrange="-10 10" forcerange="-30 30"/>',
+        "",
+    ),
+    "two motors on one joint": ('<motor joint="j" ctrlrange="-1 1"/><motor joint="j" gear="2" ctrlrange="-3 3"/>', ""),
+    "joint actuatorfrcrange above the motor's": ('<motor joint="j" ctrlrange="-3 3"/>', 'actuatorfrcrange="-7 7"'),
+    "joint actuatorfrcrange below the motor's": (
+        '<motor joint="j" gear="0.5" forcerange="-40 40"/>',
+        'actuatorfrcrange="-7 7"',
+    ),
+    "replaced position servo, forcerange 20, gear 2": (
+        '<position joint="j" kp="100" gear="2" forcerange="-20 20"/>',
+        "",
+    ),
+}
+
+
+def _mujoco_own_reach(path) -> float:
+    """max |qfrc_actuator| MuJoCo's own actuators give at full ctrl, both ways (the smaller)."""
+    mujoco = pytest.importorskip("mujoco")
+    model = mujoco.MjModel.from_xml_path(str(path))
+    reach = []
+    for sign in (1.0, -1.0):
+        data = mujoco.MjData(model)
+        for i in range(model.nu):
+            data.ctrl[i] = sign * 1e9 * np.sign(model.actuator_gear[i, 0])
+        mujoco.mj_forward(model, data)
+        reach.append(abs(float(data.qfrc_actuator[0])))
+    return min(reach)
+
+
+@pytest.mark.parametrize("case", list(_ACTUATORS))
+def test_an_mjcf_effort_limit_is_what_mujocos_own_actuator_delivers_at_the_joint(tmp_path, case):
+    pytest.importorskip("mujoco")
+    from pinadapt.plant.mujoco_plant import MujocoPlant
+
+    actuators, joint = _ACTUATORS[case]
+    path = tmp_path / "arm.xml"
+    path.write_text(_ARM.format(actuators=actuators, joint=joint))
+    plant = MujocoPlant.from_mjcf(path, actuators="replace" if "servo" in case else "refuse")
+    expected = _mujoco_own_reach(path)
+    assert np.isfinite(expected) and expected < 1e8  # the file's actuators are bounded
+    np.testing.assert_allclose(plant.effort_limit, [expected], rtol=1e-12)
+
+
+def test_an_unstable_mujoco_state_ends_the_run_with_the_reason_and_leaves_no_log_file(tmp_path, monkeypatch):
+    pytest.importorskip("mujoco")
+    from pinadapt.design.paper import paper_constants
+    from pinadapt.plant.engines import PlantChoice
+    from pinadapt.plant.robot import RobotModel
+    from pinadapt.studies.experiment import run_tracking
+
+    monkeypatch.chdir(tmp_path)
+    run = run_tracking(
+        robot=RobotModel.load("two_link"),
+        constants=paper_constants(1.0),
+        mode="sampled",
+        rate_hz=1000.0,
+        t_final=0.05,
+        plant=PlantChoice(kind="mujoco", damping=1e308),
+    )
+    s = run.summary
+    assert s["completed"] is False
+    assert "MuJoCo" in s["reason"] and "unstable" in s["reason"] and "--damping" in s["reason"], s["reason"]
+    assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT in the working directory

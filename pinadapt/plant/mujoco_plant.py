@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -76,12 +77,28 @@ ACTUATOR_POLICIES = ("refuse", "replace")
 _INSTALL_HINT = 'pip install "pinadapt[mujoco]"  (or: pip install "mujoco>=4.0,<4.1")'
 
 
+#: MuJoCo's last warnings (its text), kept by pinadapt's warning handler instead of MUJOCO_LOG.TXT.
+MUJOCO_WARNINGS: deque[str] = deque(maxlen=16)
+
+
+def _keep_warning(text: str) -> None:
+    MUJOCO_WARNINGS.append(str(text).strip())
+
+
 def require_mujoco() -> Any:
-    """The ``mujoco`` module, or a one-line :class:`RobotModelError` with the install command."""
+    """The ``mujoco`` module, or a one-line :class:`RobotModelError` with the install command.
+
+    Unless the process has set a MuJoCo warning handler of its own, pinadapt sets one that keeps
+    MuJoCo's warnings in :data:`MUJOCO_WARNINGS`: by default MuJoCo prints them and appends them to
+    ``MUJOCO_LOG.TXT`` in the working directory. A warning that MuJoCo reset an unstable state ends
+    a run with that reason (:meth:`MujocoPlant.hold`).
+    """
     try:
         import mujoco
     except ImportError:
         raise RobotModelError(f"the MuJoCo plant needs the mujoco package: {_INSTALL_HINT}") from None
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_keep_warning)
     return mujoco
 
 
@@ -233,10 +250,10 @@ class MujocoPlant:
             spec.delete(a)
         for k, jn in enumerate(names):
             j = joints[jn]
-            if j.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
-                j.actfrclimited == mujoco.mjtLimited.mjLIMITED_AUTO and j.actfrcrange[1] > j.actfrcrange[0]
-            ):
-                changes.removed_force_clips[jn] = [float(j.actfrcrange[0]), float(j.actfrcrange[1])]
+            if _limited(mujoco, j.actfrclimited, j.actfrcrange):  # clamps the sum of its actuators' torques
+                lo, hi = changes.removed_force_clips.get(jn, [-math.inf, math.inf])
+                lo, hi = max(lo, float(j.actfrcrange[0])), min(hi, float(j.actfrcrange[1]))
+                changes.removed_force_clips[jn] = [lo, hi]
             j.armature = realism.armature[k]
             j.damping[0] = realism.damping[k]
             j.frictionloss = realism.friction_loss[k]
@@ -285,6 +302,14 @@ class MujocoPlant:
             raise RobotModelError(f"MuJoCo cannot compile {source}: {text}{hint}") from None
         self.data = mujoco.MjData(self.model)
         self._mj = mujoco
+        warn = mujoco.mjtWarning
+        self._bad_state = {
+            int(warn.mjWARN_BADQPOS): "positions",
+            int(warn.mjWARN_BADQVEL): "velocities",
+            int(warn.mjWARN_BADQACC): "accelerations",
+        }
+        #: Why the last :meth:`hold` returned NaN (MuJoCo reset an unstable state), or None.
+        self.unstable_reason: str | None = None
         mdl = self.model
         jid = [mujoco.mj_name2id(mdl, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
         self._qadr = np.array([mdl.jnt_qposadr[i] for i in jid])
@@ -312,9 +337,9 @@ class MujocoPlant:
                 raise RobotModelError(f"robot {name!r}: an MJCF plant needs its joint limits")
             self.lower_limit, self.upper_limit = limits[0].copy(), limits[1].copy()
             self.velocity_limit = np.full(len(names), np.inf)
-            self.effort_limit = np.array(
-                [self._changes.removed_force_clips.get(n, [-np.inf, np.inf])[1] for n in names], dtype=np.float64
-            )
+            # what the file's actuators deliver at the joint both ways: min(-lo, hi) of its range
+            clips = [self._changes.removed_force_clips.get(n, [-np.inf, np.inf]) for n in names]
+            self.effort_limit = np.array([max(0.0, min(-lo, hi)) for lo, hi in clips], dtype=np.float64)
             self.reference_q = reference_q
         self._zero = np.zeros(self.m)
         self._M = np.zeros((self.m, self.m))
@@ -414,7 +439,11 @@ class MujocoPlant:
                 torque motor (a position or velocity servo, a tendon or site
                 actuator) is an error; ``"replace"``: every actuator becomes a
                 torque motor on its joint. Torque motors are always replaced by
-                gear-1 unclipped ones (their ctrl/force ranges are recorded).
+                gear-1 unclipped ones. The joint torque each joint's actuators
+                could deliver (gear × gain × ctrl range ∩ force range, summed over
+                its actuators, ∩ the joint's actuatorfrcrange; a servo's force range
+                × gear) is recorded and is the plant's ``effort_limit`` [N·m]:
+                min(-lower, upper) of that range.
             lock: joints to remove, at their ``home`` keyframe's value (else 0).
             gravity: keep the model's gravity or zero it.
             armature, damping, friction_loss, integrator, substeps: as :meth:`from_robot`;
@@ -443,14 +472,19 @@ class MujocoPlant:
         spec.compiler.discardvisual = True  # visual-only geoms and their meshes are not read
         changes = _Changes()
         servos = []
+        reach: dict[str, list[float]] = {}  # per joint: the sum of its actuators' joint-torque ranges
         for a in spec.actuators:
+            if a.trntype == mujoco.mjtTrn.mjTRN_JOINT:
+                lo, hi = _actuator_clip(mujoco, a)
+                r = reach.setdefault(a.target, [0.0, 0.0])
+                r[0], r[1] = r[0] + lo, r[1] + hi
             if _is_joint_motor(mujoco, a):
-                clip = _actuator_clip(mujoco, a)
-                if clip is not None:
-                    changes.removed_force_clips[a.target] = clip
                 changes.removed_actuators.append(a.name or f"motor on {a.target}")
             else:
                 servos.append(a)
+        for jn, (lo, hi) in reach.items():
+            if math.isfinite(lo) or math.isfinite(hi):
+                changes.removed_force_clips[jn] = [lo, hi]
         if servos and actuators == "refuse":
             listed = ", ".join(f"{a.name or '(unnamed)'} on {a.target} ({_actuator_kind(mujoco, a)})" for a in servos)
             raise RobotModelError(
@@ -613,14 +647,28 @@ class MujocoPlant:
         """(q, q̇) one hold interval later: ``substeps`` MuJoCo steps with τ [N·m] held (zero-order hold).
 
         ``disturbance(t, q, q̇)`` [N·m], if given, is added to τ at the start of each step.
+        If MuJoCo found the state unstable (NaN, inf or huge q, q̇ or q̈: its warnings
+        mjWARN_BADQPOS/BADQVEL/BADQACC) it resets the state to the model's rest; this returns
+        NaN instead (so the run ends, not completed) and says why in :attr:`unstable_reason`.
         """
         mj, mdl, d = self._mj, self.model, self.data
         self._load(q, qdot)
         d.time = t
         h = mdl.opt.timestep
+        for w in self._bad_state:
+            d.warning[w].number = 0
         for j in range(self.substeps):
             d.ctrl[:] = tau if disturbance is None else tau + disturbance(t + j * h, d.qpos.copy(), d.qvel.copy())
             mj.mj_step(mdl, d)
+        bad = [what for w, what in self._bad_state.items() if d.warning[w].number]
+        if bad:
+            self.unstable_reason = (
+                f"MuJoCo found NaN, inf or huge values of the joint {' and '.join(bad)} in the hold interval from "
+                f"t={t:.6g} s (the simulation is unstable; MuJoCo reset the state): lower the realism knobs "
+                "(--damping, --armature, --friction-loss) or the hold interval"
+            )
+            nan = np.full(self.m, np.nan)
+            return nan, nan.copy()
         return d.qpos.copy(), d.qvel.copy()
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
@@ -744,20 +792,33 @@ def _actuator_kind(mujoco: Any, a: Any) -> str:
     return f"gain {a.gaintype.name}, bias {a.biastype.name}, dynamics {a.dyntype.name}"
 
 
-def _actuator_clip(mujoco: Any, a: Any) -> list[float] | None:
-    """The force range [N·m] a joint motor clipped its output to (ctrl range × gear, or force range), or None."""
+def _limited(mujoco: Any, flag: Any, rng: Any) -> bool:
+    """MuJoCo's rule for ``ctrllimited``/``forcelimited``/``actuatorfrclimited``: true, or auto with a range given."""
+    auto = flag == mujoco.mjtLimited.mjLIMITED_AUTO and rng[1] > rng[0]
+    return bool(flag == mujoco.mjtLimited.mjLIMITED_TRUE or auto)
+
+
+def _actuator_clip(mujoco: Any, a: Any) -> tuple[float, float]:
+    """The joint torque range [N·m] (force [N] on a slide) a joint actuator can deliver, as MuJoCo computes it.
+
+    MuJoCo: the actuator force is gain · ctrl (+ bias), ctrl clamped to ``ctrlrange``, the force
+    clamped to ``forcerange``; the joint receives gear · force. A fixed-gain actuator without
+    bias (a motor, or ``<general gainprm=...>``) is bounded by both ranges: force in
+    gainprm[0] · ctrlrange ∩ forcerange; a servo (bias) by its force range only. The joint
+    range is gear × that force range (sorted: a negative gear flips it); (-inf, inf) when unbounded.
+    """
     lo, hi = -math.inf, math.inf
-    gear = float(a.gear[0])
-    if a.ctrllimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
-        a.ctrllimited == mujoco.mjtLimited.mjLIMITED_AUTO and a.ctrlrange[1] > a.ctrlrange[0]
-    ):
-        c = sorted((float(a.ctrlrange[0]) * gear, float(a.ctrlrange[1]) * gear))
-        lo, hi = max(lo, c[0]), min(hi, c[1])
-    if a.forcelimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
-        a.forcelimited == mujoco.mjtLimited.mjLIMITED_AUTO and a.forcerange[1] > a.forcerange[0]
-    ):
+    motor = a.gaintype == mujoco.mjtGain.mjGAIN_FIXED and a.biastype == mujoco.mjtBias.mjBIAS_NONE
+    if motor and _limited(mujoco, a.ctrllimited, a.ctrlrange):
+        gain = float(a.gainprm[0])
+        lo, hi = sorted((gain * float(a.ctrlrange[0]), gain * float(a.ctrlrange[1])))
+    if _limited(mujoco, a.forcelimited, a.forcerange):
         lo, hi = max(lo, float(a.forcerange[0])), min(hi, float(a.forcerange[1]))
-    return None if math.isinf(lo) and math.isinf(hi) else [lo, hi]
+    gear = float(a.gear[0])
+    if gear == 0.0:
+        return 0.0, 0.0
+    j = sorted((gear * lo, gear * hi))
+    return j[0], j[1]
 
 
 def _home_keyframe(mujoco: Any, spec: Any) -> FloatArray | None:

@@ -574,7 +574,8 @@ def _sampled(
         q, v = hold(q, v, tau, t)  # RK4 with the torque held (pinadapt.sim.zoh), or the plant's own step
         # one test for NaN/inf in either (a sum propagates them; a finite state near 1e308 has blown up anyway)
         if not math.isfinite(q.sum() + v.sum()):
-            failure = f"state not finite after t={t + T:.6g} s"
+            why = getattr(plant, "unstable_reason", None)  # e.g. MuJoCo reset an unstable state
+            failure = f"state not finite after t={t + T:.6g} s" + (f": {why}" if why else "")
             n = k + 1
             break
     # u: the torque the plant received (delayed, clipped, rate-limited)
