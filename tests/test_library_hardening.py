@@ -192,3 +192,53 @@ def test_an_unstable_mujoco_state_ends_the_run_with_the_reason_and_leaves_no_log
     assert s["completed"] is False
     assert "MuJoCo" in s["reason"] and "unstable" in s["reason"] and "--damping" in s["reason"], s["reason"]
     assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT in the working directory
+
+
+# ------------------------------------------------------------------ run: inputs checked before the design
+def _no_design(monkeypatch):
+    import pinadapt.design.setup as design_setup
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the design ran before the inputs were checked")
+
+    monkeypatch.setattr(design_setup, "setup", refuse)
+
+
+def _cli_error(argv, capsys) -> str:
+    from pinadapt.cli import main
+
+    code = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and err.startswith("pinadapt: error: ") and "internal error" not in err, err
+    return err
+
+
+def test_run_refuses_a_urdf_joint_with_effort_zero_before_the_design(tmp_path, monkeypatch, capsys):
+    from pathlib import Path
+
+    src = (Path(__file__).resolve().parents[1] / "robots" / "two_link.urdf").read_text()
+    urdf = tmp_path / "zero.urdf"
+    urdf.write_text(src.replace('effort="500"', 'effort="0"', 1))
+    _no_design(monkeypatch)
+    err = _cli_error(["run", "--robot", str(urdf), "--out", str(tmp_path / "o")], capsys)
+    assert "joint1" in err and "effort" in err and "--no-actuator-limits" in err, err
+
+
+def test_run_with_replaced_servos_without_force_ranges_is_refused_before_the_design(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("mujoco")
+    path = tmp_path / "servo.xml"
+    path.write_text(_ARM.format(actuators='<position joint="j" kp="100"/>', joint=""))
+    _no_design(monkeypatch)
+    argv = ["run", "--robot", str(path), "--plant", "mujoco", "--mjcf-actuators", "replace"]
+    err = _cli_error([*argv, "--out", str(tmp_path / "o")], capsys)
+    assert "joint(s) j " in err and "--no-actuator-limits" in err, err
+    assert "forcerange" in err, err
+
+
+def test_run_refuses_a_wrong_length_mujoco_knob_list_before_the_design(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("mujoco")
+    _no_design(monkeypatch)
+    argv = ["run", "--plant", "mujoco", "--damping", "1", "2", "3", "--out", str(tmp_path / "o")]
+    err = _cli_error(argv, capsys)
+    assert "--damping" in err and "3 values" in err and "2-joint" in err, err

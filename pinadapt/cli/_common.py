@@ -159,6 +159,55 @@ def plant_choice(args: argparse.Namespace) -> Any:
     )
 
 
+def check_run_inputs(args: argparse.Namespace, robot: Any, choice: Any) -> None:
+    """What ``run`` can check on the loaded robot before the design (which takes minutes on a big arm).
+
+    * MuJoCo's realism knobs: one value or one per joint (``--armature``, ``--damping``, ``--friction-loss``).
+    * The effort limits the run's drive needs (the default sampled loop behind the effort and
+      torque-rate limits, ``--rate-limit``, or ``--saturate``): finite and > 0 on every joint. A
+      URDF's ``effort="0"`` or an MJCF joint whose actuators have no ctrl/force range has none.
+
+    Raises:
+        ConfigError: a knob list of the wrong length, or joints without an effort limit (named,
+            with the options that run without one).
+    """
+    import numpy as np
+
+    if choice.kind == "mujoco":
+        for flag, value in (
+            ("--armature", choice.armature),
+            ("--damping", choice.damping),
+            ("--friction-loss", choice.friction_loss),
+        ):
+            n = 1 if value is None or np.ndim(value) == 0 else len(value)
+            if n not in (1, robot.m):
+                raise ConfigError(f"{flag}: {n} values for a {robot.m}-joint arm: give one value or {robot.m}")
+    saturate = bool(getattr(args, "saturate", False))
+    drive = not args.no_actuator_limits and args.mode == "sampled" and args.robot_server is None
+    if not (drive or saturate):
+        return
+    effort = np.asarray(getattr(robot, "effort_limit", np.full(robot.m, np.nan)), dtype=np.float64)
+    bad = ~(np.isfinite(effort) & (effort > 0))
+    if not np.any(bad):
+        return
+    names = [str(n) for n, b in zip(robot.joint_names, bad, strict=True) if b]
+    where = (
+        "an MJCF actuator ctrlrange/forcerange or joint actuatorfrcrange"
+        if is_mjcf_robot(robot)
+        else 'a URDF <limit effort="..."> > 0'
+    )
+    use = "drop --saturate" if saturate and not drive else "run with --no-actuator-limits (the paper's unlimited arm)"
+    raise ConfigError(
+        f"joint(s) {', '.join(names)} of robot {robot.name!r} have no effort limit (finite, > 0), which the "
+        f"actuator limits need: give one ({where}), or {use}"
+    )
+
+
+def is_mjcf_robot(robot: Any) -> bool:
+    """True for a robot loaded from an MJCF file (MuJoCo's own model)."""
+    return str(getattr(robot, "source", "")).startswith("MJCF")
+
+
 def plant_lines(s: dict[str, Any]) -> list[str]:
     """Report lines: which engine ran the plant, with every setting, and the model-mismatch label."""
     e = s.get("plant_engine") or {}

@@ -17,6 +17,7 @@ from pinadapt.cli._common import (
     add_plant_arguments,
     bounded_float,
     check_continuous_mode,
+    check_run_inputs,
     finite_float,
     nonnegative_float,
     plant_choice,
@@ -289,6 +290,7 @@ def run_command(args: argparse.Namespace) -> int:
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     choice = plant_choice(args)
     robot = load_robot(args.robot, lock=args.lock, choice=choice)
+    check_run_inputs(args, robot, choice)  # knob lengths, effort limits: before the design
     if (args.record or args.view) and getattr(robot, "visual_model", None) is None:  # before the run, with why
         from pinadapt.errors import ViewerError
 
