@@ -242,3 +242,15 @@ def test_run_refuses_a_wrong_length_mujoco_knob_list_before_the_design(tmp_path,
     argv = ["run", "--plant", "mujoco", "--damping", "1", "2", "3", "--out", str(tmp_path / "o")]
     err = _cli_error(argv, capsys)
     assert "--damping" in err and "3 values" in err and "2-joint" in err, err
+
+
+# ------------------------------------------------------------------ ψ_f = 0 (f ≡ 0) is the best case
+@pytest.mark.parametrize(("dof", "psi_mu"), [(1, 0.0), (2, 0.01)])
+def test_the_design_accepts_psi_f_zero(dof, psi_mu):
+    from pinadapt import design_constants
+
+    report = design_constants(b_lower=0.152, psi_f=0.0, psi_mu=psi_mu, dof=dof, bound_deg=1.0)
+    c = report.constants
+    assert c.psi_f == 0.0 and c.k_s > 0.0
+    assert all(row.holds for row in report.inequalities), report.inequalities
+    assert {name for name, _ in report.chosen} >= {"k_s", "sigma_v", "sigma_f", "sigma_mu"}

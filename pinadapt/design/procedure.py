@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pinadapt._validate import positive
+from pinadapt._validate import nonnegative, positive
 from pinadapt.control.constants import DesignConstants
 from pinadapt.design.paper import DEFAULT_K_F, DEFAULT_K_MU
 from pinadapt.errors import DesignConstantError, InfeasibleDesignError
@@ -45,6 +45,11 @@ from pinadapt.errors import DesignConstantError, InfeasibleDesignError
 FloatArray = NDArray[np.float64]
 
 #: Defaults of :func:`design_constants` (printed with every result).
+#: The ψ_f [rad/s²] that (78a) uses for k_s when ψ_f = 0 (f ≡ 0: a 1-dof arm without gravity, a massless
+#: outer link): the law needs k_s > 0, and k_s = √m ψ_f / ((1-δ_1)Φ) at this floor is the smallest
+#: positive gain of the procedure's rule; any k_s >= 0 meets (78a) then.
+PSI_F_FLOOR = 1e-9
+
 DESIGN_DEFAULTS: dict[str, Any] = {
     "lambda": 20.0,
     "sqrt_delta_mu_over_b": math.sqrt(0.002) / 0.152,
@@ -229,7 +234,8 @@ def design_constants(
     """Follow the five steps (module docstring) to constants meeting ``bound_deg``.
 
     Args:
-        b_lower: b̲ of (7). psi_f, psi_mu: ψ_f, ψ_μ of (25a-b), > 0 (Assumption 5).
+        b_lower: b̲ of (7). psi_f, psi_mu: ψ_f, ψ_μ of (25a-b), >= 0 [rad/s², 1/(kg·m²)]. ψ_f = 0
+            (f ≡ 0, the best case) is accepted: k_s is then chosen by (78a) at ψ_f = :data:`PSI_F_FLOOR`.
         dof: m. bound_deg: the steady-state bound on |e_i|, scalar or shape (m,) [deg].
         lam: λ_i [1/s]; default 20. delta_mu, Delta, Phi, k_s, sigma_v, sigma_f,
             sigma_mu: give any to fix it instead of choosing it.
@@ -241,7 +247,7 @@ def design_constants(
         InfeasibleDesignError: a condition cannot be met; names it with both sides.
     """
     m = int(dof)
-    b, pf, pm = positive(b_lower, "b_lower"), positive(psi_f, "psi_f"), positive(psi_mu, "psi_mu")
+    b, pf, pm = positive(b_lower, "b_lower"), nonnegative(psi_f, "psi_f"), nonnegative(psi_mu, "psi_mu")
     if positive(margin, "margin") < 1.0:
         raise DesignConstantError("margin", margin, ">= 1")
     rd = tuple(relative_degrees or (2,) * m)
@@ -291,7 +297,10 @@ def design_constants(
     for name, symbol in (("sigma_mu", "σ_μ"), ("k_s", "k_s"), ("sigma_v", "σ_v"), ("sigma_f", "σ_f")):
         row = lower[symbol]
         if given[name] is None:
-            values[name] = _round_sig(margin * row.rhs, mode="up")
+            rhs = row.rhs
+            if name == "k_s" and rhs <= 0.0:  # ψ_f = 0: (78a) asks k_s >= 0, the law needs k_s > 0: (78a) at the floor
+                rhs = math.sqrt(m) * PSI_F_FLOOR / ((1.0 - d.delta_1) * trial.Phi)
+            values[name] = _round_sig(margin * rhs, mode="up")
             chosen.append((name, f"{row.label}: {margin:g} × lower bound, rounded up"))
         else:
             values[name] = float(given[name])  # type: ignore[arg-type]
