@@ -254,3 +254,45 @@ def test_the_design_accepts_psi_f_zero(dof, psi_mu):
     assert c.psi_f == 0.0 and c.k_s > 0.0
     assert all(row.holds for row in report.inequalities), report.inequalities
     assert {name for name, _ in report.chosen} >= {"k_s", "sigma_v", "sigma_f", "sigma_mu"}
+
+
+# ------------------------------------------------------------------ design --check files: the CLI's checks
+_PAPER_SET = {
+    "b_lower": 0.152,
+    "psi_f": 1.0,
+    "psi_mu": 0.01,
+    "delta_mu": 0.002,
+    "Delta": 0.002,
+    "Phi": 0.34,
+    "lambdas": 20.0,
+    "k_s": 5.0,
+    "sigma_v": 0.2,
+    "sigma_f": 0.2,
+    "sigma_mu": 0.071,
+    "dof": 2,
+    "bound_deg": 1.0,
+}
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        ({"bound_deg": [1.0, 1.0, 1.0]}, "bound_deg"),
+        ({"lambdas": {"a": 1}}, "lambdas"),
+        ({"lambdas": [20.0, 20.0, 20.0]}, "lambdas"),
+        ({"k_f": ["1", "2"]}, "k_f"),
+        ({"dof": 10**9}, "dof"),
+        ({"dof": 2.5}, "dof"),
+        ({"Phi": "0.34"}, "Phi"),
+        ({"k_s": True}, "k_s"),
+        ({"mu_sign": "1"}, "mu_sign"),
+        ({"sigmav": 0.2}, "unknown key(s) sigmav"),
+    ],
+)
+def test_design_check_files_get_the_clis_checks(tmp_path, capsys, change, expected):
+    import json
+
+    path = tmp_path / "set.json"
+    path.write_text(json.dumps({**_PAPER_SET, **change}))
+    err = _cli_error(["design", "--check", str(path)], capsys)
+    assert expected in err, err

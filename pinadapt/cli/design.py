@@ -10,6 +10,7 @@ import argparse
 import dataclasses
 import functools
 import json
+import math
 import sys
 import unicodedata
 from pathlib import Path
@@ -138,16 +139,15 @@ def run_command(args: argparse.Namespace) -> int:
 
         values.setdefault("k_f", DEFAULT_K_F)  # not part of the procedure: pinadapt's defaults
         values.setdefault("k_mu", DEFAULT_K_MU)
-        if isinstance(dof, bool) or not isinstance(dof, int):
-            raise DesignConstantError("dof", dof, "a whole number >= 1")
-        report = check_design(constants=DesignConstants(**values), dof=dof, bound_deg=bound)
+        m = _check_file_values(f"--check {args.check}" if args.check else "--check", values, dof, bound)
+        report = check_design(constants=DesignConstants(**values), dof=m, bound_deg=bound)
         warnings: list[str] = []
         sampled: dict[str, Any] | None = None
         if args.rate is not None:
             from pinadapt.design.sampled import check_sampled
 
             tube = _tube_bounds(args, report.constants.b_lower)
-            warnings = check_sampled(report.constants, m=dof, rate_hz=args.rate, bounds=tube)
+            warnings = check_sampled(report.constants, m=m, rate_hz=args.rate, bounds=tube)
             sampled = {"rate_hz": args.rate, "tube_bounds": tube.to_dict(), "warnings": warnings}
         _emit(report, args.json, "check", sampled)
         _warn(warnings)
@@ -302,8 +302,52 @@ def _load(path: str) -> tuple[dict[str, Any], int | None, Any]:
     if not isinstance(source, dict):
         raise DesignConstantError(f"--check {path}: constants", type(source).__name__, "a JSON object")
     known = {*CHECKED, "k_f", "k_mu", "mu_sign"}
+    allowed = known if "constants" in data else {*known, "dof", "bound_deg"}
+    unknown = sorted(str(k) for k, v in source.items() if k not in allowed and not _is_note(k, v))
+    if unknown:
+        raise DesignConstantError(
+            f"--check {path}", f"unknown key(s) {', '.join(unknown)}", f"one of {', '.join(sorted(allowed))}"
+        )
     values = {k: v for k, v in source.items() if k in known}
     return values, data.get("dof"), data.get("bound_deg")
+
+
+#: Keys of a --check file that hold text for its reader (e.g. where the constants come from).
+NOTE_KEYS = ("source", "note", "notes", "comment", "description")
+
+
+def _is_note(key: Any, value: Any) -> bool:
+    return key in NOTE_KEYS and isinstance(value, str)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_file_values(where: str, values: dict[str, Any], dof: Any, bound: Any) -> int:
+    """The checks the options get from argparse, applied to values read from a ``--check`` file; returns m.
+
+    dof: a whole number in [1, MAX_DOF]; bound_deg: a number > 0 or one per joint; every constant a
+    finite number (``lambdas``, ``k_f``: or a list of ``dof`` numbers), ``mu_sign`` +1 or -1.
+    """
+    if isinstance(dof, bool) or not isinstance(dof, int) or not 1 <= dof <= MAX_DOF:
+        raise DesignConstantError(f"{where}: dof", dof, f"a whole number in [1, {MAX_DOF}]")
+    if bound is not None:
+        items = bound if isinstance(bound, list) else [bound]
+        if not (len(items) in (1, dof) and all(_is_number(b) and b > 0 for b in items)):
+            raise DesignConstantError(f"{where}: bound_deg", bound, f"a number > 0 or a list of {dof} (one per joint)")
+    for name, value in values.items():
+        if name == "mu_sign":
+            if isinstance(value, bool) or value not in (1, -1):
+                raise DesignConstantError(f"{where}: mu_sign", value, "+1 or -1")
+        elif name in ("lambdas", "k_f") and isinstance(value, list):
+            if len(value) != dof or not all(_is_number(v) for v in value):
+                need = f"a number or a list of {dof} numbers (one per joint)"
+                raise DesignConstantError(f"{where}: {name}", value, need)
+        elif not _is_number(value):
+            what = "a number or a list of numbers" if name in ("lambdas", "k_f") else "a finite number"
+            raise DesignConstantError(f"{where}: {name}", value, what)
+    return dof
 
 
 def _emit(report: DesignReport, as_json: bool, mode: str, sampled: dict[str, Any] | None = None) -> None:
