@@ -15,7 +15,13 @@ from numpy.typing import ArrayLike, NDArray
 from pinadapt.errors import DesignConstantError, NonFiniteError, PinadaptTypeError, ShapeError
 
 FloatArray = NDArray[np.float64]
-_FLOAT64 = np.dtype(np.float64)  # numpy's float64 descriptor (a singleton): an identity test is the fast path
+_FLOAT64 = np.dtype(np.float64)
+
+#: The sane ranges of a run's loop rate [Hz] and steady-state bound [deg], the same in the
+#: library (:func:`pinadapt.setup`) and on the command line: a loop slower than 1 Hz cannot hold an
+#: arm, one above 1 MHz is beyond any drive; a bound of a full turn or of a micro-degree is no spec.
+RATE_RANGE_HZ = (1.0, 1e6)
+BOUND_RANGE_DEG = (1e-6, 360.0)  # numpy's float64 descriptor (a singleton): an identity test is the fast path
 
 
 def as_array(value: ArrayLike, shape: tuple[int, ...], name: str, *, finite: bool = True) -> FloatArray:
@@ -69,7 +75,7 @@ def nonnegative(value: float, name: str) -> float:
 
 def positive_vector(value: float | Sequence[float] | FloatArray, size: int, name: str) -> FloatArray:
     """Broadcast a scalar or a length-``size`` sequence to a positive vector of shape (size,)."""
-    arr = np.asarray(value, dtype=np.float64)
+    arr = numeric_array(value, name)
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     if arr.shape != (size,):
@@ -80,9 +86,35 @@ def positive_vector(value: float | Sequence[float] | FloatArray, size: int, name
     return arr
 
 
+def in_range(value: float, name: str, low: float, high: float, unit: str) -> float:
+    """Return ``value`` as float, raising DesignConstantError unless finite and in [low, high] ``unit``."""
+    v = _as_float(value, name)
+    if not (math.isfinite(v) and low <= v <= high):
+        raise DesignConstantError(name, value, f"in [{low:g}, {high:g}] {unit}")
+    return v
+
+
+def whole(value: object, name: str, least: int = 0) -> int:
+    """Return ``value`` as int, raising a PinadaptError unless it is a whole number >= ``least``."""
+    if isinstance(value, (bool, str, bytes)) or not isinstance(value, (int, np.integer, float, np.floating)):
+        raise PinadaptTypeError(f"{name}: expected a whole number, got {type(value).__name__} {value!r}")
+    if not (math.isfinite(float(value)) and float(value) == int(value)) or int(value) < least:
+        raise DesignConstantError(name, value, f"a whole number >= {least}")
+    return int(value)
+
+
+def as_time(value: object, name: str = "t") -> float:
+    """A time [s] as float: a real number (not bool or text), else PinadaptTypeError naming ``name``."""
+    if isinstance(value, (bool, str, bytes)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise PinadaptTypeError(f"{name}: expected a time in s (a number), got {type(value).__name__} {value!r}")
+    return float(value)
+
+
 def _as_float(value: object, name: str) -> float:
     if isinstance(value, bool):
         raise PinadaptTypeError(f"{name}: expected a number, got bool {value!r}")
+    if isinstance(value, (str, bytes)):
+        raise PinadaptTypeError(f"{name}: expected a number, got text {value!r}")
     try:
         return float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):

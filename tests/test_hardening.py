@@ -315,9 +315,9 @@ def no_work(monkeypatch):
     "argv,needle",
     [
         (["run", "--t-final", "1e308"], "--t-final: expected a number in (0, 86400] s"),
-        (["run", "--rate", "1e308"], "--rate: expected a number in (0, 1e+06] Hz"),
+        (["run", "--rate", "1e308"], "--rate: expected a number in [1, 1e+06] Hz"),
         (["run", "--amplitude", "1e308"], "--amplitude: expected a number in (0, 360] deg"),
-        (["rates", "--rates", "1e308"], "--rates: expected a number in (0, 1e+06] Hz"),
+        (["rates", "--rates", "1e308"], "--rates: expected a number in [1, 1e+06] Hz"),
         (["bench", "--t-final", "1e308"], "--t-final: expected a number in (0, 86400] s"),
         (["sweep", "--n", "1", "--rates", "1e308", "--out", "{d}/s.csv"], "--rates: expected a number in"),
         (["sweep", "--n", "1000000000", "--out", "{d}/s.csv"], "--n: expected a whole number in [1, 1000000]"),

@@ -296,3 +296,163 @@ def test_design_check_files_get_the_clis_checks(tmp_path, capsys, change, expect
     path.write_text(json.dumps({**_PAPER_SET, **change}))
     err = _cli_error(["design", "--check", str(path)], capsys)
     assert expected in err, err
+
+
+# ------------------------------------------------------------------ library calls: a PinadaptError naming the argument
+def _constants(**change):
+    from pinadapt import DesignConstants
+
+    base = dict(
+        b_lower=0.152,
+        psi_f=1.0,
+        psi_mu=0.01,
+        delta_mu=0.002,
+        Delta=0.002,
+        Phi=0.3,
+        lambdas=20.0,
+        k_s=20.0,
+        sigma_v=0.15,
+        sigma_f=0.15,
+        sigma_mu=0.15,
+        k_f=1.0,
+        k_mu=0.01,
+    )
+    return DesignConstants(**{**base, **change})
+
+
+def _two_link():
+    from pinadapt.plant.robot import RobotModel
+
+    return RobotModel.load("two_link")
+
+
+def _b_bounds(**change):
+    from pinadapt import box_workspace, estimate_b_bounds
+
+    args = dict(
+        input_matrices=lambda q: np.tile(np.eye(2), (len(q), 1, 1)),
+        workspace=box_workspace([0.0, 0.0], [1.0, 1.0]),
+        samples=100,
+        refine_starts=0,
+    )
+    return estimate_b_bounds(**{**args, **change})
+
+
+def _call(name):
+    import pinadapt
+    from pinadapt import JointLimits, check_trajectory, default_setup, design_constants, quintic_move
+
+    calls = {
+        "lambdas": lambda: _constants(lambdas={"a": 1.0}),
+        "Phi": lambda: _constants(Phi="0.3"),
+        "k_f": lambda: _constants(k_f=[[1.0, 1.0]]),
+        "t_final": lambda: check_trajectory(paper_trajectory(), JointLimits.from_robot(_two_link()), t_final=1e308),
+        "robot": lambda: default_setup("ur5"),
+        "t": lambda: paper_trajectory().sample("0"),
+        "q_goal": lambda: quintic_move([0.0, 0.0], [1.0, 1.0, 1.0], 1.0),
+        "q_start": lambda: quintic_move("a", [1.0, 1.0], 1.0),
+        "duration": lambda: quintic_move([0.0, 0.0], [1.0, 1.0], "x"),
+        "samples": lambda: _b_bounds(samples="10"),
+        "workspace": lambda: _b_bounds(workspace=None),
+        "input_matrices": lambda: _b_bounds(input_matrices=3),
+        "bound_deg": lambda: design_constants(b_lower=0.152, psi_f=1.0, psi_mu=0.01, dof=2, bound_deg=[1.0] * 3),
+        "dof": lambda: design_constants(b_lower=0.152, psi_f=1.0, psi_mu=0.01, dof="2", bound_deg=1.0),
+        "rate_hz=1e-300": lambda: pinadapt.setup("two_link", rate_hz=1e-300),
+        "rate_hz=1e308": lambda: pinadapt.setup("two_link", rate_hz=1e308),
+        "bound_deg=1e308": lambda: pinadapt.setup("two_link", bound_deg=1e308),
+        "bound_deg=1e-300": lambda: pinadapt.setup("two_link", bound_deg=1e-300),
+    }
+    return calls[name]
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "lambdas",
+        "Phi",
+        "k_f",
+        "t_final",
+        "robot",
+        "t",
+        "q_goal",
+        "q_start",
+        "duration",
+        "samples",
+        "workspace",
+        "input_matrices",
+        "bound_deg",
+        "dof",
+        "rate_hz=1e-300",
+        "rate_hz=1e308",
+        "bound_deg=1e308",
+        "bound_deg=1e-300",
+    ],
+)
+def test_a_bad_library_argument_is_a_pinadapt_error_naming_it(name):
+    with pytest.raises(PinadaptError) as info:
+        _call(name)()
+    assert name.split("=")[0] in str(info.value), str(info.value)
+
+
+def test_numpy_scalars_are_numbers_in_design_constants():
+    c = _constants(lambdas=np.int64(20), k_f=np.float32(1.0), mu_sign=np.int64(-1))
+    assert c.lambdas == 20.0 and c.k_f == 1.0 and c.mu_sign == -1 and type(c.mu_sign) is int
+
+
+def test_setup_and_the_cli_share_the_rate_and_bound_ranges(capsys):
+    from pinadapt._validate import BOUND_RANGE_DEG, RATE_RANGE_HZ
+    from pinadapt.cli._common import bound_type, rate_type
+
+    assert RATE_RANGE_HZ == (1.0, 1e6) and BOUND_RANGE_DEG[1] == 360.0
+    import argparse
+
+    for parse, bad in ((rate_type, "1e-300"), (bound_type, "1e308"), (bound_type, "1e-300")):
+        with pytest.raises(argparse.ArgumentTypeError):
+            parse(bad)
+    err = _cli_error(["run", "--bound", "1e308", "--out", "unused"], capsys)
+    assert "--bound" in err and "360" in err, err
+
+
+def test_bounds_samples_has_an_upper_bound(capsys):
+    err = _cli_error(["bounds", "--samples", str(10**12)], capsys)
+    assert "--samples" in err and "10000000" in err, err
+
+
+def test_concurrent_b_bound_estimates_restore_the_blas_thread_count():
+    import threading
+
+    import scipy.linalg  # noqa: F401  (its BLAS too)
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    before = [p["num_threads"] for p in threadpool_info()]
+    if not before or max(before) < 2:
+        pytest.skip("BLAS runs one thread here: nothing to restore")
+    a_in, b_in, a_done = threading.Event(), threading.Event(), threading.Event()
+    eye = lambda q: np.tile(np.eye(2), (len(q), 1, 1))  # noqa: E731
+
+    def first(q):  # estimate A is inside its limit until estimate B is inside its own
+        a_in.set()
+        b_in.wait(10)
+        return eye(q)
+
+    def second(q):  # estimate B leaves its limit after estimate A has left its own
+        b_in.set()
+        a_done.wait(10)
+        return eye(q)
+
+    def run_a():
+        _b_bounds(input_matrices=first, samples=10)
+        a_done.set()
+
+    try:
+        ta = threading.Thread(target=run_a)
+        ta.start()
+        assert a_in.wait(10)
+        tb = threading.Thread(target=lambda: _b_bounds(input_matrices=second, samples=10))
+        tb.start()
+        ta.join(20)
+        tb.join(20)
+        after = [p["num_threads"] for p in threadpool_info()]
+    finally:
+        threadpool_limits(limits=max(before))  # whatever happened, leave the process as it was
+    assert after == before

@@ -11,6 +11,7 @@ import math
 from collections.abc import Callable
 from typing import Any, NoReturn
 
+from pinadapt._validate import BOUND_RANGE_DEG, RATE_RANGE_HZ
 from pinadapt.errors import ConfigError
 
 PROG = "pinadapt"
@@ -54,13 +55,21 @@ def positive_float(text: str) -> float:
 #: (a value outside is a usage error, exit 2). A duration of a day, a loop at 1 MHz
 #: and a joint swing of a full turn are far beyond any use of pinadapt.
 MAX_T_FINAL_S = 86400.0
-MAX_RATE_HZ = 1e6
+MIN_RATE_HZ, MAX_RATE_HZ = RATE_RANGE_HZ  # the library's (pinadapt.setup)
+MIN_BOUND_DEG, MAX_BOUND_DEG = BOUND_RANGE_DEG
 MAX_AMPLITUDE_DEG = 360.0
 MAX_FREQUENCY_HZ = 1e3
 #: The largest ``design --dof`` (its procedure allocates O(m²) per sample: 1e9 asked for 7.45 GiB).
 MAX_DOF = 100
 #: The largest ``sweep --n`` (rows of one sweep file).
 MAX_SWEEP_RUNS = 1_000_000
+#: The largest ``bounds --samples`` (1e6 take ~10 s on the two-link arm, 1e7 minutes on a 7-joint one),
+#: ``--refine-starts`` (each a local search) and ``--fit-samples``/``--held-out-samples`` (the fit's
+#: matrix is samples × weights floats: 1e5 × 600 is 0.5 GB).
+MAX_BOUNDS_SAMPLES = 10_000_000
+MAX_REFINE_STARTS = 1_000
+MAX_FIT_SAMPLES = 100_000
+MAX_HELD_OUT_SAMPLES = 1_000_000
 
 
 def bounded_float(high: float, unit: str) -> Callable[[str], float]:
@@ -75,8 +84,21 @@ def bounded_float(high: float, unit: str) -> Callable[[str], float]:
     return parse
 
 
+def ranged_float(low: float, high: float, unit: str) -> Callable[[str], float]:
+    """argparse type: a finite number in [``low``, ``high``] (``unit`` names the quantity in the message)."""
+
+    def parse(text: str) -> float:
+        value = positive_float(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected a number in [{low:g}, {high:g}] {unit}, got {text!r}")
+        return value
+
+    return parse
+
+
 t_final_type = bounded_float(MAX_T_FINAL_S, "s")
-rate_type = bounded_float(MAX_RATE_HZ, "Hz")
+rate_type = ranged_float(MIN_RATE_HZ, MAX_RATE_HZ, "Hz")
+bound_type = ranged_float(MIN_BOUND_DEG, MAX_BOUND_DEG, "deg")
 
 
 def whole_number(text: str, least: int = 1, most: int | None = None) -> int:

@@ -12,7 +12,16 @@ import math
 from typing import Any
 
 from pinadapt._atomic import check_writable_dir, json_text
-from pinadapt.cli._common import add_lock_option, finite_float, positive_float, whole_number
+from pinadapt.cli._common import (
+    MAX_BOUNDS_SAMPLES,
+    MAX_FIT_SAMPLES,
+    MAX_HELD_OUT_SAMPLES,
+    MAX_REFINE_STARTS,
+    add_lock_option,
+    finite_float,
+    positive_float,
+    whole_number,
+)
 from pinadapt.design.approximation import MIN_FIT_SAMPLES, PSI_DEFAULTS
 from pinadapt.design.procedure import DESIGN_DEFAULTS
 from pinadapt.errors import DesignConstantError
@@ -20,7 +29,7 @@ from pinadapt.plant.bounds import BOUNDS_DEFAULTS
 
 
 def _starts(text: str) -> int:
-    return whole_number(text, least=0)
+    return whole_number(text, least=0, most=MAX_REFINE_STARTS)
 
 
 def add_parser(sub: Any) -> None:
@@ -33,10 +42,10 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--samples",
-        type=whole_number,
+        type=functools.partial(whole_number, most=MAX_BOUNDS_SAMPLES),
         default=BOUNDS_DEFAULTS["samples"],
         metavar="N",
-        help=f"uniform workspace samples (default {BOUNDS_DEFAULTS['samples']})",
+        help=f"uniform workspace samples (default {BOUNDS_DEFAULTS['samples']}, at most {MAX_BOUNDS_SAMPLES:,})",
     )
     p.add_argument("--seed", type=int, default=BOUNDS_DEFAULTS["seed"], metavar="S", help="RNG seed (default 0)")
     add_lock_option(p)
@@ -58,14 +67,14 @@ def add_parser(sub: Any) -> None:
     grp.add_argument("--mu-network", choices=["structured", "direct"], default="structured", help="μ̂ form to fit")
     grp.add_argument(
         "--fit-samples",
-        type=functools.partial(whole_number, least=MIN_FIT_SAMPLES),
+        type=functools.partial(whole_number, least=MIN_FIT_SAMPLES, most=MAX_FIT_SAMPLES),
         default=PSI_DEFAULTS["fit_samples"],
         metavar="N",
         help=f"samples the weights are fitted on (default {PSI_DEFAULTS['fit_samples']})",
     )
     grp.add_argument(
         "--held-out-samples",
-        type=whole_number,
+        type=functools.partial(whole_number, most=MAX_HELD_OUT_SAMPLES),
         default=PSI_DEFAULTS["held_out_samples"],
         metavar="N",
         help=f"independent samples ψ is measured on (default {PSI_DEFAULTS['held_out_samples']})",

@@ -11,6 +11,7 @@ from pinadapt._atomic import atomic_write_text, json_text
 from pinadapt.cli._common import (
     add_lock_option,
     add_plant_arguments,
+    bound_type,
     check_continuous_mode,
     finite_float,
     plant_choice,
@@ -30,7 +31,7 @@ def add_parser(sub: Any) -> None:
 
     p = sub.add_parser("compare", help="run the paper's law and the baselines side by side, nominal and perturbed")
     p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
-    p.add_argument("--bound", type=positive_float, default=1.0, metavar="DEG", help="spec |e_i| <= DEG (default 1)")
+    p.add_argument("--bound", type=bound_type, default=1.0, metavar="DEG", help="spec |e_i| <= DEG (default 1)")
     p.add_argument(
         "--mode",
         choices=["continuous", "sampled"],

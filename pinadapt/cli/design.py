@@ -20,6 +20,7 @@ from pinadapt._atomic import json_text
 from pinadapt.cli._common import (
     MAX_DOF,
     add_lock_option,
+    bound_type,
     finite_float,
     nonnegative_float,
     positive_float,
@@ -60,7 +61,7 @@ def add_parser(sub: Any) -> None:
         metavar="m",
         help=f"number of joints m (at most {MAX_DOF})",
     )
-    p.add_argument("--bound", type=positive_float, metavar="DEG", help="steady-state bound |e_i| <= DEG")
+    p.add_argument("--bound", type=bound_type, metavar="DEG", help="steady-state bound |e_i| <= DEG")
     p.add_argument("--lambda", dest="lam", type=positive_float, metavar="L", help="λ [1/s] (default 20)")
     for flag, dest, meta in (
         ("--delta-mu", "delta_mu", "D"),

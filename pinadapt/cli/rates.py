@@ -10,9 +10,9 @@ from pinadapt._atomic import json_text
 from pinadapt.cli._common import (
     add_lock_option,
     add_plant_arguments,
+    bound_type,
     finite_float,
     plant_choice,
-    positive_float,
     rate_type,
     t_final_type,
     whole_number,
@@ -32,7 +32,7 @@ def add_parser(sub: Any) -> None:
 
     p = sub.add_parser("rates", help="steady-state tracking error against the loop rate (zero-order hold)")
     p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
-    p.add_argument("--bound", type=positive_float, default=1.0, metavar="DEG", help="spec |e_i| <= DEG (default 1)")
+    p.add_argument("--bound", type=bound_type, default=1.0, metavar="DEG", help="spec |e_i| <= DEG (default 1)")
     p.add_argument(
         "--rates",
         type=rate_type,

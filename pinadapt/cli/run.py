@@ -15,6 +15,7 @@ from pinadapt.cli._common import (
     MAX_FREQUENCY_HZ,
     add_lock_option,
     add_plant_arguments,
+    bound_type,
     bounded_float,
     check_continuous_mode,
     check_run_inputs,
@@ -67,7 +68,7 @@ def add_parser(sub: Any) -> None:
     )
     run.add_argument(
         "--bound",
-        type=positive_float,
+        type=bound_type,
         default=1.0,
         metavar="DEG",
         help="steady-state bound |e_i| <= DEG; 1 and 0.5 are the paper's cases (default 1)",

@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from pinadapt._validate import nonnegative, positive, positive_vector
+from pinadapt._validate import nonnegative, numeric_array, positive, positive_vector
 from pinadapt.errors import DesignConstantError
 
 Vector = float | tuple[float, ...]
@@ -67,13 +67,17 @@ class DesignConstants:
             object.__setattr__(self, name, nonnegative(getattr(self, name), name))
         for name in ("lambdas", "k_f"):
             value = getattr(self, name)
-            if isinstance(value, (int, float)) and not isinstance(value, bool):
-                object.__setattr__(self, name, positive(value, name))
-            else:
-                vec = positive_vector(value, len(value), name)
+            arr = numeric_array(value, name)  # a number or a sequence of numbers (numpy's too), else a type error
+            if arr.ndim == 0:
+                object.__setattr__(self, name, positive(float(arr), name))
+            elif arr.ndim == 1 and arr.size >= 1:
+                vec = positive_vector(arr, arr.size, name)
                 object.__setattr__(self, name, tuple(float(v) for v in vec))
-        if self.mu_sign not in (1, -1):
+            else:
+                raise DesignConstantError(name, value, "a number > 0 or one per output (a 1-d sequence)")
+        if isinstance(self.mu_sign, bool) or self.mu_sign not in (1, -1):
             raise DesignConstantError("mu_sign", self.mu_sign, "+1 or -1")
+        object.__setattr__(self, "mu_sign", int(self.mu_sign))
 
     def lambda_vector(self, m: int) -> tuple[float, ...]:
         """λ_i as a tuple of length m."""

@@ -37,10 +37,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pinadapt._validate import nonnegative, positive
+from pinadapt._validate import nonnegative, numeric_array, positive, whole
 from pinadapt.control.constants import DesignConstants
 from pinadapt.design.paper import DEFAULT_K_F, DEFAULT_K_MU
-from pinadapt.errors import DesignConstantError, InfeasibleDesignError
+from pinadapt.errors import DesignConstantError, InfeasibleDesignError, ShapeError
 
 FloatArray = NDArray[np.float64]
 
@@ -165,7 +165,7 @@ def conditions(
     c: DesignConstants, *, dof: int, bound_deg: ArrayLike | None = None, relative_degrees: tuple[int, ...] | None = None
 ) -> tuple[Deltas, tuple[Inequality, ...], FloatArray]:
     """Evaluate every condition of the procedure on ``c``: (δ's, inequalities, λ_i^(1-r_i)Φ in deg)."""
-    m = int(dof)
+    m = whole(dof, "dof", 1)
     if m < 1:
         raise DesignConstantError("dof", dof, ">= 1")
     rd = np.asarray(relative_degrees or (2,) * m, dtype=np.float64)
@@ -205,7 +205,7 @@ def check_design(
 ) -> DesignReport:
     """Evaluate every condition on a given set of constants (never raises for a failed one)."""
     d, rows, guaranteed = conditions(constants, dof=dof, bound_deg=bound_deg, relative_degrees=relative_degrees)
-    m = int(dof)
+    m = whole(dof, "dof", 1)
     bound = None if bound_deg is None else _bound_vector(bound_deg, m)
     return DesignReport(constants, m, tuple(relative_degrees or (2,) * m), bound, d, rows, guaranteed)
 
@@ -246,7 +246,7 @@ def design_constants(
     Raises:
         InfeasibleDesignError: a condition cannot be met; names it with both sides.
     """
-    m = int(dof)
+    m = whole(dof, "dof", 1)
     b, pf, pm = positive(b_lower, "b_lower"), nonnegative(psi_f, "psi_f"), nonnegative(psi_mu, "psi_mu")
     if positive(margin, "margin") < 1.0:
         raise DesignConstantError("margin", margin, ">= 1")
@@ -320,7 +320,10 @@ def design_constants(
 
 
 def _bound_vector(bound_deg: ArrayLike, m: int) -> FloatArray:
-    arr = np.broadcast_to(np.asarray(bound_deg, dtype=np.float64), (m,)).copy()
+    raw = numeric_array(bound_deg, "bound_deg")
+    if raw.ndim > 1 or raw.size not in (1, m):
+        raise ShapeError("bound_deg", tuple(raw.shape), (m,))
+    arr = np.broadcast_to(raw.ravel() if raw.ndim else raw, (m,)).copy()
     for v in arr:
         positive(float(v), "bound_deg")
     return arr

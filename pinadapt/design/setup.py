@@ -56,7 +56,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pinadapt._validate import as_array, positive
+from pinadapt._validate import BOUND_RANGE_DEG, RATE_RANGE_HZ, as_array, in_range, positive
 from pinadapt.control.constants import DesignConstants
 from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
@@ -520,8 +520,10 @@ def setup(
     Args:
         robot: ``"two_link"`` (shipped), an example-robot-data name (``"ur5"``, ``"panda"``,
             ``"z1"``, ...), a path to a ``.urdf`` file, or a :class:`RobotModel`.
-        bound_deg: the steady-state bound |e_i| <= bound in the window [deg].
-        rate_hz: the control loop's rate [Hz] (zero-order hold, T = 1/rate); None designs
+        bound_deg: the steady-state bound |e_i| <= bound in the window [deg], in
+            :data:`~pinadapt._validate.BOUND_RANGE_DEG` (the CLI's ``--bound`` range).
+        rate_hz: the control loop's rate [Hz], in :data:`~pinadapt._validate.RATE_RANGE_HZ`
+            (the CLI's ``--rate`` range) (zero-order hold, T = 1/rate); None designs
             for continuous time (no rate rule, no ``digital``).
         trajectory: y_d(t) (shape of ``sample(t)``: (m, 3)); default the robot's
             (:func:`~pinadapt.trajectories.robot_defaults.default_setup`). A given one needs
@@ -560,8 +562,8 @@ def setup(
         InfeasibleDesignError: a condition of the procedure cannot be met (names it).
         DesignConstantError: a setting is out of range.
     """
-    bound = positive(bound_deg, "bound_deg")
-    rate = None if rate_hz is None else positive(rate_hz, "rate_hz")
+    bound = in_range(bound_deg, "bound_deg", *BOUND_RANGE_DEG, "deg")  # the CLI's --bound range
+    rate = None if rate_hz is None else in_range(rate_hz, "rate_hz", *RATE_RANGE_HZ, "Hz")  # the CLI's --rate range
     plant = load_robot(robot, lock=lock, plant=plant)
     rs = robot_setup or default_setup(plant)
     if trajectory is not None:

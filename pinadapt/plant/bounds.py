@@ -24,8 +24,10 @@ The estimate has two stages:
 
 from __future__ import annotations
 
+import contextlib
+import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -33,7 +35,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from threadpoolctl import threadpool_limits
 
-from pinadapt.errors import AssumptionError, DesignConstantError
+from pinadapt._validate import whole
+from pinadapt.errors import AssumptionError, DesignConstantError, PinadaptTypeError
 from pinadapt.plant.workspace import BatchInputMatrix, Workspace, robot_input_matrices, robot_workspace
 
 if TYPE_CHECKING:
@@ -179,11 +182,48 @@ def estimate_b_bounds(
         A :class:`BBounds`; ``definite == "indefinite"`` reports that
         Assumption 1 fails (it does not raise; see :meth:`BBounds.require_definite`).
     """
-    for name, value, least in (("samples", samples, 1), ("refine_starts", refine_starts, 0), ("chunk", chunk, 1)):
-        if int(value) < least:
-            raise DesignConstantError(name, value, f">= {least}")
-    with threadpool_limits(limits=1):  # many tiny LAPACK/BLAS calls: threads only contend (README)
-        return _estimate(input_matrices, workspace, int(samples), int(seed), int(refine_starts), int(chunk))
+    counts = [
+        whole(v, name, least)
+        for name, v, least in (("samples", samples, 1), ("refine_starts", refine_starts, 0), ("chunk", chunk, 1))
+    ]
+    seed_i = whole(seed, "seed", 0)
+    if not callable(input_matrices):
+        raise PinadaptTypeError(
+            f"input_matrices: expected a callable q (N, m) -> B(q) (N, m, m), got {type(input_matrices).__name__}"
+        )
+    if not isinstance(workspace, Workspace):
+        raise PinadaptTypeError(f"workspace: expected a Workspace (pinadapt.plant.workspace), got {workspace!r}")
+    with single_threaded_blas():  # many tiny LAPACK/BLAS calls: threads only contend (README)
+        return _estimate(input_matrices, workspace, counts[0], seed_i, counts[1], counts[2])
+
+
+_blas_lock = threading.Lock()
+_blas_users = 0
+_blas_limiter: Any = None
+
+
+@contextlib.contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """BLAS/LAPACK on one thread while inside; shared by concurrent callers (threads) of this process.
+
+    A BLAS library's thread count is process-wide, so this cannot be private to one thread; what it
+    guarantees is that concurrent estimates do not race: the first one in sets the count to 1,
+    the last one out restores the count that was in force before the first (a plain
+    ``threadpool_limits(1)`` per call, overlapping in two threads, would leave it at 1).
+    """
+    global _blas_users, _blas_limiter
+    with _blas_lock:
+        if _blas_users == 0:
+            _blas_limiter = threadpool_limits(limits=1)
+        _blas_users += 1
+    try:
+        yield
+    finally:
+        with _blas_lock:
+            _blas_users -= 1
+            if _blas_users == 0:
+                _blas_limiter.restore_original_limits()
+                _blas_limiter = None
 
 
 def _finite_B(B: FloatArray, Q: FloatArray) -> FloatArray:

@@ -14,7 +14,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pinadapt._validate import as_array, numeric_array
+from pinadapt._validate import as_array, as_time, numeric_array
 from pinadapt.errors import TrajectoryError
 
 FloatArray = NDArray[np.float64]
@@ -108,6 +108,8 @@ class Sinusoid:
         return float(1.0 / pos.min()) if pos.size else 1.0
 
     def sample(self, t: float) -> FloatArray:
+        if not isinstance(t, float):  # a Python or numpy float is the fast path
+            t = as_time(t)
         omega_col, phase_col, quarter_turns, scale = self._terms
         arg = omega_col * t + phase_col + quarter_turns  # 2π f t + φ + k π/2
         out = scale * np.cos(arg)  # A ω^k cos(...): the k-th derivative

@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pinadapt._validate import as_array, positive
-from pinadapt.errors import ShapeError, TrajectoryError
+from pinadapt.errors import DesignConstantError, ShapeError, TrajectoryError
 from pinadapt.trajectories.base import Trajectory, sample_many
 
 if TYPE_CHECKING:
@@ -46,6 +46,9 @@ InverseDynamics = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
 
 #: Sampling step of :func:`check_trajectory` [s].
 DEFAULT_CHECK_DT = 1e-3
+#: The most samples :func:`check_trajectory` takes (t_final/dt): 2000 s at the default dt, twice the
+#: longest run pinadapt records (MAX_SAMPLES at 1 kHz); memory ~ 48·m bytes a sample.
+MAX_CHECK_SAMPLES = 2_000_000
 
 
 def _limit_or_inf(values: ArrayLike, m: int, name: str) -> FloatArray:
@@ -172,7 +175,14 @@ def check_trajectory(
             f"{', '.join(limits.joint_names)}) and order >= 2"
         )
     t_final, dt = positive(t_final, "t_final"), positive(dt, "dt")
-    ts = np.linspace(0.0, t_final, max(2, math.ceil(t_final / dt) + 1))
+    n = t_final / dt
+    if not n <= MAX_CHECK_SAMPLES:
+        raise DesignConstantError(
+            "t_final",
+            t_final,
+            f"<= {MAX_CHECK_SAMPLES:g} × dt = {MAX_CHECK_SAMPLES * dt:g} s (the check samples every dt)",
+        )
+    ts = np.linspace(0.0, t_final, max(2, math.ceil(n) + 1))
     d = sample_many(trajectory, ts)[:, :, :3]  # (N, m, 3)
     q, qd, qdd = d[:, :, 0], d[:, :, 1], d[:, :, 2]
     for values, label in ((q, "position"), (qd, "velocity"), (qdd, "acceleration")):

@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pinadapt.errors import TrajectoryError
+from pinadapt._validate import as_array, as_time, numeric_array, whole
+from pinadapt.errors import PinadaptTypeError, TrajectoryError
 
 FloatArray = NDArray[np.float64]
 
@@ -58,17 +59,19 @@ class QuinticMoves:
     _starts: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        pts = np.asarray(self.waypoints, dtype=np.float64)
+        pts = numeric_array(self.waypoints, "waypoints")
         if pts.ndim != 2 or pts.shape[0] < 2 or pts.shape[1] < 1:
             raise TrajectoryError(f"waypoints: expected shape (n + 1, m) with n >= 1, got {pts.shape}")
         if not np.all(np.isfinite(pts)):
             raise TrajectoryError(f"waypoints: expected finite values, got {pts.tolist()}")
         n = pts.shape[0] - 1
-        dur = np.broadcast_to(np.asarray(self.durations, dtype=np.float64), (n,)).copy()
+        dur_in = numeric_array(self.durations, "durations")
+        if dur_in.ndim > 1 or dur_in.size not in (1, n):
+            raise TrajectoryError(f"durations: expected a number or {n} values (one per move), got {dur_in.tolist()}")
+        dur = np.broadcast_to(dur_in.ravel() if dur_in.ndim else dur_in, (n,)).copy()
         if not np.all(np.isfinite(dur)) or np.any(dur <= 0):
             raise TrajectoryError(f"durations: expected {n} finite values > 0 s, got {dur.tolist()}")
-        if int(self.order) < 0:
-            raise TrajectoryError(f"order must be >= 0, got {self.order}")
+        whole(self.order, "order")
         object.__setattr__(self, "waypoints", pts)
         object.__setattr__(self, "durations", dur)
         object.__setattr__(self, "order", int(self.order))
@@ -84,6 +87,8 @@ class QuinticMoves:
         return float(self._starts[-1])
 
     def sample(self, t: float) -> FloatArray:
+        if not isinstance(t, float):
+            t = as_time(t)
         out = np.zeros((self.m, self.order + 1))
         if t <= 0.0 or t >= self.duration:
             out[:, 0] = self.waypoints[0] if t <= 0.0 else self.waypoints[-1]
@@ -114,10 +119,20 @@ class QuinticMoves:
 
 
 def quintic_move(q_start: ArrayLike, q_goal: ArrayLike, duration: float, *, order: int = 2) -> QuinticMoves:
-    """One rest-to-rest quintic move from ``q_start`` to ``q_goal`` (shape (m,) each, rad) in ``duration`` s."""
-    return QuinticMoves(
-        np.vstack([np.asarray(q_start, dtype=np.float64), np.asarray(q_goal, dtype=np.float64)]), duration, order=order
-    )
+    """One rest-to-rest quintic move from ``q_start`` to ``q_goal`` (shape (m,) each, rad) in ``duration`` s.
+
+    Raises:
+        TrajectoryError, PinadaptTypeError, ShapeError: the ends are not two numeric vectors of one
+            length, or ``duration`` is not a number > 0.
+    """
+    start = np.atleast_1d(numeric_array(q_start, "q_start"))
+    goal = np.atleast_1d(numeric_array(q_goal, "q_goal"))
+    if start.ndim != 1:
+        raise TrajectoryError(f"q_start: expected shape (m,), got {start.shape}")
+    as_array(goal, start.shape, "q_goal", finite=False)
+    if isinstance(duration, (str, bytes, bool)) or np.ndim(duration) != 0:
+        raise PinadaptTypeError(f"duration: expected a number > 0 [s], got {duration!r}")
+    return QuinticMoves(np.vstack([start, goal]), duration, order=order)
 
 
 @dataclass(frozen=True)
@@ -144,18 +159,18 @@ class CallableTrajectory:
     def __post_init__(self) -> None:
         if not callable(self.function):
             raise TrajectoryError(f"function: expected a callable t -> array (m, order + 1), got {self.function!r}")
-        if int(self.m) < 1 or int(self.order) < 0:
-            raise TrajectoryError(f"m must be >= 1 and order >= 0, got m={self.m}, order={self.order}")
+        m, order = whole(self.m, "m", 1), whole(self.order, "order")
         for label in ("period", "duration"):
             value = getattr(self, label)
-            if value is not None and not (math.isfinite(float(value)) and float(value) > 0):
+            if value is not None and not (math.isfinite(as_time(value, label)) and float(value) > 0):
                 raise TrajectoryError(f"{label} must be a finite number > 0 s or None, got {value!r}")
-        object.__setattr__(self, "m", int(self.m))
-        object.__setattr__(self, "order", int(self.order))
+        object.__setattr__(self, "m", m)
+        object.__setattr__(self, "order", order)
 
     def sample(self, t: float) -> FloatArray:
+        t = as_time(t)
         try:
-            out = np.asarray(self.function(float(t)), dtype=np.float64)
+            out = np.asarray(self.function(t), dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise TrajectoryError(f"trajectory {self.name!r} at t = {t:.6g} s: not a numeric array: {exc}") from None
         expected = (self.m, self.order + 1)

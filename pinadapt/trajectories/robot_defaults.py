@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pinadapt._validate import as_array
-from pinadapt.errors import TrajectoryError
+from pinadapt.errors import PinadaptTypeError, TrajectoryError
 from pinadapt.trajectories.base import Sinusoid, Trajectory, paper_trajectory
 from pinadapt.trajectories.limits import JointLimits
 
@@ -146,7 +146,17 @@ class RobotSetup:
 def default_setup(
     robot: RobotModel, *, home: ArrayLike | None = None, rule: dict[str, float] | None = None
 ) -> RobotSetup:
-    """The default set-up of ``robot``; ``home`` and ``rule`` override the sinusoid's (not for the paper's arm)."""
+    """The default set-up of ``robot``; ``home`` and ``rule`` override the sinusoid's (not for the paper's arm).
+
+    Raises:
+        PinadaptTypeError: ``robot`` is not a loaded robot (a name or path: load it first with
+            :meth:`~pinadapt.plant.robot.RobotModel.load` or :func:`pinadapt.design.setup.load_robot`).
+    """
+    if not all(hasattr(robot, a) for a in ("name", "m", "joint_names", "lower_limit", "upper_limit")):
+        raise PinadaptTypeError(
+            f"robot: expected a loaded robot (RobotModel), got {type(robot).__name__} {robot!r}; load a name or "
+            "path first: RobotModel.load(...) (pinadapt.plant.robot), or use pinadapt.setup(...), which takes one"
+        )
     if robot.name == PAPER_ROBOT and robot.m == 2 and home is None and rule is None:
         return RobotSetup(
             paper_trajectory(),
