@@ -456,3 +456,60 @@ def test_concurrent_b_bound_estimates_restore_the_blas_thread_count():
     finally:
         threadpool_limits(limits=max(before))  # whatever happened, leave the process as it was
     assert after == before
+
+
+# ------------------------------------------------------------------ the controller's model of the drive
+class _ConstantLaw:
+    """A digital law that asks for the same v every sample (no weights to speak of)."""
+
+    def __init__(self, v):
+        self.v = np.asarray(v, dtype=np.float64)
+        self.weights = np.zeros(1)
+        self.last = None
+
+    def _step(self, x, desired):
+        return self.v.copy()
+
+    def describe(self):
+        return {}
+
+
+def _loop(v=(0.0, 0.0), **options):
+    from pinadapt.control.actuated import ActuatedLoop
+
+    args = dict(sample_time=0.01, effort=[5.0, 50.0], rate=[100.0, 100.0])
+    return ActuatedLoop(_ConstantLaw(v), **{**args, **options})
+
+
+def test_the_rate_limit_holds_for_falling_torques_too():
+    loop = _loop()  # R T = 1 N·m per sample
+    tau = loop.apply_limits(np.array([-40.0, 0.0]), np.array([4.0, 30.0]))
+    np.testing.assert_allclose(tau, [3.0, 29.0])
+    tau = loop.apply_limits(np.array([40.0, 45.0]), np.array([-4.0, 30.0]))
+    np.testing.assert_allclose(tau, [-3.0, 31.0])
+
+
+def test_each_joint_is_clipped_at_its_own_effort_limit():
+    loop = _loop(rate=[1e6, 1e6])
+    tau = loop.apply_limits(np.array([100.0, -100.0]), np.array([4.5, -45.0]))
+    np.testing.assert_allclose(tau, [5.0, -50.0])
+
+
+def test_the_command_filter_moves_by_one_minus_exp_of_minus_t_over_tau_c():
+    T, tau_c = 0.01, 0.03
+    loop = _loop(v=(1.0, 2.0), effort=[1e9, 1e9], rate=[1e12, 1e12], filter_time=tau_c, sample_time=T)
+    alpha = 1.0 - np.exp(-T / tau_c)
+    x, d = np.zeros(4), np.zeros((2, 3))
+    for k in range(1, 4):
+        tau = loop._step(x, d)
+        np.testing.assert_allclose(tau, np.array([1.0, 2.0]) * (1.0 - (1.0 - alpha) ** k), rtol=1e-12)
+
+
+def test_a_falling_torques_rate_counts_in_the_peak_rate_over_the_limit():
+    from pinadapt.sim.torque import torque_metrics
+
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    tau = np.array([[0.0, 0.0], [1.0, -1.0], [2.0, -2.0], [-8.0, 8.0]])  # slow rises, fast falls (and back)
+    out = torque_metrics(t, tau, window=(0.0, 3.0), effort=[10.0, 10.0], rate=[5.0, 5.0], enforced=True)
+    assert out["peak_torque_rate_Nm_per_s"] == [10.0, 10.0]
+    assert out["peak_torque_rate_over_limit"] == [2.0, 2.0]
