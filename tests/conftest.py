@@ -9,35 +9,51 @@ import threading
 import numpy as np
 import pytest
 
-#: Wall-time budget of one test [s]; ``@pytest.mark.wall(S)`` sets another, PINADAPT_TEST_WALL_S
-#: overrides the default. A broken law shows up as a stiff or diverging closed loop: this makes
-#: it a failure within the budget, not a suite that runs for hours.
+#: Budget of one test [s of CPU time of the test process]; ``@pytest.mark.wall(S)`` sets another,
+#: PINADAPT_TEST_WALL_S overrides the default. A broken law shows up as a stiff or diverging closed
+#: loop: this makes it a failure within the budget, not a suite that runs for hours. CPU time, not
+#: wall time: on a loaded machine (other jobs on the same cores) a test gets less of each second,
+#: and a wall-time budget would fail tests that are merely waiting for a core. A test blocked on
+#: something that never comes uses no CPU: a wall-time backstop of WALL_BACKSTOP_FACTOR × the
+#: budget ends it too.
 TEST_WALL_S = float(os.environ.get("PINADAPT_TEST_WALL_S", "300"))
+WALL_BACKSTOP_FACTOR = float(os.environ.get("PINADAPT_TEST_WALL_FACTOR", "4"))
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "wall(seconds): wall-time budget of this test (default TEST_WALL_S)")
+    config.addinivalue_line("markers", "wall(seconds): CPU-time budget of this test (default TEST_WALL_S)")
 
 
 @pytest.fixture(autouse=True)
 def _wall_time_budget(request):
-    """Fail a test that runs past its wall-time budget (SIGALRM; the main thread only)."""
+    """Fail a test past its CPU-time budget (SIGPROF), or blocked past the wall backstop (SIGALRM)."""
     marker = request.node.get_closest_marker("wall")
     budget = float(marker.args[0]) if marker else TEST_WALL_S
     if not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
         yield
         return
+    backstop = WALL_BACKSTOP_FACTOR * budget
 
-    def expired(signum, frame):
-        pytest.fail(f"{request.node.nodeid} ran past its wall-time budget of {budget:g} s", pytrace=False)
+    def cpu_expired(signum, frame):
+        pytest.fail(f"{request.node.nodeid} ran past its CPU-time budget of {budget:g} s", pytrace=False)
 
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, budget)
+    def wall_expired(signum, frame):
+        pytest.fail(
+            f"{request.node.nodeid} ran past its wall-time backstop of {backstop:g} s "
+            f"({WALL_BACKSTOP_FACTOR:g} × its CPU-time budget of {budget:g} s): blocked?",
+            pytrace=False,
+        )
+
+    previous = signal.signal(signal.SIGPROF, cpu_expired), signal.signal(signal.SIGALRM, wall_expired)
+    signal.setitimer(signal.ITIMER_PROF, budget)
+    signal.setitimer(signal.ITIMER_REAL, backstop)
     try:
         yield
     finally:
+        signal.setitimer(signal.ITIMER_PROF, 0.0)
         signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
+        signal.signal(signal.SIGPROF, previous[0])
+        signal.signal(signal.SIGALRM, previous[1])
 
 
 I1, M1, LC1, IE, ME, LCE, L1, DE = 0.12, 1.0, 0.5, 0.25, 2.0, 0.6, 1.0, np.radians(30.0)

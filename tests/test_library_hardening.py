@@ -513,3 +513,11 @@ def test_a_falling_torques_rate_counts_in_the_peak_rate_over_the_limit():
     out = torque_metrics(t, tau, window=(0.0, 3.0), effort=[10.0, 10.0], rate=[5.0, 5.0], enforced=True)
     assert out["peak_torque_rate_Nm_per_s"] == [10.0, 10.0]
     assert out["peak_torque_rate_over_limit"] == [2.0, 2.0]
+
+
+# ------------------------------------------------------------------ the suite on a loaded machine
+@pytest.mark.wall(0.5)
+def test_the_per_test_budget_counts_cpu_time_not_time_spent_waiting_for_a_core():
+    import time
+
+    time.sleep(1.0)  # 1 s of wall time, no CPU: what a test sees while other jobs hold the cores
