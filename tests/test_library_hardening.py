@@ -521,3 +521,91 @@ def test_the_per_test_budget_counts_cpu_time_not_time_spent_waiting_for_a_core()
     import time
 
     time.sleep(1.0)  # 1 s of wall time, no CPU: what a test sees while other jobs hold the cores
+
+
+# ------------------------------------------------------------------ outputs, descriptions, configs (the low ones)
+def test_timeseries_npz_embeds_strict_json(tmp_path, closed_form_plant):
+    import json
+
+    from pinadapt.sim.simulate import simulate
+
+    nets = default_networks(paper_trajectory(), n_f=16, n_b=4)
+    ctl = RobustAdaptiveController(paper_constants(1.0), nets, OutputLayout.manipulator(2))
+    r = simulate(plant=closed_form_plant, controller=ctl, trajectory=paper_trajectory(), t_final=0.002)
+    r.info["peak"], r.info["missing"] = float("inf"), float("nan")
+    path = r.save_npz(tmp_path / "timeseries.npz")
+    with np.load(path, allow_pickle=False) as data:
+        text = str(data["info"])
+    info = json.loads(text, parse_constant=lambda c: pytest.fail(f"not strict JSON: {c}"))
+    assert info["peak"] is None and info["missing"] is None
+
+
+def test_a_users_own_summary_json_in_out_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "summary.json").write_text('{"my": "notes"}')
+    _no_design(monkeypatch)
+    err = _cli_error(["run", "--out", str(out)], capsys)
+    assert "summary.json" in err and "not the summary of a pinadapt run" in err, err
+    assert (out / "summary.json").read_text() == '{"my": "notes"}'
+
+
+def test_a_pinadapt_summary_in_out_may_be_replaced(tmp_path):
+    import json
+
+    from pinadapt.studies.experiment import check_replaceable
+
+    (tmp_path / "summary.json").write_text(
+        json.dumps({"robot": "two_link", "dof": 2, "bound_deg": 1.0, "met": True, "params": {}})
+    )
+    check_replaceable(tmp_path)  # no error
+    (tmp_path / "summary.json").write_text("[1, 2]")
+    with pytest.raises(PinadaptError, match="not the summary of a pinadapt run"):
+        check_replaceable(tmp_path)
+
+
+def test_mimic_joints_are_named_in_the_robot_description(tmp_path):
+    from pathlib import Path
+
+    from pinadapt.plant.robot import RobotModel
+
+    src = (Path(__file__).resolve().parents[1] / "robots" / "two_link.urdf").read_text()
+    marker = '<joint name="joint2" type="revolute">'
+    assert marker in src
+    urdf = tmp_path / "mimic.urdf"
+    urdf.write_text(src.replace(marker, marker + '<mimic joint="joint1" multiplier="1" offset="0"/>', 1))
+    d = RobotModel.from_urdf(urdf).describe()
+    assert d["mimic_joints"] == {"joint2": "joint1"}
+    assert any("independent joints" in n and "joint2 mimics joint1" in n for n in d["notes"]), d["notes"]
+
+
+@pytest.mark.parametrize(
+    ("toml", "expected"),
+    [
+        ("rates_hz = [1000, 1e308]\n", "rates_hz"),
+        ("rates_hz = [1e-300]\n", "rates_hz"),
+        ("bound_deg = 1e308\n", "bound_deg"),
+        ("t_final_s = 1e6\nrates_hz = [1000]\n", "samples a run"),
+    ],
+)
+def test_sweep_configs_with_absurd_rates_are_refused_at_load(tmp_path, toml, expected):
+    from pinadapt.studies.sweep_config import load_config
+
+    path = tmp_path / "c.toml"
+    path.write_text(toml)
+    with pytest.raises(PinadaptError, match=expected):
+        load_config(path)
+
+
+def test_an_entity_expanding_urdf_gives_an_error_line_of_sane_length(tmp_path, capsys):
+    one = "&a0;" * 10
+    ents = (
+        '<!ENTITY a0 "'
+        + "x" * 100
+        + '">'
+        + "".join(f'<!ENTITY a{i} "{one.replace("a0", f"a{i - 1}")}">' for i in range(1, 4))
+    )
+    urdf = tmp_path / "bomb.urdf"
+    urdf.write_text(f'<?xml version="1.0"?><!DOCTYPE robot [{ents}]><robot name="&a3;"><link name="base"/></robot>')
+    err = _cli_error(["run", "--robot", str(urdf), "--out", str(tmp_path / "o")], capsys)
+    assert len(err) <= 2100 and "characters left out" in err, len(err)

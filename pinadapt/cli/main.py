@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 import warnings
 from collections.abc import Callable, Sequence
@@ -64,10 +65,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _dispatch(args)
     except PinadaptError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        print(one_line(f"{PROG}: error: {exc}"), file=sys.stderr)
         return 2
     except OSError as exc:
-        print(f"{PROG}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
+        print(one_line(f"{PROG}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": ")), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
@@ -76,10 +77,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         if os.environ.get("PINADAPT_DEBUG"):
             raise
         print(
-            f"{PROG}: internal error: {type(exc).__name__}: {exc} (set PINADAPT_DEBUG=1 for a traceback)",
+            one_line(f"{PROG}: internal error: {type(exc).__name__}: {exc}")
+            + " (set PINADAPT_DEBUG=1 for a traceback)",
             file=sys.stderr,
         )
         return 1
+
+
+#: The longest error line the command line prints [characters]; a longer message (e.g. a URDF's
+#: entity-expanded robot name inside it) is cut in the middle, saying how much was left out.
+MAX_ERROR_CHARS = 2000
+
+
+def one_line(text: str, limit: int = MAX_ERROR_CHARS) -> str:
+    """``text`` on one line (line breaks as spaces), cut to at most about ``limit`` characters."""
+    flat = re.sub(r"\s*[\r\n\v\f]+\s*", " ", text)
+    if len(flat) <= limit:
+        return flat
+    keep = limit // 2
+    return f"{flat[:keep]} … [{len(flat) - 2 * keep} characters left out] … {flat[-keep:]}"
 
 
 def main_entry() -> None:

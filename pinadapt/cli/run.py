@@ -270,7 +270,7 @@ def run_command(args: argparse.Namespace) -> int:
     from pinadapt.design.setup import setup as make_setup
     from pinadapt.plant.engines import load_robot
     from pinadapt.sim.simulate import check_sample_count
-    from pinadapt.studies.experiment import write_outputs
+    from pinadapt.studies.experiment import check_replaceable, write_outputs
     from pinadapt.trajectories.robot_defaults import default_setup
 
     if args.record or args.view:  # fail before the run, not after it
@@ -287,6 +287,7 @@ def run_command(args: argparse.Namespace) -> int:
         require_meshcat()
     _resolve_robot_server(args)
     check_writable_dir(args.out, "--out directory")  # before the run, not after it
+    check_replaceable(args.out)  # a summary.json there that pinadapt did not write: refused, not replaced
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     choice = plant_choice(args)

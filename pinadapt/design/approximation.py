@@ -40,7 +40,6 @@ raises ψ_μ (UR5: 0.21 with 1e-8, 0.06 with 0), so no one value serves both.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,7 +48,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pinadapt._atomic import atomic_file
+from pinadapt._atomic import atomic_file, json_text
 from pinadapt._validate import as_array, positive
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks, StructuredMu
@@ -372,7 +371,13 @@ def save_weights(path: str | Path, fit: ApproximationFit, networks: Networks) ->
     p = Path(path)
     info = {**fit.to_dict(), "networks": networks.describe(), "layout": "weights = [Theta_f.ravel(), theta_0]"}
     with atomic_file(p, "wb") as fh:
-        np.savez(fh, weights=fit.weights, theta_f=fit.theta_f, theta_0=fit.theta_0, info=np.array(json.dumps(info)))
+        np.savez(
+            fh,
+            weights=fit.weights,
+            theta_f=fit.theta_f,
+            theta_0=fit.theta_0,
+            info=np.array(json_text(info, indent=None)),
+        )
     return p
 
 

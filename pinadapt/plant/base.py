@@ -122,4 +122,19 @@ def describe_arm(arm: Any) -> dict[str, Any]:
         "upper_limit_rad": arm.upper_limit.tolist(),
         "velocity_limit_rad_s": arm.velocity_limit.tolist(),
         "effort_limit_Nm": arm.effort_limit.tolist(),
+        **_mimic_notes(getattr(arm, "mimic_joints", None) or {}),
+    }
+
+
+def _mimic_notes(mimic: dict[str, str]) -> dict[str, Any]:
+    """The description's note on URDF ``<mimic>`` joints, which pinadapt controls as independent joints."""
+    if not mimic:
+        return {}
+    pairs = ", ".join(f"{j} mimics {k}" for j, k in mimic.items())
+    return {
+        "mimic_joints": dict(mimic),
+        "notes": [
+            f"the URDF couples joints by <mimic> ({pairs}); pinadapt (and Pinocchio's model) run them as "
+            "independent joints, each with its own torque: lock them (--lock) to hold them instead"
+        ],
     }

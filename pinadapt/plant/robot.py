@@ -111,6 +111,8 @@ class RobotModel:
         self.collision_model = collision_model
         self.locked = tuple(locked)
         self.urdf_path = urdf_path
+        #: URDF <mimic> couplings among the controlled joints (joint -> the joint it mimics); run as independent joints
+        self.mimic_joints: dict[str, str] = {}
         self.reference_q: FloatArray | None = None
         #: why the visual geometry could not be loaded (a missing mesh), or None
         self.visual_error: str | None = None
@@ -213,6 +215,11 @@ class RobotModel:
             model, visual, collision, pin.neutral(model), lock, gravity, name or root.get("name") or p.stem, str(p)
         )
         robot.urdf_path = p
+        robot.mimic_joints = {  # <mimic> couplings among the controlled joints: run as independent joints
+            str(j.get("name")): str(mm.get("joint"))
+            for j in root.iter("joint")
+            if (mm := j.find("mimic")) is not None and j.get("name") in robot.joint_names
+        }
         robot.visual_error = visual_error
         return robot
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pinadapt._atomic import atomic_file
+from pinadapt._atomic import atomic_file, json_text
 
 FloatArray = NDArray[np.float64]
 
@@ -66,7 +66,8 @@ class SimulationResult:
         arrays = {name: getattr(self, name) for name in SERIES}
         arrays["weights_final"] = self.weights_final
         with atomic_file(p, "wb") as fh:  # a unique temporary name, no symlink followed (pinadapt._atomic)
-            np.savez_compressed(fh, **arrays, info=np.array(json.dumps(self.info, default=str)))
+            # strict JSON (NaN and inf as null, as in summary.json): any JSON reader can parse it
+            np.savez_compressed(fh, **arrays, info=np.array(json_text(self.info, indent=None)))
         return p
 
     @classmethod

@@ -7,6 +7,7 @@ timeseries.npz, figures) into a directory.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ from pinadapt.design.auto import choose_design
 from pinadapt.design.conditioned import CONDITIONING_DEFAULTS, ConditionedDesign, conditioned_design
 from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks, resolved_defaults
-from pinadapt.errors import DesignConstantError, RobotModelError
+from pinadapt.errors import DesignConstantError, OutputPathError, RobotModelError
 from pinadapt.plant.actuators import ActuatorModel, default_drive
 from pinadapt.plant.engines import PlantChoice, load_robot
 from pinadapt.plant.robot import RobotModel
@@ -510,6 +511,36 @@ def _drive(
         return None
 
 
+#: Keys every summary.json of a pinadapt run has: a file without them is not one pinadapt wrote.
+SUMMARY_KEYS = frozenset({"robot", "dof", "bound_deg", "met", "params"})
+
+
+def check_replaceable(out_dir: str | Path) -> None:
+    """Refuse an output directory whose summary.json pinadapt did not write (a run would replace it).
+
+    A run replaces its own files (summary.json, timeseries.npz, the figures) in ``out_dir``; a
+    summary.json that is not a pinadapt run's (not a JSON object with :data:`SUMMARY_KEYS`, a
+    directory, a link) is the user's own file, and is not removed without a word.
+
+    Raises:
+        OutputPathError: names the file and what to do.
+    """
+    p = Path(out_dir) / "summary.json"
+    if not (p.exists() or p.is_symlink()):
+        return
+    data: Any = None
+    if p.is_file() and not p.is_symlink():
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+            data = None
+    if not (isinstance(data, dict) and data.keys() >= SUMMARY_KEYS):
+        raise OutputPathError(
+            f"{p} is not the summary of a pinadapt run, and a run replaces summary.json (with timeseries.npz and "
+            "the figures) in its output directory: choose another --out (library: out_dir), or move that file"
+        )
+
+
 def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True) -> list[Path]:
     """Write summary.json, timeseries.npz and (optionally) the PNG figures into ``out_dir``.
 
@@ -523,6 +554,7 @@ def write_outputs(run: TrackingRun, out_dir: str | Path, *, figures: bool = True
     from pinadapt.viz.figures import FIGURE_NAMES
 
     out = Path(out_dir)
+    check_replaceable(out)
     out.mkdir(parents=True, exist_ok=True)
     for name in ("summary.json", "timeseries.npz", *FIGURE_NAMES):  # summary first: it marks a complete set
         (out / name).unlink(missing_ok=True)

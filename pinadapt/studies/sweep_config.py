@@ -53,8 +53,10 @@ from typing import Any
 
 import numpy as np
 
+from pinadapt._validate import BOUND_RANGE_DEG, RATE_RANGE_HZ
 from pinadapt.errors import ConfigError
 from pinadapt.sim.guard import DEFAULT_MAX_VELOCITY_RAD_S, DEFAULT_MAX_WALL_S, RunGuard
+from pinadapt.sim.simulate import MAX_SAMPLES
 
 Pair = tuple[float, float]
 
@@ -131,6 +133,19 @@ class SweepConfig:
             raise ConfigError("sweep config: rates_hz must list at least one rate [Hz]")
         for r in rates:
             _check_positive("rates_hz", r)
+            if not RATE_RANGE_HZ[0] <= r <= RATE_RANGE_HZ[1]:  # pinadapt.setup's and the CLI's --rate range
+                raise ConfigError(
+                    f"sweep config: rates_hz = {r!r} must lie in [{RATE_RANGE_HZ[0]:g}, {RATE_RANGE_HZ[1]:g}] Hz"
+                )
+        lo_b, hi_b = BOUND_RANGE_DEG
+        if not lo_b <= self.bound_deg <= hi_b:
+            raise ConfigError(f"sweep config: bound_deg = {self.bound_deg!r} must lie in [{lo_b:g}, {hi_b:g}] deg")
+        samples = self.t_final_s * max(rates)
+        if not samples <= MAX_SAMPLES:  # each run records t_final · rate samples: refused here, not per row
+            raise ConfigError(
+                f"sweep config: t_final_s = {self.t_final_s:g} s at rates_hz up to {max(rates):g} Hz is "
+                f"{samples:.3g} samples a run, more than the {MAX_SAMPLES:g} a run may record"
+            )
         object.__setattr__(self, "rates_hz", rates)
         for name in RANGES:
             object.__setattr__(self, name, _pair(name, getattr(self, name)))
