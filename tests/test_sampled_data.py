@@ -18,8 +18,8 @@ from pinadapt import (
 )
 from pinadapt.control.digital import implicit_mu_step, zoh_mu_floor
 from pinadapt.control.layout import manipulator_state
-from pinadapt.design.sampled import sampled_design, tube_bounds
 from pinadapt.control.sensing import Sensing
+from pinadapt.design.sampled import sampled_design, tube_bounds
 from pinadapt.studies.experiment import run_tracking
 
 

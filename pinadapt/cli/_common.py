@@ -11,6 +11,7 @@ import math
 from collections.abc import Callable
 from typing import Any, NoReturn
 
+from pinadapt._validate import BOUND_RANGE_DEG, RATE_RANGE_HZ
 from pinadapt.errors import ConfigError
 
 PROG = "pinadapt"
@@ -54,13 +55,21 @@ def positive_float(text: str) -> float:
 #: (a value outside is a usage error, exit 2). A duration of a day, a loop at 1 MHz
 #: and a joint swing of a full turn are far beyond any use of pinadapt.
 MAX_T_FINAL_S = 86400.0
-MAX_RATE_HZ = 1e6
+MIN_RATE_HZ, MAX_RATE_HZ = RATE_RANGE_HZ  # the library's (pinadapt.setup)
+MIN_BOUND_DEG, MAX_BOUND_DEG = BOUND_RANGE_DEG
 MAX_AMPLITUDE_DEG = 360.0
 MAX_FREQUENCY_HZ = 1e3
 #: The largest ``design --dof`` (its procedure allocates O(m²) per sample: 1e9 asked for 7.45 GiB).
 MAX_DOF = 100
 #: The largest ``sweep --n`` (rows of one sweep file).
 MAX_SWEEP_RUNS = 1_000_000
+#: The largest ``bounds --samples`` (1e6 take ~10 s on the two-link arm, 1e7 minutes on a 7-joint one),
+#: ``--refine-starts`` (each a local search) and ``--fit-samples``/``--held-out-samples`` (the fit's
+#: matrix is samples × weights floats: 1e5 × 600 is 0.5 GB).
+MAX_BOUNDS_SAMPLES = 10_000_000
+MAX_REFINE_STARTS = 1_000
+MAX_FIT_SAMPLES = 100_000
+MAX_HELD_OUT_SAMPLES = 1_000_000
 
 
 def bounded_float(high: float, unit: str) -> Callable[[str], float]:
@@ -75,8 +84,21 @@ def bounded_float(high: float, unit: str) -> Callable[[str], float]:
     return parse
 
 
+def ranged_float(low: float, high: float, unit: str) -> Callable[[str], float]:
+    """argparse type: a finite number in [``low``, ``high``] (``unit`` names the quantity in the message)."""
+
+    def parse(text: str) -> float:
+        value = positive_float(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected a number in [{low:g}, {high:g}] {unit}, got {text!r}")
+        return value
+
+    return parse
+
+
 t_final_type = bounded_float(MAX_T_FINAL_S, "s")
-rate_type = bounded_float(MAX_RATE_HZ, "Hz")
+rate_type = ranged_float(MIN_RATE_HZ, MAX_RATE_HZ, "Hz")
+bound_type = ranged_float(MIN_BOUND_DEG, MAX_BOUND_DEG, "deg")
 
 
 def whole_number(text: str, least: int = 1, most: int | None = None) -> int:
@@ -157,6 +179,55 @@ def plant_choice(args: argparse.Namespace) -> Any:
         integrator=args.integrator,
         mjcf_actuators=args.mjcf_actuators,
     )
+
+
+def check_run_inputs(args: argparse.Namespace, robot: Any, choice: Any) -> None:
+    """What ``run`` can check on the loaded robot before the design (which takes minutes on a big arm).
+
+    * MuJoCo's realism knobs: one value or one per joint (``--armature``, ``--damping``, ``--friction-loss``).
+    * The effort limits the run's drive needs (the default sampled loop behind the effort and
+      torque-rate limits, ``--rate-limit``, or ``--saturate``): finite and > 0 on every joint. A
+      URDF's ``effort="0"`` or an MJCF joint whose actuators have no ctrl/force range has none.
+
+    Raises:
+        ConfigError: a knob list of the wrong length, or joints without an effort limit (named,
+            with the options that run without one).
+    """
+    import numpy as np
+
+    if choice.kind == "mujoco":
+        for flag, value in (
+            ("--armature", choice.armature),
+            ("--damping", choice.damping),
+            ("--friction-loss", choice.friction_loss),
+        ):
+            n = 1 if value is None or np.ndim(value) == 0 else len(value)
+            if n not in (1, robot.m):
+                raise ConfigError(f"{flag}: {n} values for a {robot.m}-joint arm: give one value or {robot.m}")
+    saturate = bool(getattr(args, "saturate", False))
+    drive = not args.no_actuator_limits and args.mode == "sampled" and args.robot_server is None
+    if not (drive or saturate):
+        return
+    effort = np.asarray(getattr(robot, "effort_limit", np.full(robot.m, np.nan)), dtype=np.float64)
+    bad = ~(np.isfinite(effort) & (effort > 0))
+    if not np.any(bad):
+        return
+    names = [str(n) for n, b in zip(robot.joint_names, bad, strict=True) if b]
+    where = (
+        "an MJCF actuator ctrlrange/forcerange or joint actuatorfrcrange"
+        if is_mjcf_robot(robot)
+        else 'a URDF <limit effort="..."> > 0'
+    )
+    use = "drop --saturate" if saturate and not drive else "run with --no-actuator-limits (the paper's unlimited arm)"
+    raise ConfigError(
+        f"joint(s) {', '.join(names)} of robot {robot.name!r} have no effort limit (finite, > 0), which the "
+        f"actuator limits need: give one ({where}), or {use}"
+    )
+
+
+def is_mjcf_robot(robot: Any) -> bool:
+    """True for a robot loaded from an MJCF file (MuJoCo's own model)."""
+    return str(getattr(robot, "source", "")).startswith("MJCF")
 
 
 def plant_lines(s: dict[str, Any]) -> list[str]:

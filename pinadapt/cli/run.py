@@ -19,8 +19,10 @@ from pinadapt.cli._common import (
     add_perturbation_options,
     add_plant_arguments,
     add_sensing_options,
+    bound_type,
     bounded_float,
     check_continuous_mode,
+    check_run_inputs,
     finite_float,
     nonnegative_float,
     perturbation_from_args,
@@ -73,7 +75,7 @@ def add_parser(sub: Any) -> None:
     )
     run.add_argument(
         "--bound",
-        type=positive_float,
+        type=bound_type,
         default=1.0,
         metavar="DEG",
         help="steady-state bound |e_i| <= DEG; 1 and 0.5 are the paper's cases (default 1)",
@@ -419,7 +421,7 @@ def _run_designed(args: argparse.Namespace) -> int:
         design_cache.set_enabled(False)
     from pinadapt.plant.engines import load_robot
     from pinadapt.sim.simulate import check_sample_count
-    from pinadapt.studies.experiment import write_outputs
+    from pinadapt.studies.experiment import check_replaceable, write_outputs
     from pinadapt.trajectories.robot_defaults import default_setup
 
     if args.record or args.view:  # fail before the run, not after it
@@ -438,10 +440,12 @@ def _run_designed(args: argparse.Namespace) -> int:
     check_writable_dir(args.out, "--out directory")  # before the run, not after it
     if args.mcap is not None:
         check_writable_dir(args.mcap, "--mcap file")
+    check_replaceable(args.out)  # a summary.json there that pinadapt did not write: refused, not replaced
     overrides = {field: getattr(args, opt) for opt, field in CONSTANT_OPTIONS.items() if getattr(args, opt) is not None}
     sources = {field: f"option {_flag(opt)}" for opt, field in CONSTANT_OPTIONS.items() if field in overrides}
     choice = plant_choice(args)
     robot = load_robot(args.robot, lock=args.lock, choice=choice, gravity_compensated=args.gravity_compensated)
+    check_run_inputs(args, robot, choice)  # knob lengths, effort limits: before the design
     if (args.record or args.view) and getattr(robot, "visual_model", None) is None:  # before the run, with why
         from pinadapt.errors import ViewerError
 

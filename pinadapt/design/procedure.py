@@ -37,14 +37,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pinadapt._validate import positive
+from pinadapt._validate import nonnegative, numeric_array, positive, whole
 from pinadapt.control.constants import DesignConstants
 from pinadapt.design.paper import DEFAULT_K_F, DEFAULT_K_MU
-from pinadapt.errors import DesignConstantError, InfeasibleDesignError
+from pinadapt.errors import DesignConstantError, InfeasibleDesignError, ShapeError
 
 FloatArray = NDArray[np.float64]
 
 #: Defaults of :func:`design_constants` (printed with every result).
+#: The ψ_f [rad/s²] that (78a) uses for k_s when ψ_f = 0 (f ≡ 0: a 1-dof arm without gravity, a massless
+#: outer link): the law needs k_s > 0, and k_s = √m ψ_f / ((1-δ_1)Φ) at this floor is the smallest
+#: positive gain of the procedure's rule; any k_s >= 0 meets (78a) then.
+PSI_F_FLOOR = 1e-9
+
 DESIGN_DEFAULTS: dict[str, Any] = {
     "lambda": 20.0,
     "sqrt_delta_mu_over_b": math.sqrt(0.002) / 0.152,
@@ -161,7 +166,7 @@ def conditions(
     c: DesignConstants, *, dof: int, bound_deg: ArrayLike | None = None, relative_degrees: tuple[int, ...] | None = None
 ) -> tuple[Deltas, tuple[Inequality, ...], FloatArray]:
     """Evaluate every condition of the procedure on ``c``: (δ's, inequalities, λ_i^(1-r_i)Φ in deg)."""
-    m = int(dof)
+    m = whole(dof, "dof", 1)
     if m < 1:
         raise DesignConstantError("dof", dof, ">= 1")
     rd = np.asarray(relative_degrees or (2,) * m, dtype=np.float64)
@@ -201,7 +206,7 @@ def check_design(
 ) -> DesignReport:
     """Evaluate every condition on a given set of constants (never raises for a failed one)."""
     d, rows, guaranteed = conditions(constants, dof=dof, bound_deg=bound_deg, relative_degrees=relative_degrees)
-    m = int(dof)
+    m = whole(dof, "dof", 1)
     bound = None if bound_deg is None else _bound_vector(bound_deg, m)
     return DesignReport(constants, m, tuple(relative_degrees or (2,) * m), bound, d, rows, guaranteed)
 
@@ -230,7 +235,8 @@ def design_constants(
     """Follow the five steps (module docstring) to constants meeting ``bound_deg``.
 
     Args:
-        b_lower: b̲ of (7). psi_f, psi_mu: ψ_f, ψ_μ of (25a-b), > 0 (Assumption 5).
+        b_lower: b̲ of (7). psi_f, psi_mu: ψ_f, ψ_μ of (25a-b), >= 0 [rad/s², 1/(kg·m²)]. ψ_f = 0
+            (f ≡ 0, the best case) is accepted: k_s is then chosen by (78a) at ψ_f = :data:`PSI_F_FLOOR`.
         dof: m. bound_deg: the steady-state bound on |e_i|, scalar or shape (m,) [deg].
         lam: λ_i [1/s]; default 20. delta_mu, Delta, Phi, k_s, sigma_v, sigma_f,
             sigma_mu: give any to fix it instead of choosing it.
@@ -241,8 +247,8 @@ def design_constants(
     Raises:
         InfeasibleDesignError: a condition cannot be met; names it with both sides.
     """
-    m = int(dof)
-    b, pf, pm = positive(b_lower, "b_lower"), positive(psi_f, "psi_f"), positive(psi_mu, "psi_mu")
+    m = whole(dof, "dof", 1)
+    b, pf, pm = positive(b_lower, "b_lower"), nonnegative(psi_f, "psi_f"), nonnegative(psi_mu, "psi_mu")
     if positive(margin, "margin") < 1.0:
         raise DesignConstantError("margin", margin, ">= 1")
     rd = tuple(relative_degrees or (2,) * m)
@@ -299,7 +305,10 @@ def design_constants(
     for name, symbol in (("sigma_mu", "σ_μ"), ("k_s", "k_s"), ("sigma_v", "σ_v"), ("sigma_f", "σ_f")):
         row = lower[symbol]
         if given[name] is None:
-            values[name] = _round_sig(margin * row.rhs, mode="up")
+            rhs = row.rhs
+            if name == "k_s" and rhs <= 0.0:  # ψ_f = 0: (78a) asks k_s >= 0, the law needs k_s > 0: (78a) at the floor
+                rhs = math.sqrt(m) * PSI_F_FLOOR / ((1.0 - d.delta_1) * trial.Phi)
+            values[name] = _round_sig(margin * rhs, mode="up")
             chosen.append((name, f"{row.label}: {margin:g} × lower bound, rounded up"))
         else:
             values[name] = float(given[name])  # type: ignore[arg-type]
@@ -319,7 +328,10 @@ def design_constants(
 
 
 def _bound_vector(bound_deg: ArrayLike, m: int) -> FloatArray:
-    arr = np.broadcast_to(np.asarray(bound_deg, dtype=np.float64), (m,)).copy()
+    raw = numeric_array(bound_deg, "bound_deg")
+    if raw.ndim > 1 or raw.size not in (1, m):
+        raise ShapeError("bound_deg", tuple(raw.shape), (m,))
+    arr = np.broadcast_to(raw.ravel() if raw.ndim else raw, (m,)).copy()
     for v in arr:
         positive(float(v), "bound_deg")
     return arr

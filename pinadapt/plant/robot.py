@@ -124,6 +124,8 @@ class RobotModel:
         self.collision_model = collision_model
         self.locked = tuple(locked)
         self.urdf_path = urdf_path
+        #: URDF <mimic> couplings among the controlled joints (joint -> the joint it mimics); run as independent joints
+        self.mimic_joints: dict[str, str] = {}
         self.reference_q: FloatArray | None = None
         #: where ``reference_q`` comes from (plain words), or None
         self.reference_source: str | None = None
@@ -295,6 +297,11 @@ class RobotModel:
                 visual = collision = None
                 visual_error = " ".join(str(exc).split()) or type(exc).__name__
         robot = cls._assemble(model, visual, collision, pin.neutral(model), lock, gravity, name, source or urdf)
+        robot.mimic_joints = {  # <mimic> couplings among the controlled joints: run as independent joints
+            str(j.get("name")): str(mm.get("joint"))
+            for j in root.iter("joint")
+            if (mm := j.find("mimic")) is not None and j.get("name") in robot.joint_names
+        }
         robot.visual_error = visual_error
         return robot
 
