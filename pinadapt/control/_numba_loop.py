@@ -44,9 +44,9 @@ from pinadapt.control._numba_law import (
     implicit_mu_step,
     weight_rate,
 )
-from pinadapt.control.kernels import ST_NLMS, ST_NONFINITE_INPUT, ST_U_NONFINITE
+from pinadapt.control.kernels import ST_FALLBACK, ST_LIMITED, ST_NLMS, ST_NONFINITE_INPUT, ST_U_NONFINITE
 
-__all__ = ["digital_step", "rk4_finish", "rk4_stage", "weight_rate", "work_size"]
+__all__ = ["arm_step", "arm_work_size", "digital_step", "rk4_finish", "rk4_stage", "weight_rate", "work_size"]
 
 
 @njit(cache=True)
@@ -238,6 +238,170 @@ def digital_step(x, desired, weights, law, est, state, out, work):
         flags[H_U2] = flags[H_U]
         flags[H_U] = 1
     return status
+
+
+# ---------------------------------------------------------------- the controller object's sample (pinadapt.deploy)
+# arm_c: A_* scalars, then P (m*m, row-major), E (m), R T (m), 1e-12 E (m).
+A_ALPHA_V, A_ALPHA_C, A_FF, A_ENFORCED, A_FROZEN, A_REF = range(6)
+N_ARM = 6
+#: A_REF: the reference sample is given (0), a sinusoid (1) or a blended start of one (2), computed here.
+REF_GIVEN, REF_SINUSOID, REF_BLENDED = 0, 1, 2
+
+
+@njit(cache=True)
+def arm_work_size(m, k, n_weights):
+    """Floats of scratch :func:`arm_step` needs besides :func:`digital_step`'s: z, z_d, the torques, θ, the filter."""
+    return 2 * m + m * k + 4 * m + n_weights
+
+
+@njit(cache=True)
+def _reference(t, ref, kind, d):
+    """Sinusoid.sample(t) (and BlendedStart.sample(t) for kind 2) into d (m, K), operation by operation.
+
+    ``ref``: ω (m), φ (m), k π/2 (K), A ω^k (m K), offset (m); for kind 2 then t_b, c (m 3),
+    the shapes' derivative tables (3 K 6), t_b^k (K) and the exponents 0..5 (:mod:`pinadapt.trajectories`).
+    """
+    m, K = d.shape
+    o_ph, o_qt = m, 2 * m
+    o_sc = o_qt + K
+    o_off = o_sc + m * K
+    for i in range(m):
+        wt = ref[i] * t + ref[o_ph + i]
+        for k in range(K):
+            d[i, k] = ref[o_sc + i * K + k] * math.cos(wt + ref[o_qt + k])
+        d[i, 0] += ref[o_off + i]
+    if kind != REF_BLENDED:
+        return
+    o_b = o_off + m
+    dur = ref[o_b]
+    if t >= dur:
+        return
+    o_c = o_b + 1
+    o_poly = o_c + 3 * m
+    o_dk = o_poly + 3 * K * 6
+    o_pw = o_dk + K
+    s = max(t, 0.0) / dur
+    for j in range(3):
+        for k in range(K):
+            acc = 0.0
+            for p in range(6):
+                # the exponents are read, not constants: LLVM would turn pow(s, 2.0) into s * s, which
+                # differs from libm's pow (numpy's s ** arange(6)) in the last bit
+                acc += ref[o_poly + (j * K + k) * 6 + p] * math.pow(s, ref[o_pw + p])
+            scaled = acc / ref[o_dk + k]
+            for i in range(m):
+                d[i, k] += ref[o_c + i * 3 + j] * scaled
+
+
+@njit(cache=True)
+def arm_step(
+    t, q, qdot, desired, weights, law, est, state, out, work, arm_c, ref, vf_y, tau, counts, limited, aw, tau_out
+):
+    """One :meth:`ArmController.step <pinadapt.deploy.controller.ArmController.step>` after its start, in one call.
+
+    The velocity filter (its state ``vf_y``, already started), the reference (``arm_c[A_REF]``: given in
+    ``desired``, or computed into it from ``ref`` by :func:`_reference`), z = P q, ż = P q̇, z_d = P y_d,
+    :func:`digital_step` (no gain estimator), the learned feedforward, τ = P v, the command filter, the
+    drive's rate and effort limits and the weights restored while a limit acts, as
+    :class:`~pinadapt.control.actuated.ActuatedLoop` does them; the torque into ``tau_out`` and the
+    loop's state (``tau``, ``counts`` = [samples, limited samples], ``limited``) updated in place.
+    ``aw``: scratch of :func:`arm_work_size` floats. Returns ``ST_LIMITED`` if a limit acted; with
+    ``ST_FALLBACK`` (a non-finite measurement, reference or law output) nothing was changed.
+    """
+    m = q.size
+    K = desired.shape[1]
+    for i in range(m):
+        if not (math.isfinite(q[i]) and math.isfinite(qdot[i])):
+            return ST_FALLBACK
+    kind = int(arm_c[A_REF])
+    if kind != REF_GIVEN:
+        _reference(t, ref, kind, desired)
+    o_p = N_ARM
+    o_e = o_p + m * m
+    o_r = o_e + m
+    o_tol = o_r + m
+    z = aw[: 2 * m]
+    dz = aw[2 * m : 2 * m + m * K]
+    o = 2 * m + m * K
+    vv = aw[o : o + m]
+    tauv = aw[o + m : o + 2 * m]
+    cmd = aw[o + 2 * m : o + 3 * m]
+    y_old = aw[o + 3 * m : o + 4 * m]
+    frozen = aw[o + 4 * m : o + 4 * m + weights.size]
+    # the velocity filter (VelocityFilter.__call__), its state kept to undo a fallback
+    alpha_v = arm_c[A_ALPHA_V]
+    for i in range(m):
+        y_old[i] = vf_y[i]
+        if alpha_v == 1.0:
+            vv[i] = qdot[i]
+        else:
+            vf_y[i] += alpha_v * (qdot[i] - vf_y[i])
+            vv[i] = vf_y[i]
+    # z = P q, ż = P q̇_f (interleaved), z_d = P y_d
+    for i in range(m):
+        aq = 0.0
+        av = 0.0
+        for j in range(m):
+            pij = arm_c[o_p + i * m + j]
+            aq += pij * q[j]
+            av += pij * vv[j]
+        z[2 * i] = aq
+        z[2 * i + 1] = av
+        for k in range(K):
+            acc = 0.0
+            for j in range(m):
+                acc += arm_c[o_p + i * m + j] * desired[j, k]
+            dz[i * K + k] = acc
+    frozen_mode = arm_c[A_FROZEN] != 0.0
+    if frozen_mode:
+        for j in range(weights.size):
+            frozen[j] = weights[j]
+    status = digital_step(z, dz, weights, law, est, state, out, work)
+    if status & (ST_NONFINITE_INPUT | ST_U_NONFINITE):  # the weights have not moved (no gain estimator)
+        for i in range(m):
+            vf_y[i] = y_old[i]
+        return ST_FALLBACK
+    c_ff = arm_c[A_FF]
+    for i in range(m):
+        vv[i] = out[i]
+        if c_ff != 0.0:
+            vv[i] = out[i] - c_ff * (out[3 * m + i] - dz[i * K + K - 1])  # -c_ff (f̂ - z̈_d)
+    for i in range(m):
+        acc = 0.0
+        for j in range(m):
+            acc += arm_c[o_p + i * m + j] * vv[j]
+        tauv[i] = acc
+    alpha_c = arm_c[A_ALPHA_C]
+    for i in range(m):
+        cmd[i] = tauv[i] if alpha_c == 1.0 else tau[i] + alpha_c * (tauv[i] - tau[i])
+    any_limited = False
+    enforced = arm_c[A_ENFORCED] != 0.0
+    for i in range(m):
+        c = cmd[i]
+        if enforced:  # clip(τ_prev + clip(c - τ_prev, ±R T), ±E), as np.clip: max with the lower, then min
+            step = arm_c[o_r + i]
+            e = arm_c[o_e + i]
+            dc = c - tau[i]
+            dc = max(dc, -step) if not math.isnan(dc) else dc
+            dc = min(dc, step) if not math.isnan(dc) else dc
+            a = tau[i] + dc
+            a = max(a, -e) if not math.isnan(a) else a
+            a = min(a, e) if not math.isnan(a) else a
+        else:
+            a = c
+        tau_out[i] = a
+        lim = abs(a - c) > arm_c[o_tol + i]
+        limited[i] = lim
+        any_limited = any_limited or lim
+    counts[0] += 1
+    if any_limited:
+        counts[1] += 1
+        if frozen_mode:
+            for j in range(weights.size):
+                weights[j] = frozen[j]
+    for i in range(m):
+        tau[i] = tau_out[i]
+    return ST_LIMITED if any_limited else 0
 
 
 # ---------------------------------------------------------------- RK4 with the torque held (pinadapt.sim.zoh)

@@ -122,9 +122,37 @@ class ActuatedLoop:
             raise DesignConstantError("feedforward", feedforward, ">= 0 (1/ĝ, the nominal input gain's inverse)")
         self.feedforward = ff
         self._tau = np.zeros(m)
-        self.limited_samples = 0
-        self.samples = 0
-        self.last_limited = np.zeros(m, dtype=bool)
+        # [samples, limited samples] and the last sample's limited joints: arrays, so that the compiled
+        # step of the controller object (pinadapt.deploy) updates them in place
+        self._counts = np.zeros(2, dtype=np.int64)
+        self._limited = np.zeros(m, dtype=bool)
+
+    @property
+    def samples(self) -> int:
+        """Samples stepped since the last reset."""
+        return int(self._counts[0])
+
+    @samples.setter
+    def samples(self, value: int) -> None:
+        self._counts[0] = value
+
+    @property
+    def limited_samples(self) -> int:
+        """Samples at which a drive limit acted (some joint's τ_k differs from τ_f)."""
+        return int(self._counts[1])
+
+    @limited_samples.setter
+    def limited_samples(self, value: int) -> None:
+        self._counts[1] = value
+
+    @property
+    def last_limited(self) -> NDArray[np.bool_]:
+        """The joints a limit acted on at the last sample, shape (m,) (a copy)."""
+        return self._limited.copy()
+
+    @last_limited.setter
+    def last_limited(self, value: ArrayLike) -> None:
+        self._limited[:] = value
 
     @property
     def weights(self) -> FloatArray:
@@ -171,7 +199,7 @@ class ActuatedLoop:
             if frozen is not None:
                 self.law.weights[:] = frozen
         self._tell_applied(self.scale_inv @ tau)
-        self._tau = tau
+        self._tau[:] = tau  # in place: the compiled step of the controller object holds this array
         return tau.copy()
 
     def apply_limits(self, command: FloatArray, previous: FloatArray) -> FloatArray:
@@ -194,7 +222,7 @@ class ActuatedLoop:
 
     def reset(self) -> None:
         """Back to rest: zero torque, the law's own reset."""
-        self._tau = np.zeros(self.effort.size)
+        self._tau[:] = 0.0
         self.limited_samples = self.samples = 0
         reset = getattr(self.law, "reset", None)
         if callable(reset):

@@ -163,7 +163,8 @@ class DigitalController:
             else as_array(weights, (controller.n_weights,), "weights").copy()
         )
         self.weights = self._initial.copy()
-        self.last: ControlTerms | None = None
+        self._last_out: FloatArray | None = None  # a compiled step's output, its ControlTerms made when read
+        self._last: ControlTerms | None = None
         self._u_hold = np.zeros(controller.layout.m)
         self._pending: deque[FloatArray] = deque()
         self._reset_pending()
@@ -188,6 +189,17 @@ class DigitalController:
             self._work = np.zeros(
                 kernels.work_size(self._kernel_module, pack, self._kernel_args[1], state, controller.n_weights)
             )
+
+    @property
+    def last(self) -> ControlTerms | None:
+        """The :class:`ControlTerms` of the last step (None before)."""
+        if self._last is None and self._last_out is not None:
+            self._last = ControlTerms(*kernels.terms_from_out(self._last_out, self.controller.layout.m))
+        return self._last
+
+    @last.setter
+    def last(self, terms: ControlTerms | None) -> None:
+        self._last, self._last_out = terms, None
 
     @property
     def compiled(self) -> bool:

@@ -66,6 +66,9 @@ KERNELS = ("auto", "compiled", "numpy")
 
 #: Status bits returned by the compiled sampled-data step.
 ST_NONFINITE_INPUT, ST_U_NONFINITE, ST_NLMS = 1, 2, 4
+#: Status bits of the compiled controller-object step (``_numba_loop.arm_step``): a drive limit acted this
+#: sample; nothing was changed and the numpy path must take this sample (a non-finite input or output).
+ST_LIMITED, ST_FALLBACK = 8, 16
 
 _module: ModuleType | None = None
 _import_error: str | None = None

@@ -19,6 +19,11 @@ starts the reference at the measured state (or give the start to ``reset``). ``t
 since that start [s]; a loop that counts samples passes k·T. Nothing here knows the
 robot's model: the object holds constants only (:meth:`ArmController.describe` lists them, with
 what the design computed offline from the model and how).
+
+Steps 1-4 run in one compiled call per sample (:mod:`pinadapt.deploy._fast`) where the law has the
+compiled kernel and no gain estimator (a design's controller); the numpy code of this module and of
+:class:`~pinadapt.control.actuated.ActuatedLoop` is the reference it reproduces (to rounding) and the
+path everything else takes.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from pinadapt.control.actuated import ActuatedLoop
 from pinadapt.control.controller import ControlTerms, RobustAdaptiveController
 from pinadapt.control.digital import DEFAULT_KAPPA, DigitalController
 from pinadapt.control.sensing import Sensing, VelocityFilter
+from pinadapt.deploy._fast import CompiledStep, compiled_step
 from pinadapt.errors import DesignConstantError, NonFiniteError
 from pinadapt.trajectories.base import Trajectory
 from pinadapt.trajectories.blend import DEFAULT_BLEND_S, blended
@@ -178,11 +184,21 @@ class ArmController:
             va = np.zeros(self.m) if qdot is None else as_array(qdot, (self.m,), "qdot")
             self._start(qa, va)
 
+    #: the compiled sample (:mod:`pinadapt.deploy._fast`): built at the first start; False: the numpy path only
+    _use_compiled = True
+    _fast: CompiledStep | None = None
+    _fast_built = False
+
     def _start(self, q: FloatArray, qdot: FloatArray) -> None:
         self.start_q, self.start_qdot = q.copy(), qdot.copy()
         self.reference = blended(self.trajectory, q, qdot, self.blend_s)
         self.velocity_filter.reset(qdot)
         self._started = True
+        if not self._fast_built:
+            self._fast = compiled_step(self) if self._use_compiled else None
+            self._fast_built = True
+        if self._fast is not None:
+            self._fast.set_reference(self.reference)
 
     # ------------------------------------------------------------------ the sample
     def step(self, t: float, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
@@ -193,6 +209,16 @@ class ArmController:
             q: measured joint angles, shape (m,) [rad].
             qdot: measured joint velocities, shape (m,) [rad/s] (the controller low-passes them).
         """
+        fast = self._fast
+        if fast is not None and self._started:
+            tau = fast.step(t, q, qdot)
+            if tau is not None:
+                return tau
+        return self._step_numpy(t, q, qdot)
+
+    def _step_numpy(self, t: float, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
+        """:meth:`step` with q, q̇ converted and checked, the start made: the compiled sample
+        (:mod:`pinadapt.deploy._fast`) where it applies, else the numpy reference below it."""
         m = self.m
         if not (type(q) is np.ndarray and q.shape == (m,) and q.dtype == np.float64):
             q = as_array(q, (m,), "q", finite=False)
@@ -204,6 +230,12 @@ class ArmController:
                     f"the first sample (the start) must be finite: q={q.tolist()}, qdot={qdot.tolist()}"
                 )
             self._start(q, qdot)
+        fast = self._fast
+        if fast is not None:  # q, q̇ converted and the start done: the compiled sample if it can take it
+            tau = fast.step(t, q, qdot)
+            if tau is not None:
+                return tau
+            fast.sync()
         v = self.velocity_filter(qdot)
         x = self._x
         x[0::2] = q
