@@ -12,14 +12,46 @@ import pytest
 
 from pinadapt import paper_constants, paper_trajectory
 from pinadapt.cli import main
-from pinadapt.studies import bench_peers
+from pinadapt.studies import bench_peers, benchmark
 
 TINY = ["--steps", "20", "--step-samples", "20", "--repeats", "1", "--bounds-samples", "2000", "--t-final", "0.05"]
-TINY += ["--robots", "two_link"]
+TINY += ["--robots", "two_link", "--object-calls", "30"]
+
+
+class _TwoLinkSetup:
+    """What the controller-object timing needs of ``pinadapt.setup("two_link")``, without the design's seconds."""
+
+    def __init__(self):
+        from pinadapt.control.controller import RobustAdaptiveController
+        from pinadapt.control.layout import OutputLayout
+        from pinadapt.design.placement import default_networks
+        from pinadapt.plant.robot import RobotModel
+
+        self.robot = RobotModel.load("two_link")
+        self.q0 = np.zeros(2)
+        traj = paper_trajectory()
+        self._law = RobustAdaptiveController(paper_constants(1.0), default_networks(traj), OutputLayout.manipulator(2))
+        self._traj = traj
+
+    def make_controller(self):
+        from pinadapt.deploy.controller import ArmController
+
+        return ArmController(
+            self._law,
+            sample_time=1e-3,
+            trajectory=self._traj,
+            effort=self.robot.effort_limit,
+            rate=10 * self.robot.effort_limit,
+            scale=np.array([[1.2, 0.1], [0.1, 0.8]]),
+            command_filter_s=0.005,
+            feedforward=1.0,
+            gain_bound=100.0,
+        )
 
 
 def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(bench_peers, "peer_available", lambda name: False)  # as on a machine without the extras
+    monkeypatch.setitem(benchmark._SETUPS, "two_link", _TwoLinkSetup())
     out = tmp_path / "sub" / "bench.json"
     assert main(["bench", *TINY, "--peers", "drake", "--out", str(out)]) == 0
     text = capsys.readouterr().out
@@ -30,8 +62,17 @@ def test_bench_prints_the_tables_and_writes_the_json(tmp_path, capsys, monkeypat
     assert not list(tmp_path.glob("sub/*.part"))
     assert {"machine", "load_before", "load_after", "controller_step", "simulation", "bounds", "peers"} <= set(report)
     assert report["machine"]["cores"] >= 1 and report["machine"]["blas"]
-    assert set(report["load_at_start_of"]) == {"controller_step", "simulation", "contract", "bounds", "peers"}
-    assert text.count("; load ") == 1 + 5  # the header, and every table carries its load
+    sections = {"controller_step", "controller_object", "simulation", "contract", "bounds", "peers"}
+    assert set(report["load_at_start_of"]) == sections
+    assert text.count("; load ") == 1 + 6  # the header, and every table carries its load
+    obj = report["controller_object"]  # what a user's loop calls, beside the bare law's step, and the ratio
+    assert obj["calls"] == 30 and obj["bare_law"]["compiled"]
+    for key in ("controller", "bare_law"):
+        assert 0 < obj[key]["median_us"] <= obj[key]["p99_us"]
+    assert obj["ratio_median"] == pytest.approx(obj["controller"]["median_us"] / obj["bare_law"]["median_us"])
+    assert obj["closed_loop"]["wall_s_per_simulated_s"] > 0
+    for phrase in ("controller object", "ArmController.step(t, q, qdot)", "ratio object / law", "per simulated second"):
+        assert phrase in text
     kinds = {(r["robot"], r["kernel"]) for r in report["controller_step"]}
     assert kinds == {("two_link", "compiled"), ("two_link", "numpy")}
     for row in report["controller_step"]:

@@ -25,7 +25,8 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "bench",
         help="how fast: controller step, simulation, bounds, and Drake/RTB side by side",
-        description="Time the controller step (1 kHz closed loop), the paper's 2 s case (continuous and sampled "
+        description="Time the controller step (1 kHz closed loop), the controller object's step (ArmController, what "
+        "your loop calls) beside the bare law's, the paper's 2 s case (continuous and sampled "
         "at 1 kHz), the bounds sampling stage, and the same sampled loop in Drake and Robotics Toolbox "
         "(pip install 'pinadapt[bench]'). One core; prints the machine and the load; writes JSON.",
     )
@@ -60,6 +61,14 @@ def add_parser(sub: Any) -> None:
         action="store_true",
         help="skip the step-time contract's extra figures (allocations, bare loop, run wall time, import time)",
     )
+    p.add_argument(
+        "--object-calls",
+        type=lambda text: whole_number(text, 0),
+        default=20_000,
+        metavar="N",
+        help="timed calls of the controller object's step (ArmController.step, designs the two-link set-up "
+        "first) beside the bare law's; 0: skip (default %(default)s)",
+    )
     p.add_argument("--repeats", type=whole_number, default=3, metavar="K", help="runs per figure, median (default 3)")
     p.add_argument(
         "--peers", nargs="*", choices=PEERS, default=list(PEERS), help="peers to run (default both; none: --peers)"
@@ -92,6 +101,7 @@ def bench_command(args: argparse.Namespace) -> int:
         step_samples=args.step_samples,
         contract=not args.no_contract,
         rt_priority=args.rt_priority,
+        object_calls=args.object_calls,
         progress=None if args.json else lambda line: print(f"  ... {line}", file=sys.stderr),
     )
     report["options"] = {k: v for k, v in vars(args).items() if k not in ("handler", "command")}
@@ -151,6 +161,7 @@ def print_report(r: dict[str, Any]) -> None:
             f"{s['median_us']:>9.1f} {s['p99_us']:>8.1f} {s['p999_us']:>8.1f} {s['max_us']:>8.1f} {s['mean_us']:>8.1f} "
             f"{s['cpu_median_us']:>7.1f} {s['cpu_max_us']:>8.1f}  {'; '.join(verdict)}".rstrip()
         )
+    _print_object(r.get("controller_object") or {}, tg, _load(r, "controller_object"))
     print(
         f"\nclosed-loop simulation: the paper's case 1 on the two-link arm, {st['t_final_s']:g} s "
         f"(median of {st['repeats']}){_load(r, 'simulation')}"
@@ -184,6 +195,33 @@ def print_report(r: dict[str, Any]) -> None:
         print(f"  {b['robot']:<9} {b['dof']:>3} joints  {b['configurations_per_s']:>12,.0f} configurations/s")
     _print_peers(r["peers"], _load(r, "peers"))
     _print_same_work(r["same_work"])
+
+
+def _print_object(o: dict[str, Any], tg: dict[str, Any], load: str) -> None:
+    if not o or "skipped" in o:
+        return
+    print(
+        f"\ncontroller object: pinadapt.setup({o['robot']!r}).make_controller(), its step (velocity filter, blended "
+        f"reference, z = P q, law, feedforward, command filter, drive limits) interleaved with the bare law's step "
+        f"on the same law, {o['calls']:,} calls each after {o['warm_up_calls']:,}, closed loop at 1 kHz{load}"
+    )
+    print(f"  {'call':<40} {'median µs':>9} {'p99 µs':>8} {'p99.9 µs':>8} {'max µs':>8}")
+    for key in ("controller", "bare_law"):
+        row = o[key]
+        print(
+            f"  {row['call']:<40} {row['median_us']:>9.1f} {row['p99_us']:>8.1f} {row['p999_us']:>8.1f} "
+            f"{row['max_us']:>8.1f}"
+        )
+    lim = tg.get("object_over_law", 1.5)
+    print(
+        f"  ratio object / law: median {o['ratio_median']:.2f}x, p99 {o['ratio_p99']:.2f}x; target median <= {lim:g}x: "
+        f"{_met(o['ratio_median'] <= lim)}"
+    )
+    cl = o["closed_loop"]
+    print(
+        f"  whole closed loop ({cl['call']}: sensors, controller, drive, RK4 plant): "
+        f"{cl['wall_s_per_simulated_s']:.3f} s wall per simulated second (median of {len(cl['all_wall_s'])})"
+    )
 
 
 def _print_contract(c: dict[str, Any], tg: dict[str, Any], load: str) -> None:

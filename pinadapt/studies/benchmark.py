@@ -26,7 +26,13 @@
    Drake and in Robotics Toolbox for Python, with the ratio of their wall time
    to pinadapt's.
 
-5. **The step-time contract**: the compiled step's memory (tracemalloc: net
+5. **The controller object** (:func:`controller_object_times`): ``ArmController.step`` of
+   ``pinadapt.setup("two_link").make_controller()``, what a user's loop calls (velocity filter,
+   blended reference, conditioning, feedforward, command filter, drive limits), interleaved with the
+   bare law's ``DigitalController.step`` on the same law; median and p99 of each, their ratio, and the
+   whole closed loop's wall time per simulated second.
+
+6. **The step-time contract**: the compiled step's memory (tracemalloc: net
    growth and transient peak; numba's own allocations when its statistics are
    on), the bare sampled loop (step and hold, nothing recorded) against
    ``simulate(mode="sampled")``, ``pinadapt run --mode sampled --rate 1000``'s
@@ -77,6 +83,7 @@ TARGETS: dict[str, float] = {
     "simulate_over_bare": 1.2,
     "run_sampled_wall_s": 0.12,
     "import_s": 0.3,
+    "object_over_law": 1.5,
     "drake_ratio": 1.5,
     "rtb_ratio": 10.0,
 }
@@ -197,6 +204,119 @@ def step_times(*, robot: str, kernel: str, steps: int, repeats: int, pause_s: fl
         "cpu_max_us": float(np.max(cpu_times) / 1e3),
         "compiled_while_timed": warmup.compiled_signatures() - signatures,
         "gc_disabled": True,
+    }
+
+
+_SETUPS: dict[str, Any] = {}
+
+
+def _design(robot: str) -> Any:
+    """``pinadapt.setup(robot)``, designed once per process (no pickle: the design is rebuilt, not loaded)."""
+    if robot not in _SETUPS:
+        from pinadapt.design.setup import setup
+
+        _SETUPS[robot] = setup(robot)
+    return _SETUPS[robot]
+
+
+def controller_object_times(
+    *,
+    robot: str = "two_link",
+    calls: int = 20_000,
+    warm_up_calls: int = 2_000,
+    t_final: float = 2.0,
+    repeats: int = 3,
+) -> dict[str, Any]:
+    """What a user's loop pays: ``ArmController.step`` (its filters included) beside the bare law's step.
+
+    The controller is ``pinadapt.setup(robot).make_controller()`` (its sensing, reference blend,
+    conditioning, feedforward, command filter and drive limits), run in a closed loop at its rate on the
+    set-up's arm through the sensors of its sensing (delay, encoder, noise) and the drive; the bare law
+    is a :class:`DigitalController` of the same law and settings (compiled kernel), fed at each sample
+    what the controller's law was fed (z = P q, ż = P q̇_f, P y_d, computed outside the timing). The
+    two calls are timed interleaved, sample by sample, after ``warm_up_calls`` untimed samples, with
+    the garbage collector off. Also: the whole closed loop (``pinadapt.simulate`` of the controller,
+    sensors, drive and RK4 plant included) in wall seconds per simulated second: the median of
+    ``repeats`` runs of ``t_final`` seconds.
+    """
+    from pinadapt.plant.actuators import actuator_model
+    from pinadapt.sim.closed_loop import simulate_controller
+    from pinadapt.sim.sensors import SensorModel
+
+    s = _design(robot)
+    ctrl = s.make_controller()
+    T = ctrl.sample_time
+    bare = DigitalController(
+        ctrl.law,
+        T,
+        kappa=ctrl.kappa,
+        input_delay=ctrl.sensing.delay_samples,
+        gain_bound=ctrl.gain_bound,
+        kernel="compiled" if kernels.compiled_module() is not None else "numpy",
+    )
+    warmup.warm_up(bare)
+    plant = s.robot
+    m = plant.m
+    hold = HoldIntegrator(acceleration_function(plant), m, T / 4, 4)
+    drive = actuator_model(plant.effort_limit)
+    sensors = SensorModel(ctrl.sensing, T, seed=0)
+    P = ctrl.loop.scale
+    n = int(calls) + int(warm_up_calls)
+    a_ns, b_ns = np.empty(n), np.empty(n)
+    q = np.asarray(s.q0 if s.q0 is not None else ctrl.trajectory.sample(0.0)[:, 0], dtype=np.float64).copy()
+    v = np.zeros(m)
+    sensors.reset(q, v)
+    pending = [np.zeros(m) for _ in range(ctrl.sensing.delay_samples)]
+    tau_prev = np.zeros(m)
+    xz = np.empty(2 * m)
+    clock = time.perf_counter_ns
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for k in range(n):
+            t = k * T
+            q_m, v_m = sensors.measure(q, v)
+            started = clock()
+            tau = ctrl.step(t, q_m, v_m)
+            a_ns[k] = clock() - started
+            xz[0::2] = P @ q_m
+            xz[1::2] = P @ ctrl.velocity_filter._y
+            dz = P @ ctrl.reference.sample(t)
+            started = clock()
+            bare.step(t, xz, dz)
+            b_ns[k] = clock() - started
+            pending.append(tau)
+            applied = drive.apply(pending.pop(0), tau_prev, T)
+            tau_prev = applied
+            q, v = hold(q, v, applied, t)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    a_us, b_us = a_ns[int(warm_up_calls) :] / 1e3, b_ns[int(warm_up_calls) :] / 1e3
+    sim_t = float(t_final)
+    walls = []
+    for _ in range(max(1, int(repeats))):
+        started_s = time.perf_counter()
+        simulate_controller(ctrl, plant=plant, t_final=sim_t)
+        walls.append(time.perf_counter() - started_s)
+    obj = _percentiles(a_us)
+    law_row = _percentiles(b_us)
+    return {
+        "robot": robot,
+        "dof": m,
+        "calls": int(calls),
+        "warm_up_calls": int(warm_up_calls),
+        "controller": {**obj, "call": "ArmController.step(t, q, qdot)"},
+        "bare_law": {**law_row, "call": "DigitalController.step(t, x, desired)", "compiled": bare.compiled},
+        "ratio_median": obj["median_us"] / law_row["median_us"],
+        "ratio_p99": obj["p99_us"] / law_row["p99_us"],
+        "limited_fraction": ctrl.loop.limited_samples / max(ctrl.loop.samples, 1),
+        "closed_loop": {
+            "call": f"pinadapt.simulate(ctrl, plant=setup.robot, t_final={sim_t:g})",
+            "simulated_s": sim_t,
+            "wall_s_per_simulated_s": float(np.median(walls)) / sim_t,
+            "all_wall_s": walls,
+        },
     }
 
 
@@ -642,6 +762,7 @@ def run_benchmark(
     step_samples: int = 100_000,
     contract: bool = True,
     rt_priority: int = 0,
+    object_calls: int = 20_000,
 ) -> dict[str, Any]:
     """Run every measurement of the module docstring; returns plain data (JSON-ready).
 
@@ -659,6 +780,8 @@ def run_benchmark(
         rt_priority: time the controller step under SCHED_FIFO at this priority, as a real-time
             loop runs (:mod:`pinadapt.realtime.sched`; 0, the default: the ordinary scheduler).
             The timing loop does not block, so it holds one core for its duration.
+        object_calls: timed calls of the controller object's step beside the bare law's
+            (:func:`controller_object_times`; it designs the two-link set-up first); 0: skip.
     """
     for name, value in (
         ("steps", steps),
@@ -708,6 +831,16 @@ def run_benchmark(
         ]
         if restore is not None:
             restore()
+        if int(object_calls) > 0:
+            section("controller_object")
+            object_row: dict[str, Any] = controller_object_times(
+                calls=int(object_calls),
+                warm_up_calls=min(2_000, int(object_calls)),
+                t_final=t_final,
+                repeats=int(repeats),
+            )
+        else:
+            object_row = {"skipped": "not asked for"}
         section("simulation")
         sim_rows = [
             simulation_times(mode=mode, kernel=kind, repeats=int(repeats), t_final=t_final)
@@ -756,6 +889,7 @@ def run_benchmark(
         },
         "targets": TARGETS,
         "controller_step": step_rows,
+        "controller_object": object_row,
         "contract": contract_rows,
         "simulation": sim_rows,
         "bounds": bounds_rows,
