@@ -206,7 +206,7 @@ def _print_object(o: dict[str, Any], tg: dict[str, Any], load: str) -> None:
         f"on the same law, {o['calls']:,} calls each after {o['warm_up_calls']:,}, closed loop at 1 kHz{load}"
     )
     print(f"  {'call':<40} {'median µs':>9} {'p99 µs':>8} {'p99.9 µs':>8} {'max µs':>8}")
-    for key in ("controller", "bare_law"):
+    for key in ("controller", "bare_law", "controller_numpy"):
         row = o[key]
         print(
             f"  {row['call']:<40} {row['median_us']:>9.1f} {row['p99_us']:>8.1f} {row['p999_us']:>8.1f} "

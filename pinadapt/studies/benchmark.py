@@ -233,11 +233,12 @@ def controller_object_times(
     conditioning, feedforward, command filter and drive limits), run in a closed loop at its rate on the
     set-up's arm through the sensors of its sensing (delay, encoder, noise) and the drive; the bare law
     is a :class:`DigitalController` of the same law and settings (compiled kernel), fed at each sample
-    what the controller's law was fed (z = P q, ż = P q̇_f, P y_d, computed outside the timing). The
-    two calls are timed interleaved, sample by sample, after ``warm_up_calls`` untimed samples, with
-    the garbage collector off. Also: the whole closed loop (``pinadapt.simulate`` of the controller,
-    sensors, drive and RK4 plant included) in wall seconds per simulated second: the median of
-    ``repeats`` runs of ``t_final`` seconds.
+    what the controller's law was fed (z = P q, ż = P q̇_f, P y_d, computed outside the timing); a
+    second copy of the controller on its numpy path (the reference the compiled sample reproduces,
+    :mod:`pinadapt.deploy._fast`) gets the same measurements. The three calls are timed interleaved,
+    sample by sample, after ``warm_up_calls`` untimed samples, with the garbage collector off. Also:
+    the whole closed loop (``pinadapt.simulate`` of the controller, sensors, drive and RK4 plant
+    included) in wall seconds per simulated second: the median of ``repeats`` runs of ``t_final`` s.
     """
     from pinadapt.plant.actuators import actuator_model
     from pinadapt.sim.closed_loop import simulate_controller
@@ -245,6 +246,8 @@ def controller_object_times(
 
     s = _design(robot)
     ctrl = s.make_controller()
+    numpy_ctrl = s.make_controller()  # the same controller on its numpy path (the reference of the compiled sample)
+    numpy_ctrl._use_compiled = False
     T = ctrl.sample_time
     bare = DigitalController(
         ctrl.law,
@@ -262,7 +265,7 @@ def controller_object_times(
     sensors = SensorModel(ctrl.sensing, T, seed=0)
     P = ctrl.loop.scale
     n = int(calls) + int(warm_up_calls)
-    a_ns, b_ns = np.empty(n), np.empty(n)
+    a_ns, b_ns, c_ns = np.empty(n), np.empty(n), np.empty(n)
     q = np.asarray(s.q0 if s.q0 is not None else ctrl.trajectory.sample(0.0)[:, 0], dtype=np.float64).copy()
     v = np.zeros(m)
     sensors.reset(q, v)
@@ -279,6 +282,9 @@ def controller_object_times(
             started = clock()
             tau = ctrl.step(t, q_m, v_m)
             a_ns[k] = clock() - started
+            started = clock()
+            numpy_ctrl.step(t, q_m, v_m)
+            c_ns[k] = clock() - started
             xz[0::2] = P @ q_m
             xz[1::2] = P @ ctrl.velocity_filter._y
             dz = P @ ctrl.reference.sample(t)
@@ -292,7 +298,8 @@ def controller_object_times(
     finally:
         if gc_was_enabled:
             gc.enable()
-    a_us, b_us = a_ns[int(warm_up_calls) :] / 1e3, b_ns[int(warm_up_calls) :] / 1e3
+    w = int(warm_up_calls)
+    a_us, b_us, c_us = a_ns[w:] / 1e3, b_ns[w:] / 1e3, c_ns[w:] / 1e3
     sim_t = float(t_final)
     walls = []
     for _ in range(max(1, int(repeats))):
@@ -308,6 +315,8 @@ def controller_object_times(
         "warm_up_calls": int(warm_up_calls),
         "controller": {**obj, "call": "ArmController.step(t, q, qdot)"},
         "bare_law": {**law_row, "call": "DigitalController.step(t, x, desired)", "compiled": bare.compiled},
+        "controller_numpy": {**_percentiles(c_us), "call": "ArmController.step, numpy path"},
+        "compiled_sample": ctrl._fast is not None,
         "ratio_median": obj["median_us"] / law_row["median_us"],
         "ratio_p99": obj["p99_us"] / law_row["p99_us"],
         "limited_fraction": ctrl.loop.limited_samples / max(ctrl.loop.samples, 1),
