@@ -42,7 +42,7 @@ __all__ = ["CompiledStep", "compiled_step"]
 
 _F64 = np.dtype(np.float64)
 # _numba_loop's constants (not imported here: importing that module compiles or loads the kernels)
-_N_ARM, _REF_GIVEN, _REF_SINUSOID, _REF_BLENDED = 6, 0, 1, 2
+_REF_GIVEN, _REF_SINUSOID, _REF_BLENDED = 0, 1, 2
 
 
 def compiled_step(ctrl: ArmController) -> CompiledStep | None:
@@ -83,26 +83,7 @@ class CompiledStep:
         self.m = m
         self.k = digital.controller.layout.desired_shape[1]
         self._desired_shape = (m, self.k)
-        head = [
-            ctrl.velocity_filter.alpha,
-            loop._alpha,
-            loop.feedforward,
-            1.0 if loop.enforced else 0.0,
-            1.0 if loop.adaptation == "frozen" else 0.0,
-            float(_REF_GIVEN),
-        ]
-        self._arm_c = np.ascontiguousarray(
-            np.concatenate(
-                [
-                    np.array(head),
-                    loop.scale.ravel(),
-                    loop.effort,
-                    loop.rate * loop.sample_time,  # the step of apply_limits
-                    1e-12 * loop.effort,  # the tolerance of "limited"
-                ]
-            ),
-            dtype=np.float64,
-        )
+        self._arm_c = self._constants(_REF_GIVEN)
         args = digital._kernel_args
         assert args is not None  # digital.compiled
         self._law, self._est = args
@@ -116,10 +97,30 @@ class CompiledStep:
         self._reference: Any = None
         self._given = True
 
+    def _constants(self, kind: int) -> FloatArray:
+        """The ``arm_c`` argument: the filters', feedforward's and limits' constants, read from the objects now."""
+        ctrl, loop = self.ctrl, self.loop
+        head = [
+            ctrl.velocity_filter.alpha,
+            loop._alpha,
+            loop.feedforward,
+            1.0 if loop.enforced else 0.0,
+            1.0 if loop.adaptation == "frozen" else 0.0,
+            float(kind),
+        ]
+        parts = [
+            np.array(head),
+            loop.scale.ravel(),
+            loop.effort,
+            loop.rate * loop.sample_time,  # the step of apply_limits
+            1e-12 * loop.effort,  # the tolerance of "limited"
+        ]
+        return np.ascontiguousarray(np.concatenate(parts), dtype=np.float64)
+
     def set_reference(self, reference: Any) -> None:
-        """Use ``reference`` (the controller's r(t)) from now on."""
+        """Use ``reference`` (the controller's r(t)) from now on; the constants are read again (at every start)."""
         kind, arrays = reference_arrays(reference, self.m, self.k)
-        self._arm_c[5] = float(kind)
+        self._arm_c = self._constants(kind)
         self._ref = arrays
         self._reference = reference
         self._given = kind == _REF_GIVEN
