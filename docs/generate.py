@@ -1143,6 +1143,8 @@ def section_bench(ctx: Context) -> None:
             "--t-final",
             "0.2",
             "--peers",
+            "--object-calls",
+            "2000",
         ],
     )
     args = ["bench", "--out", "bench.json", *extra]
@@ -1197,6 +1199,34 @@ def section_bench(ctx: Context) -> None:
             rows,
         )
     )
+    obj = d.get("controller_object") or {}
+    if obj and "skipped" not in obj:
+        rows = [
+            [f"`{obj[k]['call']}`", f"{obj[k]['median_us']:.1f} µs", f"{obj[k]['p99_us']:.1f} µs"]
+            for k in ("controller", "bare_law", "controller_numpy")
+            if k in obj
+        ]
+        rows.append(
+            [
+                "ratio, controller object / bare law",
+                f"{obj['ratio_median']:.2f}×",
+                f"{obj['ratio_p99']:.2f}×",
+            ]
+        )
+        cl = obj["closed_loop"]
+        body += "\n" + table(
+            [
+                f"the controller object of `pinadapt.setup({obj['robot']!r})`, {obj['calls']:,} calls each, "
+                "interleaved, closed loop at 1 kHz",
+                "median (wall)",
+                "p99 (wall)",
+            ],
+            rows,
+        )
+        body += (
+            f"\nThe whole closed loop (`{cl['call']}`: sensors, the controller object, the drive, RK4 plant): "
+            f"{cl['wall_s_per_simulated_s']:.3f} s of wall time per simulated second.\n"
+        )
     sims: dict[str, dict[str, dict]] = {}
     for r in d["simulation"]:
         sims.setdefault(r["case"], {})[r["kernel"]] = r
@@ -1238,6 +1268,16 @@ def section_bench(ctx: Context) -> None:
                     f"{cs['cpu_median_us']:.1f} µs" + (" (met)" if cs["cpu_median_us"] <= tg[key] else " (not met)"),
                 ]
             )
+    if obj and "skipped" not in obj and "object_over_law" in tg:
+        lim = tg["object_over_law"]
+        trows.append(
+            [
+                "controller object / bare law, median",
+                f"≤ {g(lim)}×",
+                f"{obj['ratio_median']:.2f}×" + (" (met)" if obj["ratio_median"] <= lim else " (not met)"),
+                "-",
+            ]
+        )
     cs = sims.get("sampled 1 kHz", {}).get("compiled")
     if cs and "sampled_1khz_wall_s" in tg:
         lim = tg["sampled_1khz_wall_s"]
