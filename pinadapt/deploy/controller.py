@@ -184,7 +184,8 @@ class ArmController:
             va = np.zeros(self.m) if qdot is None else as_array(qdot, (self.m,), "qdot")
             self._start(qa, va)
 
-    #: the compiled sample (:mod:`pinadapt.deploy._fast`): built at the first start; False: the numpy path only
+    #: the compiled sample (:mod:`pinadapt.deploy._fast`), built at the first start (``_use_compiled``
+    #: False: the numpy path only)
     _use_compiled = True
     _fast: CompiledStep | None = None
     _fast_built = False
