@@ -163,7 +163,8 @@ class DigitalController:
             else as_array(weights, (controller.n_weights,), "weights").copy()
         )
         self._weights: FloatArray = self._initial.copy()
-        self.last: ControlTerms | None = None
+        self._last_out: FloatArray | None = None  # a compiled step's output, its ControlTerms made when read
+        self._last: ControlTerms | None = None
         self._u_hold = np.zeros(controller.layout.m)
         self._pending: deque[FloatArray] = deque()
         self._reset_pending()
@@ -208,6 +209,17 @@ class DigitalController:
     def weights(self, value: ArrayLike) -> None:
         new = as_array(value, (self.controller.n_weights,), "weights")
         self._weights[...] = new
+
+    @property
+    def last(self) -> ControlTerms | None:
+        """The :class:`ControlTerms` of the last step (None before)."""
+        if self._last is None and self._last_out is not None:
+            self._last = ControlTerms(*kernels.terms_from_out(self._last_out, self.controller.layout.m))
+        return self._last
+
+    @last.setter
+    def last(self, terms: ControlTerms | None) -> None:
+        self._last, self._last_out = terms, None
 
     @property
     def compiled(self) -> bool:
