@@ -69,6 +69,7 @@ nav:
   - Bounds and design: bounds-and-design.md
   - Sampled-data control: sampled-data.md
   - Actuators and conditioning: actuators.md
+  - A real loop: real-loop.md
   - Other arms: other-arms.md
   - Gallery: gallery.md
   - MuJoCo as the plant: mujoco.md
@@ -88,6 +89,7 @@ nav:
       - trajectories: api/trajectories.md
       - design: api/design.md
       - sim: api/sim.md
+      - deploy: api/deploy.md
       - baselines: api/baselines.md
       - realtime: api/realtime.md
       - viz: api/viz.md

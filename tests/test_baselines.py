@@ -13,6 +13,7 @@ from pinadapt.baselines.pd import PDController, pd_gain_from_design
 from pinadapt.baselines.slotine_li import SlotineLiController, inertial_parameters
 from pinadapt.control.interface import ForwardEulerLoop
 from pinadapt.control.layout import manipulator_desired, manipulator_state
+from pinadapt.control.sensing import Sensing
 from pinadapt.sim.simulate import simulate
 from pinadapt.studies.compare_setup import prior_weights
 from pinadapt.trajectories.base import paper_trajectory
@@ -113,7 +114,7 @@ def test_known_approximation_is_the_ce_effort_at_the_fixed_fit():
 def test_sampled_mode_runs_a_baseline_by_forward_euler_and_stops_a_nonfinite_output(two_link):
     pd = PDController(LAYOUT, 20.0, pd_gain_from_design(C.k_s, C.b_lower))
     cont = simulate(plant=two_link, controller=pd, trajectory=TRAJ, t_final=0.5)
-    free = {"mode": "sampled", "actuators": False}  # the forward-Euler loop itself, on the unlimited arm
+    free = {"mode": "sampled", "actuators": False, "sensing": Sensing.exact()}  # the forward-Euler loop, ideal
     samp = simulate(plant=two_link, controller=pd, trajectory=TRAJ, t_final=0.5, rate_hz=2000.0, **free)
     assert samp.info["digital"]["weight_update"].startswith("forward Euler")
     e_c, e_s = (np.degrees(np.abs(r.e[r.window(0.3, 0.5)]).max()) for r in (cont, samp))

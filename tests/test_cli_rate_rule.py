@@ -43,6 +43,7 @@ def test_rate_without_tube_bounds_is_one_line_exit_2(capsys):
 def test_run_at_1khz_applies_the_rate_rule_and_meets_the_paper_bound(tmp_path):
     out = tmp_path / "o"
     argv = ["run", "--mode", "sampled", "--rate", "1000", "--conditioning", "none", "--no-actuator-limits"]
+    argv += ["--ideal-sensing", "--t-final", "2", "--window", "1", "2"]  # the rule's own setting: the ideal loop
     assert main([*argv, "--no-figures", "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["met"] and max(s["max_abs_error_deg"]) <= 1.0

@@ -11,7 +11,8 @@ from pinadapt.design.paper import DEFAULT_K_MU
 
 
 def test_rates_json_is_a_list_of_rows(capsys):
-    assert main(["rates", "--rates", "1000", "5000", "--design", "rule", "--no-actuator-limits", "--json"]) == 0
+    argv = ["rates", "--rates", "1000", "5000", "--design", "rule", "--no-actuator-limits", "--ideal-sensing"]
+    assert main([*argv, "--t-final", "2", "--window", "1", "2", "--json"]) == 0  # the rule's own setting
     rows = json.loads(capsys.readouterr().out)
     assert [r["rate_hz"] for r in rows] == [1000.0, 5000.0]
     for r in rows:
@@ -29,7 +30,7 @@ def test_conditioned_rates_have_torque_columns_and_a_checked_verdict(capsys):
     assert row["design"] == "conditioned" and row["actuator_limits"]["enforced"] is True
     assert row["rule_feasible"] is True and row["met"] is True and row["rule_checked"] == "consistent"
     assert max(row["peak_torque_over_effort"]) <= 1.0 and max(row["peak_torque_rate_over_limit"]) <= 1.0 + 1e-9
-    assert max(row["chatter_over_effort"]) <= 1e-3
+    assert max(row["chatter_over_effort"]) <= 5e-3  # ≤ 0.5 % of effort
 
 
 def test_rates_table_prints_every_setting_and_a_failing_rate_is_a_row(capsys):

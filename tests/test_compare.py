@@ -110,7 +110,7 @@ def test_compare_writes_the_table_the_json_and_both_figures(tmp_path, capsys):
         (["--robot", "no_such_arm"], "unknown robot"),
         (["--controllers", "lqr"], "invalid choice"),
         (["--friction", "-1"], "expected a number >= 0"),
-        (["--window", "1", "5"], "window"),
+        (["--window", "1", "15"], "window"),
         (["--mode", "continuous"], "add --no-actuator-limits"),
         (["--mode", "continuous", "--no-actuator-limits", "--rate", "500"], "has no rate"),
     ],

@@ -108,7 +108,7 @@ def test_readme_is_a_front_page_with_the_figure():
 
 def test_readme_example_is_short_and_changes_one_string():
     code = readme_example()
-    assert len(code.strip().splitlines()) <= 15
+    assert len(code.strip().splitlines()) <= 22  # set up, the controller, the loop around ctrl.step
     assert code.count('"two_link"') == 1
 
 
@@ -116,9 +116,7 @@ def test_readme_example_runs_on_two_link_ur5_and_a_urdf(tmp_path):
     code = readme_example()
     urdf = tmp_path / "planar3.urdf"
     urdf.write_text(three_link_urdf())
-    short = code.replace("t_final=setup.t_final", "t_final=0.3").replace(
-        "result.window(*setup.window)", "result.window(0.15, 0.3)"
-    )
+    short = code.replace("round(setup.t_final / T) + 1", "300")
     assert short != code, "the example's duration and window are where the test expects them"
     variants = [code, short.replace('"two_link"', '"ur5"'), short.replace('"two_link"', repr(str(urdf)))]
     for proc, robot in zip(run_all(variants, tmp_path), ("two_link", "ur5", "URDF"), strict=False):

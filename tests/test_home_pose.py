@@ -59,7 +59,7 @@ def test_kinova_named_state_is_moved_by_whole_turns_into_its_limits() -> None:
 
 def test_two_link_paper_setup_is_untouched() -> None:
     setup = default_setup(RobotModel.load("two_link"))
-    assert setup.design == "paper" and np.array_equal(setup.q0, np.zeros(2)) and setup.window == (1.0, 2.0)
+    assert setup.design == "paper" and np.array_equal(setup.q0, np.zeros(2)) and setup.window == (9.0, 10.0)
 
 
 def test_a_urdf_arm_whose_limits_midpoint_is_stretched_gets_a_manipulable_home() -> None:

@@ -228,8 +228,17 @@ def test_mjcf_only_arm_bounds_and_auto_design(capsys):
         robot=model, trajectory=setup.trajectory, bound_deg=1.0, samples=2000, fit_samples=600, held_out_samples=600
     )
     assert design.report.all_hold
-    run = run_tracking(
-        robot=model, constants=design.constants, setup=setup, plant=choice, mode="sampled", rate_hz=1000.0
+    from pinadapt.control.sensing import Sensing
+
+    run = run_tracking(  # the joint-space design in its own setting: the ideal sampled loop, two periods
+        robot=model,
+        constants=design.constants,
+        setup=setup,
+        plant=choice,
+        mode="sampled",
+        rate_hz=1000.0,
+        sensing=Sensing.exact(),
+        t_final=2.0 * float(setup.trajectory.period),
     )
     s = run.summary
     assert s["plant"] == "mujoco" and s["met"], s["max_abs_error_deg"]

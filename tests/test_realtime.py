@@ -27,6 +27,7 @@ from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
 from pinadapt.control.layout import OutputLayout
 from pinadapt.control.networks import Networks, RBFLayer, StructuredMu
+from pinadapt.control.sensing import Sensing
 from pinadapt.design.paper import paper_constants
 from pinadapt.design.placement import default_networks
 from pinadapt.errors import ConfigError
@@ -91,6 +92,7 @@ def test_run_loop_is_the_sampled_simulation(two_link):
         mode="sampled",
         rate_hz=1000.0,
         actuators=False,  # SimulatedRobot applies the torque as commanded
+        sensing=Sensing.exact(),  # and reads the exact state, with no latency
     )
     assert res.completed and robot.closed
     assert res.t.shape == ref.t.shape == (1001,)

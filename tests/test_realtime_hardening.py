@@ -689,10 +689,13 @@ def test_a_failed_write_keeps_the_previous_run_and_names_the_file(tmp_path, monk
             fh.write(b"new series")
         return Path(path)
 
-    run = SimpleNamespace(result=SimpleNamespace(save_npz=save), summary={"run": "new"})
+    from pinadapt.studies.experiment import SUMMARY_KEYS
+
+    run = SimpleNamespace(result=SimpleNamespace(save_npz=save), summary={**dict.fromkeys(SUMMARY_KEYS), "run": "new"})
     out = tmp_path / "run"
     out.mkdir()
-    (out / "summary.json").write_text('{"run": "old"}\n')
+    old = json.dumps({**dict.fromkeys(sorted(SUMMARY_KEYS)), "run": "old"}) + "\n"  # a pinadapt run's summary
+    (out / "summary.json").write_text(old)
     (out / "timeseries.npz").write_bytes(b"old series")
 
     def full(path, text):
@@ -701,12 +704,12 @@ def test_a_failed_write_keeps_the_previous_run_and_names_the_file(tmp_path, monk
     monkeypatch.setattr(experiment, "atomic_write_text", full)
     with pytest.raises(OutputPathError, match=r"summary\.json.*No space left"):
         experiment.write_outputs(run, out, figures=False)
-    assert (out / "summary.json").read_text() == '{"run": "old"}\n'
+    assert (out / "summary.json").read_text() == old
     assert (out / "timeseries.npz").read_bytes() == b"old series"
     assert sorted(p.name for p in out.iterdir()) == ["summary.json", "timeseries.npz"]  # nothing staged left
     monkeypatch.undo()
     experiment.write_outputs(run, out, figures=False)
-    assert json.loads((out / "summary.json").read_text()) == {"run": "new"}
+    assert json.loads((out / "summary.json").read_text())["run"] == "new"
     assert (out / "timeseries.npz").read_bytes() == b"new series"
 
 

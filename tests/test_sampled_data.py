@@ -45,6 +45,7 @@ def test_rule_constants_meet_one_degree_at_1khz(two_link, rule_1khz):
 def test_without_the_gain_limit_1khz_diverges_and_with_it_stays_bounded(two_link):
     # the paper's constants: unlimited, T K reaches ~50 T|ū|/Φ and the loop blows up
     paper = {"robot": two_link, "mode": "sampled", "rate_hz": 1000.0, "actuators": False, "conditioning": "none"}
+    paper |= {"sensing": Sensing.exact(), "t_final": 2.0, "window": (1.0, 2.0)}  # the gain limit's own setting
     off = run_tracking(gain_limit=False, **paper).summary
     on = run_tracking(**paper).summary
     assert max(off["max_abs_error_deg"]) > 10.0 and max(off["peak_torque_Nm"]) > 1e5

@@ -121,10 +121,11 @@ def test_default_setups_of_the_shipped_and_other_arms():
     from pinadapt.plant.robot import RobotModel
 
     paper = default_setup(RobotModel.load("two_link"))
-    assert (paper.design, paper.t_final, paper.window) == ("paper", 2.0, (1.0, 2.0)) and not paper.q0.any()
+    # the paper's case, ten periods of 1 s with the last as the window (long enough to learn)
+    assert (paper.design, paper.t_final, paper.window) == ("paper", 10.0, (9.0, 10.0)) and not paper.q0.any()
     ur5 = RobotModel.load("ur5")
     setup = default_setup(ur5)
     np.testing.assert_allclose(setup.trajectory.sample(0.0)[:, 0], setup.q0)  # at rest on q_d(0)
     np.testing.assert_allclose(setup.trajectory.sample(0.0)[:, 1], 0.0, atol=1e-12)
-    assert setup.design == "auto" and setup.window == (2.0, 4.0) and "home pose for ur5" in setup.notes["home"]
+    assert setup.design == "auto" and setup.window == (18.0, 20.0) and "home pose for ur5" in setup.notes["home"]
     check_trajectory(setup.trajectory, JointLimits.from_robot(ur5), t_final=4.0, inverse_dynamics=ur5.inverse_dynamics)

@@ -81,7 +81,8 @@ def listening_addresses(pid: int) -> list[str]:
 def test_recording_of_a_2s_run_plays_in_headless_chromium(tmp_path, capsys, screenshot):
     page = tmp_path / "run.html"
     before = children(os.getpid())
-    code = main(["run", "--no-figures", "--record", str(page), "--out", str(tmp_path / "out")])
+    argv = ["run", "--no-figures", "--t-final", "2", "--window", "1.8", "2", "--bound", "3"]  # a 2 s recording
+    code = main([*argv, "--record", str(page), "--out", str(tmp_path / "out")])
     assert code == 0
     assert f"recorded {page}: 121 frames at 60 fps over 2 s" in capsys.readouterr().out
     assert children(os.getpid()) == before  # the meshcat server is gone

@@ -19,6 +19,7 @@ from pinadapt.cli._common import (
 )
 from pinadapt.cli._common import nonnegative_float as _nonneg_float
 from pinadapt.control.digital import DEFAULT_KAPPA
+from pinadapt.control.sensing import Sensing
 from pinadapt.studies.experiment import RUN_DEFAULTS
 
 
@@ -60,6 +61,11 @@ def add_parser(sub: Any) -> None:
         help="white measurement noise: std on q [rad] and on qdot [rad/s], e.g. 1e-4 1e-3",
     )
     p.add_argument(
+        "--ideal-sensing",
+        action="store_true",
+        help="the exact state (no encoder, noise or velocity filter; --delay still applies): the ideal loop",
+    )
+    p.add_argument(
         "--delay",
         type=_count,
         default=None,
@@ -96,6 +102,7 @@ def rates_command(args: argparse.Namespace) -> int:
         lock=args.lock,
         plant=plant_choice(args),
         actuators=False if args.no_actuator_limits else None,
+        sensing=Sensing.exact() if args.ideal_sensing else None,
     )
     if args.json:
         print(json_text(sweep.rows))

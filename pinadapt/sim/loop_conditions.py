@@ -33,6 +33,7 @@ class LoopConditions:
     delay: int
     seed: int | None
     delay_given: bool = True
+    sensing: Any = None  # a pinadapt.control.sensing.Sensing for the runs, or None (the default sensing)
 
     def generator(self) -> np.random.Generator | None:
         """A fresh generator seeded with :attr:`seed` (None without noise)."""

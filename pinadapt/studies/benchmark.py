@@ -62,6 +62,7 @@ from pinadapt.control import kernels, warmup
 from pinadapt.control.controller import RobustAdaptiveController
 from pinadapt.control.digital import DigitalController
 from pinadapt.control.layout import OutputLayout, manipulator_state
+from pinadapt.control.sensing import Sensing
 from pinadapt.design.paper import paper_constants
 from pinadapt.design.placement import default_networks
 from pinadapt.errors import DesignConstantError
@@ -665,6 +666,7 @@ def peer_times(*, peers: Sequence[str], repeats: int, t_final: float = 2.0) -> l
                 rate_hz=RATE_HZ,
                 substeps=sub,
                 actuators=False,  # as the bare loop
+                sensing=Sensing.exact(),  # the integrators are compared on one smooth run of the paper's law
             )
             cpus.append(time.process_time() - cpu)
             walls.append(result.info["wall_time_s"])

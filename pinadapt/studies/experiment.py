@@ -281,6 +281,10 @@ def run_tracking(
         raise DesignConstantError("conditioning", conditioning, "'none' in continuous mode (congruence: sampled mode)")
     blend = DEFAULT_BLEND_S if blend_s is None else float(blend_s)
     filt = (DEFAULT_FILTER_S if conditioning == "congruence" else 0.0) if filter_s is None else float(filter_s)
+    if t_final is None and mode == "continuous" and getattr(trajectory, "period", None):
+        # the paper's idealised loop runs as the paper ran it: two periods, the second the window
+        period = float(trajectory.period)  # type: ignore[attr-defined]
+        t_final, window = 2.0 * period, ((period, 2.0 * period) if window is None else window)
     if t_final is None:
         t_final = setup.t_final
         window = setup.window if window is None else window

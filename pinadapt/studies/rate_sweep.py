@@ -11,6 +11,7 @@ whose run fails or diverges is a row with ``met = False`` and a reason.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,6 +62,7 @@ def rate_sweep(
     lock: list[str] | None = None,
     plant: str | PlantChoice | None = None,
     actuators: bool | None = None,
+    sensing: Any = None,
 ) -> RateSweep:
     """Run the sampled-data loop at each rate and report the steady-state error.
 
@@ -113,6 +115,8 @@ def rate_sweep(
     bounds = first.tube
     base = first.base.constants
     loop = loop_conditions(mode="sampled", noise=noise, delay_samples=delay_samples, seed=seed)
+    if sensing is not None:
+        loop = dataclasses.replace(loop, sensing=sensing)
     rows = []
     min_rate = float("nan")
     for rate in rates:
@@ -190,6 +194,7 @@ def _run_at_rate(
             substeps=substeps,
             noise=loop.noise,
             delay_samples=loop.delay if loop.delay_given else None,
+            sensing=loop.sensing,
             seed=loop.seed,
             gain_limit=gain_limit,
             plant=choice,
