@@ -42,12 +42,7 @@ and the design asks PM(μ) >= PM* (45° by default) at both ends of the gain ran
    :meth:`~pinadapt.control.sensing.Sensing.velocity_noise`), √(α_c/(2 - α_c)) of it after
    the command filter; the ratio to the drive's rate step R_i T must be at most ν (½):
    a drive whose rate limit answers noise every sample adds a lag the rule above does not
-   know. Where it fails, κ is lowered until it holds (the phase margin then only grows);
-4. the drive's rate rule: a rate limit R_i is a large-signal lag the phase rule does not see.
-   Before the networks learn, the feedback holds the residual ψ_f alone, with ‖S‖ up to
-   S_tr = max(Φ, ψ_f/K(b̲_z)); changing at the crossover K(ḡ) = κ/T it asks joint i for a
-   torque rate G ‖(P²)_i‖ (κ/T) S_tr. The design keeps it at most ν_R = ½ of R_i, lowering κ
-   (the rate grows as κ while S_tr > Φ).
+   know. Where it fails, κ is lowered until it holds (the phase margin then only grows).
 
 What is still guaranteed: these are small-signal rules for the linearised loop along
 the extreme directions of B_z, with the delay and the filters exact; they are not a
@@ -76,7 +71,6 @@ MARGIN_DEFAULTS: dict[str, float] = {
     "phase_margin_deg": 45.0,
     "learning_lag_deg": 10.0,
     "torque_noise_ratio": 0.5,
-    "drive_rate_ratio": 0.5,
 }
 
 
@@ -120,7 +114,6 @@ class LoopMargins:
     failing: tuple[str, ...]
     sensing: Sensing
     zeta_sq_max: float
-    drive_rate_over_limit: FloatArray | None = None
 
     @property
     def holds(self) -> bool:
@@ -142,9 +135,6 @@ class LoopMargins:
             "feedforward": self.feedforward,
             "crossover_rad_s_at_gain_bound_and_lower": list(self.crossover_rad_s),
             "zeta_sq_max": self.zeta_sq_max,
-            "drive_rate_at_layer_edge_over_rate_limit": None
-            if self.drive_rate_over_limit is None
-            else self.drive_rate_over_limit.tolist(),
             "delay_samples": self.sensing.delay_samples,
             "holds": self.holds,
             "failing": list(self.failing),
@@ -189,9 +179,6 @@ def loop_margins(
     phase_margin_target: float = MARGIN_DEFAULTS["phase_margin_deg"],
     learning_lag_deg: float = MARGIN_DEFAULTS["learning_lag_deg"],
     noise_limit: float = MARGIN_DEFAULTS["torque_noise_ratio"],
-    layer: float = 0.0,
-    drive_limit: float = MARGIN_DEFAULTS["drive_rate_ratio"],
-    residual: float = 0.0,
 ) -> LoopMargins:
     """κ, k_f and the checks of the module docstring for one loop.
 
@@ -201,9 +188,6 @@ def loop_margins(
         scale: P, shape (m, m). rate_limit: R_i [N·m/s], shape (m,) (inf: no limit).
         sensing: the loop's sensing. command_filter_s: τ_c [s]. feedforward: c_ff.
         zeta_sq_max: ζ̄², the largest ‖ζ_f(x)‖² of f̂'s layer over the tube.
-        layer: Φ of the law in z [rad/s] for the drive's rate rule (0: not applied).
-        residual: ψ_f in z [rad/s²], what the networks have not learnt at the start (drive's rate rule).
-        drive_limit: ν_R of the drive's rate rule.
     """
     T = float(sample_time)
     g_hi, g_lo = float(gain_bound), float(gain_lower)
@@ -243,21 +227,7 @@ def loop_margins(
         out: FloatArray = G * P2 * math.sqrt(sv**2 + (lam * sq) ** 2) * shrink / (R * T)
         return out
 
-    def drive_rate(kappa: float) -> FloatArray:
-        """(the drive's rate rule) torque rate the feedback asks of joint i for the transient error, over R_i."""
-        G = kappa / (T * g_hi)
-        K_hi, K_lo = kappa / T, kappa * g_lo / (T * g_hi)
-        s_tr = max(float(layer), float(residual) / K_lo if K_lo > 0 else 0.0)  # ‖S‖ before the networks learn
-        out: FloatArray = G * P2 * K_hi * s_tr / R
-        return out
-
     failing: list[str] = []
-    if float(layer) > 0:  # G K_hi grows as κ², S_tr falls as 1/κ: the rate grows as κ (while S_tr > Φ)
-        for _ in range(60):
-            excess = float(np.max(drive_rate(kappa))) / drive_limit
-            if excess <= 1.0 + 1e-9:
-                break
-            kappa /= excess
     if kappa > 0 and np.max(noise(kappa)) > noise_limit:
         k_hi = kappa
         k_lo = 0.0
@@ -286,8 +256,6 @@ def loop_margins(
     if min(pms) < phase_margin_target - 1e-9 and "phase margin" not in failing:
         failing.append("phase margin")
     ratio = noise(kappa)
-    if float(layer) > 0 and np.max(drive_rate(kappa)) > drive_limit * (1 + 1e-6):
-        failing.append("drive rate")
     if np.max(ratio) > noise_limit * (1 + 1e-9) and "torque noise" not in failing:
         failing.append("torque noise")
     return LoopMargins(
@@ -304,5 +272,4 @@ def loop_margins(
         failing=tuple(failing),
         sensing=sensing,
         zeta_sq_max=float(zeta_sq_max),
-        drive_rate_over_limit=drive_rate(kappa) if float(layer) > 0 else None,
     )

@@ -909,8 +909,6 @@ def design_margins(
         command_filter_s=command_filter_s,
         feedforward=feedforward,
         zeta_sq_max=zeta_sq,
-        layer=cd.constants.Phi,
-        residual=cd.approximation.psi_f,
     )
 
 

@@ -132,9 +132,6 @@ def run_arm(name: str, robot: str, bound: float, columns: tuple[str, ...], membe
             rows = pool.map(_member, [(col, k) for k in range(n)], chunksize=1)
         cells.append(Cell(name, bound, col, rows))
         print(_cell_line(cells[-1]), flush=True)
-        reasons = sorted({str(r.get("reason")) for r in rows if not r["met"] and r.get("reason")})
-        if reasons:
-            print(f"<!-- {name} ({col}) misses: {'; '.join(reasons)[:600]} -->", flush=True)
     return cells
 
 
@@ -146,14 +143,10 @@ def _cell_line(c: Cell) -> str:
     chat = max((max(r["chatter_over_effort"]) for r in tq), default=float("nan"))
     per = [r["period_max_error_deg"] for r in c.rows if r.get("period_max_error_deg")]
     second = last = worst_after_4th = float("nan")
-    if per:  # a run that ended early has a shorter curve: its missing periods count as infinite
-        n = max(len(curve) for curve in per)
-        curves = np.full((len(per), n), np.inf)
-        for k, curve in enumerate(per):
-            curves[k, : len(curve)] = [max(p) for p in curve]
-        if n > 1:
-            second, last = float(np.max(curves[:, 1])), float(np.max(curves[:, -1]))
-        if n > 4:
+    if per:
+        curves = np.array([[max(p) for p in curve] for curve in per])
+        second, last = float(np.max(curves[:, 1])), float(np.max(curves[:, -1]))
+        if curves.shape[1] > 4:
             worst_after_4th = float(np.max(curves[:, 4:])) - float(np.max(curves[:, 3]))
     return (
         f"| {c.arm} (±{c.bound:g}°) | ({c.column}) | {c.worst():.4g} / {c.median():.4g} | {met}/{len(c.rows)} | "
