@@ -171,3 +171,14 @@ def test_the_readme_loop_prints_what_run_prints(capsys, tmp_path):
     assert [f"{v:.3f}" for v in worst] == [f"{v:.3f}" for v in s["max_abs_error_deg"]], (worst, s["max_abs_error_deg"])
     assert s["bound_text"] in printed  # the label the README prints is the label of the controller it runs
     assert s["met"] and max(worst) <= 1.0
+
+
+def test_robot_server_takes_the_same_controller_file(two_link_setup, tmp_path):
+    """`pinadapt robot-server --config FILE` serves the file's arm at its rate; another --robot is refused."""
+    two_link_setup.make_controller().save(tmp_path / "arm.toml")
+    base = [sys.executable, "-m", "pinadapt", "robot-server", "--config", str(tmp_path / "arm.toml"), "--port", "0"]
+    ok = subprocess.run([*base, "--timeout", "1"], capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stderr[-2000:]
+    assert "serving on 127.0.0.1:" in ok.stderr and "at 1000 Hz" in ok.stderr
+    bad = subprocess.run([*base, "--robot", "ur5", "--timeout", "1"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "was designed for two_link" in bad.stderr and bad.stderr.count("\n") == 1

@@ -26,6 +26,12 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--robot", default="two_link", help="two_link (default), an example-robot-data name, or PATH.urdf")
     p.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="serve the arm of a controller file (`pinadapt design --save`): its robot, joints and rate "
+        "(--robot and --rate, when given, must agree with it)",
+    )
+    p.add_argument(
         "--plant", choices=["pinocchio", "mujoco"], default="pinocchio", help="the simulator (default %(default)s)"
     )
     p.add_argument("--port", type=port_number, required=True, metavar="P", help="UDP port on 127.0.0.1 (0: any free)")
@@ -141,7 +147,24 @@ def robot_server_command(args: argparse.Namespace) -> int:
     from pinadapt.realtime.server import RobotServer, TorqueLimits, plant_stepper, write_summary
     from pinadapt.trajectories.robot_defaults import default_setup
 
+    if args.config is not None:  # the arm and rate the saved controller was designed for
+        from pinadapt.deploy.files import read_controller
+        from pinadapt.errors import ConfigError
+
+        _, saved = read_controller(args.config)
+        name = saved["info"].get("robot")
+        if not name:
+            raise ConfigError(f"--config {args.config}: the file names no robot")
+        if args.robot not in ("two_link", name):
+            raise ConfigError(f"--robot {args.robot}: {args.config} was designed for {name}")
+        args.robot = name
+        file_rate = 1.0 / saved["sample_time"]
+        if abs(args.rate - file_rate) > 1e-9 * file_rate and args.rate != 1000.0:
+            raise ConfigError(f"--rate {args.rate:g}: {args.config} runs at {file_rate:g} Hz")
+        args.rate = file_rate
     robot = RobotModel.load(args.robot, lock=args.lock)
+    if args.config is not None and list(robot.joint_names) != list(saved["joint_names"]):
+        raise ConfigError(f"--config {args.config}: its joints are not {args.robot}'s {list(robot.joint_names)}")
     T = 1.0 / args.rate
     substeps = 4
     limits = (  # a joint without a positive, finite effort limit is refused here, before anything runs
