@@ -182,3 +182,30 @@ def test_robot_server_takes_the_same_controller_file(two_link_setup, tmp_path):
     assert "serving on 127.0.0.1:" in ok.stderr and "at 1000 Hz" in ok.stderr
     bad = subprocess.run([*base, "--robot", "ur5", "--timeout", "1"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "was designed for two_link" in bad.stderr and bad.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "robot,ideal",
+    [("two_link", True), ("ur5", False), ("panda", False), ("examples/planar3.urdf", False)],
+)
+def test_the_readme_loop_gives_runs_numbers_on_every_default_arm(robot, ideal, capsys, tmp_path):
+    """The README's loop, one string changed (and the exact state for --ideal-sensing): `pinadapt run`'s max |e|."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    code = next(b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "make_controller" in b)
+    path = str(ROOT / robot) if robot.endswith(".urdf") else robot
+    call = f"pinadapt.setup({path!r}, bound_deg=1.0, rate_hz=1000"
+    code = code.replace('pinadapt.setup("two_link", bound_deg=1.0, rate_hz=1000', call)
+    if ideal:
+        code = code.replace(call, call + ", sensing=pinadapt.Sensing.exact()")
+    ns: dict = {}
+    exec(compile(code, "README.md", "exec"), ns)
+    worst = np.degrees(ns["worst"])
+    capsys.readouterr()
+    argv = ["run", "--robot", path, "--no-figures", "--out", str(tmp_path), "--json"]
+    assert main([*argv, *(["--ideal-sensing"] if ideal else [])]) in (0, 1)
+    s = json.loads(capsys.readouterr().out)
+    assert [f"{v:.3f}" for v in worst] == [f"{v:.3f}" for v in s["max_abs_error_deg"]], (worst, s["max_abs_error_deg"])
+    assert s["sensing"]["ideal"] is ideal
+    assert s["met"] and max(worst) <= 1.0, worst
