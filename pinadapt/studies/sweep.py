@@ -217,7 +217,12 @@ def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, con
     from pinadapt.studies.experiment import run_tracking
 
     rule = config.design == "rule"
-    constants = _base_setup(plant, config.bound_deg, cond.rate_hz, rule).at_rate(cond.rate_hz, rate_rule=rule).constants
+    conditioned = config.design == "conditioned"  # the one controller object, as `pinadapt run` runs it
+    constants = (
+        None
+        if conditioned
+        else _base_setup(plant, config.bound_deg, cond.rate_hz, rule).at_rate(cond.rate_hz, rate_rule=rule).constants
+    )
     d0 = trajectory.sample(0.0)
     perturbation = Perturbation(
         payload=Payload(cond.payload_kg) if cond.payload_kg > 0.0 else None,
@@ -229,6 +234,7 @@ def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, con
             robot=plant,
             bound_deg=config.bound_deg,
             constants=constants,
+            conditioning="congruence" if conditioned else "none",
             trajectory=trajectory,
             t_final=config.t_final_s,
             window=config.window_s,
@@ -243,6 +249,7 @@ def _simulate(config: SweepConfig, plant: Any, trajectory: Any, bounds: Any, con
             plant=_plant_choice(config, cond),
         )
     s = run.summary
+    constants = run.controller.constants  # the constants in use (the conditioned design's, in z)
     lam = constants.lambda_vector(plant.m)
     cells = {
         "completed": bool(s["completed"]),

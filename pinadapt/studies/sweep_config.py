@@ -16,7 +16,9 @@ key                       default               meaning
 ========================  ====================  ==========================================
 t_final_s                 2.0                   run length [s]; window = its second half
 bound_deg                 1.0                   spec |e_i| <= bound in the window [deg]
-design                    "rule"                constants per rate: the ZOH rule or "paper"
+design                    "conditioned"         the controller of `pinadapt run` (conditioned, margins,
+                                                learned feedforward: pinadapt.setup(...).make_controller());
+                                                "rule": the joint-space law with the ZOH rule; "paper"
 rates_hz                  [1000, 2000, 5000]    control rate, one of these (sampled mode)
 initial_error_rad         [-0.8, 0.8]           e_i(0) = q_i(0) - q_d,i(0) [rad]
 initial_error_rate_rad_s  [-1.0, 1.0]           ė_i(0) [rad/s]
@@ -83,7 +85,7 @@ RANGES = (
     "noise_qdot_rad_s",
     *REALISM,
 )
-DESIGNS = ("rule", "paper")
+DESIGNS = ("conditioned", "rule", "paper")
 PLANTS = ("pinocchio", "mujoco")
 
 
@@ -105,7 +107,7 @@ class SweepConfig:
 
     t_final_s: float = 2.0
     bound_deg: float = 1.0
-    design: str = "rule"
+    design: str = "conditioned"
     rates_hz: tuple[float, ...] = (1000.0, 2000.0, 5000.0)
     initial_error_rad: Pair = (-0.8, 0.8)
     initial_error_rate_rad_s: Pair = (-1.0, 1.0)
