@@ -44,7 +44,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--config", metavar="FILE.toml", help="ranges and settings; keys override the defaults")
     p.add_argument("--t-final", type=t_final_type, metavar="S", help="run length [s] (overrides the config)")
     p.add_argument("--rates", type=rate_type, nargs="+", metavar="HZ", help="control rates (overrides)")
-    p.add_argument("--design", choices=["conditioned", "rule", "paper"], help="the controller (overrides the config; default conditioned: the one `run` runs)")
+    p.add_argument(
+        "--design",
+        choices=["conditioned", "rule", "paper"],
+        help="the controller (overrides the config; default conditioned: the one `run` runs)",
+    )
     add_lock_option(p)
     p.add_argument(
         "--plant",
