@@ -478,6 +478,7 @@ def run_tracking(
         else (arm_controller.info.get("margins") if loaded and arm_controller is not None else None)
     )
     summary["period_max_error_deg"] = period_errors(result, trajectory)
+    summary["perturbation"] = None if perturbation is None else perturbation.describe()  # the plant only
     summary["state_layout"] = STATE_LAYOUT
     summary["joints"] = joint_table(described)
     summary["torque"] = torque_report(result, arm.effort_limit, saturated=saturate)
