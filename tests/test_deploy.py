@@ -24,6 +24,14 @@ def two_link_setup():
     return pinadapt.setup("two_link", bound_deg=1.0, rate_hz=1000)
 
 
+def readme_loop() -> str:
+    """The README's Python example: the user's own loop around ctrl.step."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    return next(b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "make_controller" in b)
+
+
 def _closed_loop(ctrl, robot, q0, steps, *, seed=0, exact=False):
     """The loop a user writes: sensors, ctrl.step, one sample of latency, the drive, RK4 over the sample."""
     from pinadapt.sim.zoh import rk4_hold
@@ -157,10 +165,7 @@ def _kwargs(ctrl, sensing):
 
 def test_the_readme_loop_prints_what_run_prints(capsys, tmp_path):
     """The README's own loop around Pinocchio's forward dynamics gives `pinadapt run`'s max |e| to the printed digit."""
-    import re
-
-    text = (ROOT / "README.md").read_text()
-    code = next(b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "make_controller" in b)
+    code = readme_loop()
     assert "ctrl.step(t, " in code and "pinadapt.studies" not in code
     ns: dict = {}
     exec(compile(code, "README.md", "exec"), ns)
@@ -190,10 +195,7 @@ def test_robot_server_takes_the_same_controller_file(two_link_setup, tmp_path):
 )
 def test_the_readme_loop_gives_runs_numbers_on_every_default_arm(robot, ideal, capsys, tmp_path):
     """The README's loop, one string changed (and the exact state for --ideal-sensing): `pinadapt run`'s max |e|."""
-    import re
-
-    text = (ROOT / "README.md").read_text()
-    code = next(b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "make_controller" in b)
+    code = readme_loop()
     path = str(ROOT / robot) if robot.endswith(".urdf") else robot
     call = f"pinadapt.setup({path!r}, bound_deg=1.0, rate_hz=1000"
     code = code.replace('pinadapt.setup("two_link", bound_deg=1.0, rate_hz=1000', call)
