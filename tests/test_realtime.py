@@ -174,13 +174,13 @@ def test_run_refuses_a_non_loopback_server(capsys):
 
 
 # ---------------------------------------------------------------- the server process
-def _server(*args: str, timeout: float = 30.0) -> tuple[subprocess.Popen[str], int]:
-    """Start `pinadapt robot-server --port 0 ...`; (process, port) once it serves."""
+def _server(*args: str, timeout: float = 30.0, start_within: float = 60.0) -> tuple[subprocess.Popen[str], int]:
+    """Start `pinadapt robot-server --port 0 ...`; (process, port) once it serves (within ``start_within`` s)."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-m", "pinadapt", "robot-server", "--port", "0", "--timeout", str(timeout), *args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     assert proc.stderr is not None
-    deadline = time.monotonic() + 60.0
+    deadline = time.monotonic() + start_within
     while time.monotonic() < deadline:
         line = proc.stderr.readline()
         if "serving on 127.0.0.1:" in line:

@@ -192,18 +192,10 @@ class SimRobot:
 
 # ------------------------------------------------------------------ High: a short HELLO, effort = 0
 def _server_proc(*args: str, timeout: float = 60.0) -> tuple[subprocess.Popen[str], int]:
-    cmd = [sys.executable, "-m", "pinadapt", "robot-server", "--port", "0", "--timeout", str(timeout), *args]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert proc.stderr is not None
-    deadline = time.monotonic() + 90.0
-    while time.monotonic() < deadline:
-        line = proc.stderr.readline()
-        if "serving on 127.0.0.1:" in line:
-            return proc, int(line.split("serving on 127.0.0.1:")[1].split()[0])
-        if not line and proc.poll() is not None:
-            break
-    proc.kill()
-    raise AssertionError(f"robot-server did not start: {proc.stderr.read()}")
+    """test_realtime's server starter, with a longer serving timeout and start-up allowance."""
+    from test_realtime import _server
+
+    return _server(*args, timeout=timeout, start_within=90.0)
 
 
 def _recv(sock: socket.socket, kind: int, timeout: float = 5.0) -> bytes:
