@@ -9,7 +9,7 @@ import argparse
 import sys
 from typing import Any
 
-from pinadapt.cli._common import positive_float, rate_type, whole_number
+from pinadapt.cli._common import nonnegative_float, positive_float, rate_type, whole_number
 
 
 def add_parser(sub: Any) -> None:
@@ -95,19 +95,6 @@ def port_number(text: str) -> int:
     value = whole_number(text, 0)
     if value > 65535:
         raise argparse.ArgumentTypeError(f"expected a port 0-65535, got {text!r}")
-    return value
-
-
-def nonnegative_float(text: str) -> float:
-    """argparse type: a finite number >= 0."""
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
-    if not (math.isfinite(value) and value >= 0.0):
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
     return value
 
 
