@@ -87,7 +87,6 @@ B_LOWER_RTOL = 1e-3
 
 #: The labels of a bound (:func:`bound_status`).
 if TYPE_CHECKING:
-    from pinadapt.control.actuated import ActuatedLoop
     from pinadapt.deploy.controller import ArmController
 
 #: The command low-pass of the actuated loop [s] (the same default as ``pinadapt run``).
@@ -386,53 +385,6 @@ class Setup:
         if self.rate_hz is None:
             raise DesignConstantError("rate_hz", None, "a loop rate [Hz] (this set-up is for continuous time)")
         return DigitalController(self.controller, 1.0 / self.rate_hz, **options)
-
-    def actuated_loop(
-        self,
-        *,
-        q0: ArrayLike | None = None,
-        qdot0: ArrayLike | None = None,
-        rate_limit: ArrayLike | None = None,
-        filter_s: float = COMMAND_FILTER_S,
-        blend_s: float = DEFAULT_BLEND_S,
-    ) -> tuple[ActuatedLoop, Trajectory]:
-        """Your own loop as ``pinadapt run --mode sampled`` runs it: ``(loop, reference)``.
-
-        ``loop`` is the conditioned law in z = D^{1/2} q (a fresh
-        :class:`DigitalController`, weights at zero) behind a command low-pass of
-        ``filter_s`` and the arm's actuator limits (URDF effort E_i [N·m]; rate
-        ``rate_limit`` [N·m/s], default 10·E_i per second); ``reference`` is y_d
-        blended from the measured start (``q0`` [rad], default ``self.q0``; ``qdot0``
-        [rad/s], default at rest) over ``blend_s`` s. Each sample, call
-        ``loop.step(t, x, reference.sample(t))`` with x = [q_1, q̇_1, ..., q_m, q̇_m]
-        (shape (2m,)): it returns the torque to send [N·m], shape (m,), one the drive
-        can give, and the adaptation learns from that torque.
-        """
-        from pinadapt.control.actuated import ActuatedLoop
-        from pinadapt.plant.actuators import actuator_model
-        from pinadapt.trajectories.blend import blended
-
-        if self.conditioned is None or self.rate_hz is None:
-            raise DesignConstantError(
-                "conditioned", None, "a set-up at a loop rate with conditioning (setup(..., rate_hz=R))"
-            )
-        m = self.robot.m
-        drive = actuator_model(self.robot.effort_limit, rate=rate_limit)
-        cd = self.conditioned
-        law = RobustAdaptiveController(cd.constants, cd.networks, OutputLayout.manipulator(m))
-        T = 1.0 / self.rate_hz
-        loop = ActuatedLoop(
-            DigitalController(law, T),
-            sample_time=T,
-            effort=drive.effort,
-            rate=drive.rate,
-            enforced=drive.enforced,
-            scale=cd.scale,
-            filter_time=filter_s,
-        )
-        start = self.q0 if q0 is None else as_array(q0, (m,), "q0")
-        v0 = np.zeros(m) if qdot0 is None else as_array(qdot0, (m,), "qdot0")
-        return loop, blended(self.trajectory, start, v0, blend_s)
 
     def make_controller(
         self,
