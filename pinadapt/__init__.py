@@ -20,6 +20,7 @@ from pinadapt.design.placement import default_networks
 from pinadapt.design.procedure import DesignReport, Inequality, check_design, deltas, design_constants
 from pinadapt.errors import (
     AssumptionError,
+    BoundNotHeldError,
     ConfigError,
     DesignConstantError,
     InfeasibleDesignError,
@@ -48,6 +49,7 @@ __all__ = [
     "AssumptionError",
     "AutoDesign",
     "BBounds",
+    "BoundNotHeldError",
     "CallablePlant",
     "CallableTrajectory",
     "ConfigError",

@@ -9,6 +9,8 @@ the actual and the expected value.
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class PinadaptError(Exception):
     """Root of every error raised on purpose by pinadapt."""
@@ -67,6 +69,20 @@ class InfeasibleDesignError(PinadaptError, ValueError):
         self.advice = advice
         text = f"design condition {inequality} fails: {lhs:.6g} vs {rhs:.6g}"
         super().__init__(text + (f"; {advice}" if advice else ""))
+
+    def __reduce__(self) -> tuple[Any, ...]:  # pickled by its own arguments (a worker process raises it)
+        return (type(self), (self.inequality, self.lhs, self.rhs, self.advice))
+
+
+class BoundNotHeldError(InfeasibleDesignError):
+    """The design cannot hold the bound asked; ``smallest_bound_deg`` [deg] is the one it predicts it can hold."""
+
+    def __init__(self, inequality: str, lhs: float, rhs: float, advice: str, smallest_bound_deg: float) -> None:
+        self.smallest_bound_deg = float(smallest_bound_deg)
+        super().__init__(inequality, lhs, rhs, advice)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.inequality, self.lhs, self.rhs, self.advice, self.smallest_bound_deg))
 
 
 class RobotModelError(PinadaptError, ValueError):

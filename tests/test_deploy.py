@@ -190,14 +190,15 @@ def test_robot_server_takes_the_same_controller_file(two_link_setup, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "robot,ideal",
-    [("two_link", True), ("ur5", False), ("panda", False), ("examples/planar3.urdf", False)],
+    "robot,ideal,bound",
+    [("two_link", True, 1.0), ("ur5", False, 1.0), ("panda", False, 1.6), ("examples/planar3.urdf", False, 1.0)],
 )
-def test_the_readme_loop_gives_runs_numbers_on_every_default_arm(robot, ideal, capsys, tmp_path):
-    """The README's loop, one string changed (and the exact state for --ideal-sensing): `pinadapt run`'s max |e|."""
+def test_the_readme_loop_gives_runs_numbers_on_every_default_arm(robot, ideal, bound, capsys, tmp_path):
+    """The README's loop, the robot string changed (Panda: the ±1.6° its design names for 1 kHz; the exact state
+    for --ideal-sensing): `pinadapt run`'s max |e|, within the bound."""
     code = readme_loop()
     path = str(ROOT / robot) if robot.endswith(".urdf") else robot
-    call = f"pinadapt.setup({path!r}, bound_deg=1.0, rate_hz=1000"
+    call = f"pinadapt.setup({path!r}, bound_deg={bound}, rate_hz=1000"
     code = code.replace('pinadapt.setup("two_link", bound_deg=1.0, rate_hz=1000', call)
     if ideal:
         code = code.replace(call, call + ", sensing=pinadapt.Sensing.exact()")
@@ -205,9 +206,9 @@ def test_the_readme_loop_gives_runs_numbers_on_every_default_arm(robot, ideal, c
     exec(compile(code, "README.md", "exec"), ns)
     worst = np.degrees(ns["worst"])
     capsys.readouterr()
-    argv = ["run", "--robot", path, "--no-figures", "--out", str(tmp_path), "--json"]
+    argv = ["run", "--robot", path, "--bound", str(bound), "--no-figures", "--out", str(tmp_path), "--json"]
     assert main([*argv, *(["--ideal-sensing"] if ideal else [])]) in (0, 1)
     s = json.loads(capsys.readouterr().out)
     assert [f"{v:.3f}" for v in worst] == [f"{v:.3f}" for v in s["max_abs_error_deg"]], (worst, s["max_abs_error_deg"])
     assert s["sensing"]["ideal"] is ideal
-    assert s["met"] and max(worst) <= 1.0, worst
+    assert s["met"] and max(worst) <= bound, worst

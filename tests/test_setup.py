@@ -62,9 +62,12 @@ def planar_urdf_path(tmp_path: Path) -> str:
 
 
 def test_the_docs_example_meets_one_degree_at_1khz_on_every_arm(tmp_path):
-    """two_link, UR5, Panda and a user's URDF in the default real loop, ten periods: the last one within ±1°."""
+    """two_link, UR5 and a user's URDF in the default real loop, ten periods: the last one within ±1°.
+
+    (Panda and Z1 refuse ±1° at 1 kHz with one sample of latency: tests/test_error_loop.py.)
+    """
     urdf = planar_urdf_path(tmp_path)
-    robots = ["two_link", "ur5", "panda", urdf]
+    robots = ["two_link", "ur5", urdf]
     with multiprocessing.get_context("fork").Pool(2) as pool:
         results = dict(pool.map(_example_worst_of_starts, [(r, 1) for r in robots], chunksize=1))
     worst = {r: max(max(run) for run in results[r]) for r in robots}

@@ -44,6 +44,25 @@ and the design asks PM(μ) >= PM* (45° by default) at both ends of the gain ran
    a drive whose rate limit answers noise every sample adds a lag the rule above does not
    know. Where it fails, κ is lowered until it holds (the phase margin then only grows).
 
+4. the error-loop rule. Items 1-2 treat the loop in S as K/s, which holds only where
+   K(μ) ≫ λ: S = ė + λe is itself a state of the loop, Ṡ = ë + λė, and with ë = μ u,
+   u = -G S (G = κ/(T ḡ)) the error sees the PD loop
+
+       L(s) = μ G (s F_v(s) + λ)/s² · e^(-sT(d+½)) F_c(s),
+
+   (F_v the velocity filter, on ė only; F_c the command filter), whose phase at crossover is
+   -180° + arg(jω F_v + λ) - lags: the zero at -λ is the only lead. Where λ is comparable to
+   K(b̲_z) the loop is lightly damped (ζ ≈ ½ √(K/λ) without the lags), and a drive's rate
+   limit or a payload then makes it oscillate or diverge. The rule asks PM_e(μ) >= PM_e*
+   (20° by default) at both ends of [b̲_z, ḡ], for the feedback alone (the learning's lag
+   is item 2's reserve). λ_max is the largest λ with which it holds (bisection; PM_e falls
+   as λ grows). Since the design bound c_i Φ/λ scales as 1/λ at a fixed Φ, the smallest
+   bound the design can hold at this rate and sensing is (bound asked) · λ/λ_max: a design
+   asked for less is refused with that bound (:func:`pinadapt.setup`). PM_e* = 20° is not
+   the textbook 45°: it is the least margin at which the default arms were measured to meet
+   their bounds in every column of the real-loop table; the designs that diverged or missed
+   there had 4-13° (docs/real-loop.md).
+
 What is still guaranteed: these are small-signal rules for the linearised loop along
 the extreme directions of B_z, with the delay and the filters exact; they are not a
 proof for the nonlinear, time-varying loop, so a design that passes them is labelled
@@ -64,13 +83,14 @@ from pinadapt.errors import DesignConstantError
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["MARGIN_DEFAULTS", "LoopMargins", "loop_margins", "phase_margin_deg"]
+__all__ = ["MARGIN_DEFAULTS", "LoopMargins", "error_loop_margin_deg", "loop_margins", "phase_margin_deg"]
 
 #: Defaults of :func:`loop_margins` (printed with every result).
 MARGIN_DEFAULTS: dict[str, float] = {
     "phase_margin_deg": 45.0,
     "learning_lag_deg": 10.0,
     "torque_noise_ratio": 0.5,
+    "error_loop_margin_deg": 20.0,
 }
 
 
@@ -87,6 +107,46 @@ def phase_margin_deg(
     return 90.0 - math.degrees(lag)
 
 
+def error_loop_margin_deg(
+    mu: float,
+    G: float,
+    lambda_: float,
+    *,
+    sample_time: float,
+    delay: int,
+    velocity_hz: float,
+    command_s: float,
+    k_i: float = 0.0,
+) -> float:
+    """PM [deg] of the error loop L(s) of the module docstring (item 4) along a plant gain ``mu``.
+
+    L(jω) = μ (G + k_i/(jω)) (jω F_v(jω) + λ) e^(-jωT(d+½)) F_c(jω) / (jω)², with F_v the velocity
+    filter (on ė only: the angle is not filtered) and F_c the command filter. |L| falls with ω, so
+    the crossover is unique; it is found by bisection on log ω and the margin is 180° + arg L there.
+    """
+    T, lam = float(sample_time), float(lambda_)
+    wv = 2.0 * math.pi * velocity_hz if velocity_hz > 0 else math.inf
+
+    def L(w: float) -> complex:
+        jw = 1j * w
+        fv = 1.0 if math.isinf(wv) else 1.0 / (1.0 + jw / wv)
+        return complex(mu * (G + k_i / jw) * (jw * fv + lam) / (jw * jw))
+
+    lo, hi = 1e-6, 1e7
+    for _ in range(200):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if abs(L(mid)) > 1.0 else (lo, mid)
+        if hi / lo < 1.0 + 1e-12:
+            break
+    w = math.sqrt(lo * hi)
+    jw = 1j * w
+    fv = 1.0 if math.isinf(wv) else 1.0 / (1.0 + jw / wv)
+    # arg L = arg(G + k_i/(jω)) + arg(jω F_v + λ) - 180° - lags; each part is continuous, no wrapping
+    phase: float = math.atan2(-k_i / w, G) + math.atan2((jw * fv + lam).imag, (jw * fv + lam).real)
+    phase -= w * T * (delay + 0.5) + math.atan(w * command_s)
+    return math.degrees(phase)  # 180° + arg L: the 1/(jω)² takes the 180°
+
+
 @dataclass(frozen=True)
 class LoopMargins:
     """The margin design's constants and what its rules gave (module docstring).
@@ -98,7 +158,11 @@ class LoopMargins:
         phase_margin_deg: PM(ḡ), PM(b̲_z) [deg] with k_f. target_deg: PM*.
         torque_noise_over_rate_step: per joint, σ_τ,i after the command filter over R_i T.
         noise_limit: ν. holds: every rule holds. failing: the rules that fail.
-        sensing: the sensing the rules used.
+        sensing: the sensing the rules used. zeta_sq_max: ζ̄².
+        lambda_: λ of the design in use [1/s].
+        error_phase_margin_deg: PM_e(ḡ), PM_e(b̲_z) of the error loop (item 4) [deg].
+        error_target_deg: PM_e*.
+        lambda_max: the largest λ [1/s] with PM_e >= PM_e* at both ends (the bound held scales as λ/λ_max).
     """
 
     kappa: float
@@ -114,6 +178,10 @@ class LoopMargins:
     failing: tuple[str, ...]
     sensing: Sensing
     zeta_sq_max: float
+    lambda_: float = 0.0
+    error_phase_margin_deg: tuple[float, float] = (math.inf, math.inf)
+    error_target_deg: float = MARGIN_DEFAULTS["error_loop_margin_deg"]
+    lambda_max: float = math.inf
 
     @property
     def holds(self) -> bool:
@@ -135,11 +203,17 @@ class LoopMargins:
             "feedforward": self.feedforward,
             "crossover_rad_s_at_gain_bound_and_lower": list(self.crossover_rad_s),
             "zeta_sq_max": self.zeta_sq_max,
+            "error_loop_phase_margin_deg": min(self.error_phase_margin_deg),
+            "error_loop_phase_margin_deg_at_gain_bound_and_lower": list(self.error_phase_margin_deg),
+            "error_loop_phase_margin_target_deg": self.error_target_deg,
+            "lambda": self.lambda_,
+            "lambda_max": self.lambda_max,
             "delay_samples": self.sensing.delay_samples,
             "holds": self.holds,
             "failing": list(self.failing),
             "rules": "PM(mu) >= target at mu = gain bound and lower (delay, hold, velocity and command filters, "
-            "learning); torque noise after the command filter <= limit x R_i T",
+            "learning); error loop PM_e(mu) of mu G (s + lambda)/s^2 behind the same lags >= its target at both "
+            "ends; torque noise after the command filter <= limit x R_i T",
         }
 
     def summary_text(self) -> str:
@@ -147,9 +221,10 @@ class LoopMargins:
         pm = min(self.phase_margin_deg)
         noise = float(np.max(self.torque_noise_over_rate_step))
         ok = "hold" if self.holds else "FAIL"
+        pe = min(self.error_phase_margin_deg)
         return (
             f"margins {ok} (phase margin {pm:.1f}° >= {self.target_deg:g}° at delay {self.sensing.delay_samples}, "
-            f"torque noise {noise:.3g} R·T)"
+            f"error loop {pe:.1f}° >= {self.error_target_deg:g}°, torque noise {noise:.3g} R·T)"
         )
 
     def text(self) -> str:
@@ -159,7 +234,9 @@ class LoopMargins:
             f"margins for delay {self.sensing.delay_samples}: κ = {self.kappa:.4g} "
             f"(crossover {self.crossover_rad_s[0]:.4g} rad/s along ḡ = {self.gain_bound:.4g}, "
             f"{self.crossover_rad_s[1]:.4g} along b̲_z = {self.gain_lower:.4g}), "
-            f"k_f = {self.k_f:.4g}; phase margin {pm[0]:.1f}°, {pm[1]:.1f}° >= {self.target_deg:g}°; torque noise "
+            f"k_f = {self.k_f:.4g}; phase margin {pm[0]:.1f}°, {pm[1]:.1f}° >= {self.target_deg:g}°; error loop "
+            f"(λ = {self.lambda_:.4g}, λ_max = {self.lambda_max:.4g}) {self.error_phase_margin_deg[0]:.1f}°, "
+            f"{self.error_phase_margin_deg[1]:.1f}° >= {self.error_target_deg:g}°; torque noise "
             f"{np.max(self.torque_noise_over_rate_step):.3g} × R·T <= {self.noise_limit:g}: {verdict}"
         )
 
@@ -179,6 +256,7 @@ def loop_margins(
     phase_margin_target: float = MARGIN_DEFAULTS["phase_margin_deg"],
     learning_lag_deg: float = MARGIN_DEFAULTS["learning_lag_deg"],
     noise_limit: float = MARGIN_DEFAULTS["torque_noise_ratio"],
+    error_target: float = MARGIN_DEFAULTS["error_loop_margin_deg"],
 ) -> LoopMargins:
     """κ, k_f and the checks of the module docstring for one loop.
 
@@ -258,6 +336,23 @@ def loop_margins(
     ratio = noise(kappa)
     if np.max(ratio) > noise_limit * (1 + 1e-9) and "torque noise" not in failing:
         failing.append("torque noise")
+    G = kappa / (T * g_hi)
+
+    def pm_e(lam_: float) -> tuple[float, float]:
+        kw: dict[str, Any] = {"sample_time": T, "delay": d, "velocity_hz": fv, "command_s": command_filter_s}
+        return (error_loop_margin_deg(g_hi, G, lam_, **kw), error_loop_margin_deg(g_lo, G, lam_, **kw))
+
+    pms_e = pm_e(lam)
+    lo_l, hi_l = 0.0, 1e4  # PM_e falls as λ grows (the zero at -λ gives less lead, the crossover rises)
+    if min(pm_e(hi_l)) >= error_target:
+        lam_max = math.inf
+    else:
+        for _ in range(100):
+            mid = 0.5 * (lo_l + hi_l)
+            lo_l, hi_l = (mid, hi_l) if min(pm_e(mid)) >= error_target else (lo_l, mid)
+        lam_max = lo_l
+    if min(pms_e) < error_target - 1e-9:
+        failing.append("error-loop phase margin")
     return LoopMargins(
         kappa=float(kappa),
         gain_bound=g_hi,
@@ -272,4 +367,8 @@ def loop_margins(
         failing=tuple(failing),
         sensing=sensing,
         zeta_sq_max=float(zeta_sq_max),
+        lambda_=lam,
+        error_phase_margin_deg=pms_e,
+        error_target_deg=float(error_target),
+        lambda_max=float(lam_max),
     )

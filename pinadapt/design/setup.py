@@ -73,7 +73,7 @@ from pinadapt.design.placement import DEFAULTS as PLACEMENT_DEFAULTS
 from pinadapt.design.placement import default_networks
 from pinadapt.design.procedure import DesignReport, Inequality, check_design
 from pinadapt.design.sampled import SampledDesign, TubeBounds, check_sampled, sampled_design, tube_bounds
-from pinadapt.errors import DesignConstantError
+from pinadapt.errors import BoundNotHeldError, DesignConstantError
 from pinadapt.plant.robot import RobotModel
 from pinadapt.trajectories.base import Sinusoid, Trajectory
 from pinadapt.trajectories.blend import DEFAULT_BLEND_S
@@ -782,6 +782,8 @@ def setup(
             trajectory=traj,
             q0=out.q0,
         )
+        if "error-loop phase margin" in margins.failing:
+            raise _error_loop_refusal(margins, bound_deg=bound, rate_hz=rate)
         if c_ff > 0:  # the learning gain of (54a) is the margin design's
             cd = replace(cd, constants=cd.constants.replace(k_f=margins.k_f))
         out = replace(out, conditioned=cd, sensing=sens, margins=margins, command_filter_s=tau_c, feedforward=c_ff)
@@ -802,6 +804,33 @@ MARGIN_NEIGHBOURHOOD_RAD = 0.1
 
 #: c_ff of the learned feedforward by default (1/ĝ with ĝ = 1, the input gain in z at the mean mass matrix).
 MARGIN_FEEDFORWARD = 1.0
+
+
+def smallest_bound_deg(margins: LoopMargins, bound_deg: float) -> float:
+    """The smallest bound [deg] the error-loop rule admits: bound · λ/λ_max, 3 % kept, up to 2 digits.
+
+    The design bound c_i Φ/λ scales as 1/λ at a fixed Φ (:mod:`pinadapt.design.margins`, item 4);
+    the 3 % covers the small change of Φ with the bound (the rate rule (R1) sets Φ from the tube).
+    """
+    raw = float(bound_deg) * margins.lambda_ / margins.lambda_max * 1.03
+    scale = 10.0 ** (math.floor(math.log10(raw)) - 1)
+    return math.ceil(raw / scale - 1e-9) * scale
+
+
+def _error_loop_refusal(margins: LoopMargins, *, bound_deg: float, rate_hz: float) -> BoundNotHeldError:
+    """The refusal of a design whose error loop lacks its margin, naming the smallest bound it can hold."""
+    b_min = smallest_bound_deg(margins, bound_deg)
+    s = margins.sensing
+    return BoundNotHeldError(
+        f"error-loop phase margin PM_e >= {margins.error_target_deg:g} deg (pinadapt.design.margins, rule 4) "
+        f"for ±{bound_deg:g}°",
+        min(margins.error_phase_margin_deg),
+        margins.error_target_deg,
+        f"λ = {margins.lambda_:.4g} 1/s exceeds λ_max = {margins.lambda_max:.4g} at {rate_hz:g} Hz with "
+        f"{s.delay_samples} sample(s) of latency: the smallest bound this arm's design can hold there is "
+        f"±{b_min:.3g}° (--bound {b_min:.3g}; or a faster loop, or less latency)",
+        smallest_bound_deg=b_min,
+    )
 
 
 def design_margins(

@@ -1,12 +1,21 @@
-"""The gallery: ``pinadapt.setup`` on several arms at 1 kHz, each with its figure and its numbers.
+"""The gallery: every arm pinadapt can load, designed for ±1° at 1 kHz in the real loop, met or refused.
 
-``python -m pinadapt.studies.gallery [--starts N] [--out DIR] [--page FILE]`` runs, for each arm
-of :data:`GALLERY_ARMS` (the two-link arm, UR5, Panda, Unitree Z1 and a user's URDF,
-``examples/planar3.urdf``), ``s = pinadapt.setup(arm, bound_deg=1.0, rate_hz=1000)`` and
-:func:`~pinadapt.studies.ensemble.run_ensemble` over N perturbed starts (default 20), and writes
-one PNG per arm (the tracking error of the first start, with the ±bound band and the
-steady-state window) into ``docs/generated/gallery/`` and the page ``docs/gallery.md`` with
-every number. An arm whose design cannot be made is a row that says why.
+``python -m pinadapt.studies.gallery [--starts N] [--arms NAME ...] [--out DIR] [--page FILE]`` runs,
+for each arm of :func:`gallery_arms` (every arm of example-robot-data's table with three or more
+revolute joints, :func:`~pinadapt.plant.catalogue.arm_catalogue`, one of each family, plus
+``examples/planar3.urdf`` and ``examples/three_link_arm.xml`` on MuJoCo):
+
+1. ``s = pinadapt.setup(arm, bound_deg=1.0, rate_hz=1000)`` with the default sensing (one sample
+   of latency, an 18-bit encoder, the differenced velocity through 100 Hz) and drive (effort from
+   the model, 10 × effort per second);
+2. where the design refuses ±1° with a bound it names (:class:`~pinadapt.errors.BoundNotHeldError`),
+   the same call with that bound: the row shows the refusal and then the run at the named bound;
+3. :func:`~pinadapt.studies.ensemble.run_ensemble` over N members (default 8): the sensor-noise
+   seed, q̇(0) ~ N(0, 0.05²) rad/s and q(0) off by N(0, 0.01²) rad per joint vary;
+4. one PNG per arm (the tracking error of member 0) and the page with every number.
+
+An arm whose design fails for another reason is a row that says why (a refusal that names no
+bound is a miss of the gallery's promise, and is shown as one).
 """
 
 from __future__ import annotations
@@ -20,21 +29,31 @@ from typing import Any
 import numpy as np
 
 from pinadapt._atomic import atomic_write_text, json_text
-from pinadapt.errors import PinadaptError
+from pinadapt.errors import BoundNotHeldError, PinadaptError
 
 ROOT = Path(__file__).resolve().parents[2]
 
-#: (label, robot spec) of the gallery; the URDF is the repository's example of a user's arm.
-GALLERY_ARMS: tuple[tuple[str, str], ...] = (
-    ("two-link (the paper's arm)", "two_link"),
-    ("UR5", "ur5"),
-    ("Panda", "panda"),
-    ("Unitree Z1", "z1"),
-    ("a user's URDF (examples/planar3.urdf)", str(ROOT / "examples" / "planar3.urdf")),
-)
+#: The arms of example-robot-data's table the gallery skips, and why: a second loader of an arm it
+#: has (the same kinematics with a gripper, narrower limits, a collision model, or mounted on a vehicle).
+VARIANT_SUFFIXES = ("_gripper", "_limited", "_collision")
+VARIANT_PREFIXES = ("falcon_", "bluevolta_")
 
 #: Defaults of :func:`gallery` (printed on the page).
-GALLERY_DEFAULTS: dict[str, Any] = {"bound_deg": 1.0, "rate_hz": 1000.0, "starts": 20, "seed": 0}
+GALLERY_DEFAULTS: dict[str, Any] = {"bound_deg": 1.0, "rate_hz": 1000.0, "starts": 8, "seed": 0}
+
+
+def gallery_arms() -> list[tuple[str, str, str]]:
+    """(label, robot spec, plant) of the gallery: the catalogue's arms, one per family, and the two examples."""
+    from pinadapt.plant.catalogue import arm_catalogue
+
+    arms = []
+    for entry in arm_catalogue(load=False):
+        if entry.name.endswith(VARIANT_SUFFIXES) or entry.name.startswith(VARIANT_PREFIXES):
+            continue
+        arms.append((entry.name, entry.name, "pinocchio"))
+    arms.append(("examples/planar3.urdf", str(ROOT / "examples" / "planar3.urdf"), "pinocchio"))
+    arms.append(("examples/three_link_arm.xml (MuJoCo)", str(ROOT / "examples" / "three_link_arm.xml"), "mujoco"))
+    return arms
 
 
 def _figure(run: Any, s: Any, label: str, path: Path) -> None:
@@ -61,50 +80,63 @@ def _figure(run: Any, s: Any, label: str, path: Path) -> None:
     plt.close(fig)
 
 
-def gallery_row(label: str, spec: str, *, starts: int, seed: int, out: Path) -> dict[str, Any]:
-    """One arm: set-up, ensemble, figure; a failed design is a row with ``error``."""
-    from pinadapt.design.setup import setup
-    from pinadapt.studies.ensemble import ENSEMBLE_DEFAULTS, Ensemble, _row, map_starts, perturbed_starts, run_setup
+def _file_name(label: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in label.split(" ")[0].split("/")[-1])
 
-    row: dict[str, Any] = {"label": label, "robot": Path(spec).name if spec.endswith(".urdf") else spec}
-    started = time.perf_counter()
+
+def gallery_row(label: str, spec: str, plant: str, *, starts: int, seed: int, out: Path) -> dict[str, Any]:
+    """One arm: set-up (and the named bound where ±1° is refused), ensemble, figure; a failed design is a row."""
+    from pinadapt.design.setup import setup
+    from pinadapt.studies.ensemble import run_ensemble, run_setup
+
+    row: dict[str, Any] = {"label": label, "plant": plant, "asked_deg": GALLERY_DEFAULTS["bound_deg"]}
+    started, cpu = time.perf_counter(), time.process_time()
+    rate = GALLERY_DEFAULTS["rate_hz"]
     try:
-        s = setup(spec, bound_deg=GALLERY_DEFAULTS["bound_deg"], rate_hz=GALLERY_DEFAULTS["rate_hz"])
+        try:
+            s = setup(spec, bound_deg=GALLERY_DEFAULTS["bound_deg"], rate_hz=rate)
+        except BoundNotHeldError as exc:
+            row["refusal"] = str(exc)
+            row["named_bound_deg"] = exc.smallest_bound_deg
+            s = setup(spec, bound_deg=exc.smallest_bound_deg, rate_hz=rate)
     except PinadaptError as exc:
         return {**row, "error": f"{type(exc).__name__}: {exc}", "setup_s": time.perf_counter() - started}
     row["setup_s"] = time.perf_counter() - started
-    q0s = perturbed_starts(s.q0, starts=starts, sigma=ENSEMBLE_DEFAULTS["perturb_start_rad"], seed=seed)
-    collect = map_starts(s, q0s, list(range(1, starts)), processes=ENSEMBLE_DEFAULTS["processes"])
-    first = run_setup(s, q0=q0s[0])
-    ens = Ensemble(
-        s.robot.name,
-        tuple(s.robot.joint_names),
-        s.bound_deg,
-        s.rate_hz,
-        starts,
-        ENSEMBLE_DEFAULTS["perturb_start_rad"],
-        seed,
-        [_row(first, 0, q0s[0]), *collect()],
-    )
-    figure = out / f"{s.robot.name}.png"
+    row["setup_cpu_s"] = time.process_time() - cpu
+    options: dict[str, Any] = {}
+    if plant == "mujoco":
+        from pinadapt.plant.engines import PlantChoice
+
+        options["plant"] = PlantChoice("mujoco", mjcf_actuators="replace")
+    ens = run_ensemble(s, starts=starts, seed=seed, **options)
+    first = run_setup(s, seed=seed, **options)
+    figure = out / f"{_file_name(label)}.png"
     _figure(first, s, label, figure)
-    effort = s.robot.effort_limit
-    peak = np.array([np.inf if v is None else v for v in ens.stats("peak_torque_Nm")["worst"]])
+    su = first.summary
     c = s.conditioned.constants if s.conditioned is not None else s.constants  # the constants in use
+    worst = [v if v is not None else math.inf for v in ens.stats()["worst"]]
+    median = [v if v is not None else math.inf for v in ens.stats()["median"]]
     row.update(
         {
             "joints": list(s.robot.joint_names),
             "locked": list(s.robot.locked),
-            "design": s.design_kind,
+            "bound_deg": s.bound_deg,
+            "design": s.design_kind + (" conditioned" if s.conditioned is not None else ""),
+            "rule": s.conditioned.rule_used if s.conditioned is not None else None,
+            "design_bound_deg": list(s.conditioned.guaranteed_bound_deg) if s.conditioned is not None else None,
             "Phi": c.Phi,
             "lambda": float(max(c.lambda_vector(s.robot.m))),
             "k_s": c.k_s,
+            "margins": s.margins.to_dict() if s.margins is not None else None,
             "bound_status": s.bound_status,
             "bound_text": s.report.bound_text,
             "ensemble": ens.to_dict(),
-            "worst_deg": max(v if v is not None else math.inf for v in ens.stats()["worst"]),
-            "median_deg": max(v if v is not None else math.inf for v in ens.stats()["median"]),
-            "peak_over_effort": float(np.max(peak / effort)) if np.all(np.isfinite(effort)) else None,
+            "met": int(ens.to_dict()["met"]),
+            "worst_deg": max(worst),
+            "median_deg": max(median),
+            "peak_over_effort": _peak_over_effort(ens, s.robot.effort_limit),
+            "peak_rate_over_limit": su.get("peak_torque_rate_over_limit"),
+            "chatter_over_effort": su.get("chatter_over_effort"),
             "figure": figure.name,
             "wall_s": time.perf_counter() - started,
         }
@@ -112,53 +144,75 @@ def gallery_row(label: str, spec: str, *, starts: int, seed: int, out: Path) -> 
     return row
 
 
-def gallery(*, starts: int, seed: int, out: Path, page: Path) -> list[dict[str, Any]]:
-    """Every arm of :data:`GALLERY_ARMS`; writes the figures, ``gallery.json`` and the page."""
+def _peak_over_effort(ens: Any, effort: Any) -> float | None:
+    peak = np.array([np.inf if v is None else v for v in ens.stats("peak_torque_Nm")["worst"]])
+    E = np.asarray(effort, dtype=np.float64)
+    return float(np.max(peak / E)) if np.all(np.isfinite(E)) else None
+
+
+def gallery(*, starts: int, seed: int, out: Path, page: Path, only: list[str] | None = None) -> list[dict[str, Any]]:
+    """Every arm of :func:`gallery_arms` (or those named in ``only``); writes the figures, gallery.json, the page."""
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for label, spec in GALLERY_ARMS:
-        row = gallery_row(label, spec, starts=starts, seed=seed, out=out)
-        print(f"  {label}: " + (row.get("error") or f"worst {row['worst_deg']:.3f}°, median {row['median_deg']:.3f}°"))
+    for label, spec, plant in gallery_arms():
+        if only and label not in only and Path(spec).name not in only:
+            continue
+        row = gallery_row(label, spec, plant, starts=starts, seed=seed, out=out)
+        print(f"  {label}: " + (row.get("error") or _verdict(row)), flush=True)
         rows.append(row)
     atomic_write_text(out / "gallery.json", json_text(rows) + "\n")  # strict JSON, written atomically
     atomic_write_text(page, _page(rows, starts=starts, seed=seed, out=out, page=page))
     return rows
 
 
+def _verdict(r: dict[str, Any]) -> str:
+    asked = f"±{r['asked_deg']:g}° refused, named ±{r['named_bound_deg']:g}°; " if "named_bound_deg" in r else ""
+    return (
+        f"{asked}run at ±{r['bound_deg']:g}°: worst {r['worst_deg']:.3g}°, median {r['median_deg']:.3g}°, "
+        f"{r['met']}/{r['ensemble']['starts']} met"
+    )
+
+
 def _page(rows: list[dict[str, Any]], *, starts: int, seed: int, out: Path, page: Path) -> str:
     rel = out.relative_to(page.parent) if out.is_relative_to(page.parent) else out
+    bound = GALLERY_DEFAULTS["bound_deg"]
     lines = [
-        "# Gallery: one set-up call on several arms",
+        "# Gallery: every arm, met or refused with the bound it can hold",
         "",
-        "Each arm below is `s = pinadapt.setup(ARM, bound_deg=1.0, rate_hz=1000)` and then the sampled loop "
-        f"(zero-order hold at 1 kHz, the plant integrated by RK4 between samples) from {starts} starts "
-        "q0 + N(0, σ²) per joint, σ = 1e-6 rad (seed "
-        f"{seed}). Made by `python -m pinadapt.studies.gallery` (this page, the figures and "
-        f"`{rel}/gallery.json`); the numbers are max |e_i| in the steady-state window, worst and median "
-        "over the starts, the worst joint's.",
+        f"Each arm below is `s = pinadapt.setup(ARM, bound_deg={bound:g}, rate_hz=1000)` in the default real loop "
+        "(zero-order hold at 1 kHz, one sample of latency, an 18-bit encoder with 1e-5 rad of noise, the "
+        "differenced velocity through a 100 Hz low-pass, the drive's effort and 10 × effort per second), ten "
+        "periods of the arm's default trajectory with the last as the window. Where the design refuses "
+        f"±{bound:g}° it names the smallest bound it predicts it can hold (the error-loop rule of "
+        "[A real loop](real-loop.md)); the row then shows the run at that bound. Each is run over "
+        f"{starts} members: the sensor-noise seed, q̇(0) ~ N(0, 0.05²) rad/s and q(0) off the start by "
+        f"N(0, 0.01²) rad per joint (seed {seed}). Made by `python -m pinadapt.studies.gallery` (this page, the "
+        f"figures and `{rel}/gallery.json`).",
         "",
-        "| arm | joints (locked) | design | Φ, λ, k_s | bound_status | max \\|e\\| worst / median "
-        "| peak \\|τ\\| / effort |",
-        "|---|---|---|---|---|---|---|",
+        f"| arm | joints (locked) | ±{bound:g}° asked | run at | design: rule, bound per joint [deg], label "
+        "| max \\|e\\| worst / median [deg] | met | peak \\|τ\\|/E | peak \\|Δτ\\|/T / R | set-up [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if "error" in r:
-            lines.append(f"| {r['label']} | | | | no design | {r['error']} | |")
+            lines.append(f"| {r['label']} | | refused, no bound named: {r['error']} | | | | | | | |")
             continue
         locked = f" ({', '.join(r['locked'])})" if r["locked"] else ""
-        ratio = "n/a" if r["peak_over_effort"] is None else f"{r['peak_over_effort']:.1f}×"
-        met = "meets" if r["worst_deg"] <= 1.0 else "misses"
+        asked = f"refused (PM_e); names ±{r['named_bound_deg']:g}°" if "named_bound_deg" in r else "designed"
+        db = ", ".join(f"{v:.2g}" for v in (r["design_bound_deg"] or []))
+        peak = "n/a" if r["peak_over_effort"] is None else f"{r['peak_over_effort']:.2f}"
+        rate = "n/a" if not r["peak_rate_over_limit"] else f"{max(r['peak_rate_over_limit']):.2f}"
         lines.append(
-            f"| {r['label']} | {len(r['joints'])}{locked} | {r['design']} | {r['Phi']:.3g}, {r['lambda']:.3g}, "
-            f"{r['k_s']:.3g} | {r['bound_status']} | {r['worst_deg']:.3f}° / {r['median_deg']:.3f}° ({met} ±1°) "
-            f"| {ratio} |"
+            f"| {r['label']} | {len(r['joints'])}{locked} | {asked} | ±{r['bound_deg']:g}° | {r['rule']}; {db}; "
+            f"{r['bound_status']} | {r['worst_deg']:.3g} / {r['median_deg']:.3g} | {r['met']}/{starts} | {peak} "
+            f"| {rate} | {r['setup_s']:.1f} |"
         )
     lines += [
         "",
-        "`bound_status` is the honest label of the bound (see [the set-up call](setup.md)): at a loop rate it "
-        "is at best `rate-rule-only`, since the theorem is for continuous time. The constants are those in use: "
-        "the conditioned design in z = D^(1/2) q. The runs apply the actuator limits (URDF effort, 10 × effort "
-        "per second); peak torques are against the effort limits.",
+        "`met` counts the members whose every joint stays within the bound the row was run at over the last "
+        "period. The design bound per joint is c_i Φ/λ of the conditioned design in z = D^(1/2) q; the label is "
+        "computed from the rules evaluated for the constants in use ([the set-up call](setup.md)). Set-up is the "
+        "wall time of `pinadapt.setup` (designs are cached on disk: a second run of the page reads them).",
         "",
     ]
     for r in rows:
@@ -173,10 +227,15 @@ def _page(rows: list[dict[str, Any]], *, starts: int, seed: int, out: Path, page
             f"![tracking error of {r['label']}]({rel}/{r['figure']})",
             "",
             f"* joints: {fmt(r['joints'])}" + (f"; locked: {fmt(r['locked'])}" if r["locked"] else ""),
+        ]
+        if "refusal" in r:
+            lines.append(f"* ±{r['asked_deg']:g}° asked: {r['refusal']}")
+        lines += [
             f"* bound: {r['bound_text']}",
             f"* max |e| per joint [deg], worst: {fmt(f'{v:.3f}' for v in e['worst'])}; median: "
-            f"{fmt(f'{v:.3f}' for v in e['median'])}; {r['ensemble']['met']} of {starts} starts meet ±1°",
-            f"* set-up {r['setup_s']:.1f} s, set-up and {starts} runs {r['wall_s']:.1f} s wall (2 shared cores)",
+            f"{fmt(f'{v:.3f}' for v in e['median'])}; {r['met']} of {starts} members meet ±{r['bound_deg']:g}°",
+            f"* set-up {r['setup_s']:.1f} s wall ({r['setup_cpu_s']:.1f} s CPU), set-up and {starts + 1} runs "
+            f"{r['wall_s']:.1f} s wall (2 shared cores)",
             "",
         ]
     return "\n".join(lines)
@@ -184,14 +243,15 @@ def _page(rows: list[dict[str, Any]], *, starts: int, seed: int, out: Path, page
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m pinadapt.studies.gallery", description=__doc__.splitlines()[0])
-    p.add_argument("--starts", type=int, default=GALLERY_DEFAULTS["starts"], help="starts per arm (default 20)")
+    p.add_argument("--starts", type=int, default=GALLERY_DEFAULTS["starts"], help="members per arm (default 8)")
+    p.add_argument("--arms", nargs="+", default=None, help="only these arms (labels or file names)")
     p.add_argument("--seed", type=int, default=GALLERY_DEFAULTS["seed"], help="seed of the perturbation")
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "generated" / "gallery", help="figures directory")
     p.add_argument("--page", type=Path, default=ROOT / "docs" / "gallery.md", help="the Markdown page")
     args = p.parse_args(argv)
     if args.starts < 1:
         p.error(f"--starts: expected a whole number >= 1, got {args.starts}")
-    gallery(starts=args.starts, seed=args.seed, out=args.out.resolve(), page=args.page.resolve())
+    gallery(starts=args.starts, seed=args.seed, out=args.out.resolve(), page=args.page.resolve(), only=args.arms)
     print(f"wrote {args.page} and the figures in {args.out}")
     return 0
 

@@ -52,6 +52,7 @@ class Cell:
     bound: float
     column: str
     rows: list[dict[str, Any]]
+    asked: float = 0.0
 
     def worst(self, key: str = "max_abs_error_deg") -> float:
         vals = [max(r[key]) if r[key] and None not in r[key] else np.inf for r in self.rows]
@@ -115,24 +116,47 @@ def _member(task: tuple[str, int]) -> dict[str, Any]:
 
 
 def run_arm(name: str, robot: str, bound: float, columns: tuple[str, ...], members: dict[str, int]) -> list[Cell]:
-    import pinadapt
     from pinadapt.control.sensing import Sensing
 
-    s = pinadapt.setup(robot, bound_deg=bound, rate_hz=1000)
-    _JOB.update(setup=s, name=name, robot=robot, bound=bound)
+    s, used, refusal = _design(robot, bound)
+    _JOB.update(setup=s, name=name, robot=robot, bound=used)
+    bounds = dict.fromkeys(columns, used)
     if "d" in columns:  # the design for the loop of (d): three samples of latency, three times the noise
         sens = Sensing(3, s.sensing.encoder_rad, 3.0 * s.sensing.noise_q_rad, s.sensing.velocity_filter_hz)
-        _JOB["setup_d"] = pinadapt.setup(robot, bound_deg=bound, rate_hz=1000, sensing=sens)
+        _JOB["setup_d"], bounds["d"], refusal_d = _design(robot, bound, sensing=sens)
+        if refusal_d:
+            REFUSALS.append(f"{name} (±{bound:g}°) (d): {refusal_d}")
+    if refusal:
+        REFUSALS.append(f"{name} (±{bound:g}°): {refusal}")
+        print(f"<!-- {name} (±{bound:g}°) refused: {refusal} -->", flush=True)
     print(f"<!-- {name}: {s.margins.text() if s.margins else 'no margins'} -->", flush=True)
+    MARGINS.append(f"{name} (±{used:g}°): {s.margins.text() if s.margins else 'no margins'}")
     cells = []
     for col in columns:
         n = members[col]
         ctx = multiprocessing.get_context("fork")
         with ctx.Pool(2) as pool:
             rows = pool.map(_member, [(col, k) for k in range(n)], chunksize=1)
-        cells.append(Cell(name, bound, col, rows))
+        cells.append(Cell(name, bounds[col], col, rows, asked=bound))
         print(_cell_line(cells[-1]), flush=True)
     return cells
+
+
+#: What the designs refused, and the margins of the designs run (printed under the table).
+REFUSALS: list[str] = []
+MARGINS: list[str] = []
+
+
+def _design(robot: str, bound: float, **kw: Any) -> tuple[Any, float, str]:
+    """The setup for ``bound``, or, where the design refuses it, for the smallest bound it names."""
+    import pinadapt
+    from pinadapt.errors import BoundNotHeldError
+
+    try:
+        return pinadapt.setup(robot, bound_deg=bound, rate_hz=1000, **kw), bound, ""
+    except BoundNotHeldError as exc:
+        b = exc.smallest_bound_deg
+        return pinadapt.setup(robot, bound_deg=b, rate_hz=1000, **kw), b, f"refused, smallest bound ±{b:g}° ({exc})"
 
 
 def _cell_line(c: Cell) -> str:
@@ -148,8 +172,11 @@ def _cell_line(c: Cell) -> str:
         second, last = float(np.max(curves[:, 1])), float(np.max(curves[:, -1]))
         if curves.shape[1] > 4:
             worst_after_4th = float(np.max(curves[:, 4:])) - float(np.max(curves[:, 3]))
+    asked = c.asked or c.bound
+    ran = "" if c.bound == asked else f", refused: run at ±{c.bound:g}°"
     return (
-        f"| {c.arm} (±{c.bound:g}°) | ({c.column}) | {c.worst():.4g} / {c.median():.4g} | {met}/{len(c.rows)} | "
+        f"| {c.arm} (±{asked:g}°{ran}) "
+        f"| ({c.column}) | {c.worst():.4g} / {c.median():.4g} | {met}/{len(c.rows)} | "
         f"{peak:.3g} | {rate:.3g} | {100 * chat:.3g} % | {second:.3g} → {last:.3g} | {worst_after_4th:+.3g} |"
     )
 
@@ -192,6 +219,7 @@ def main(argv: list[str] | None = None) -> int:
             lines.append(_cell_line(cell))
     cmd = "python -m pinadapt.studies.real_loop_table" + (" " + " ".join(argv) if argv else "")
     md = "\n".join(lines) + f"\n\nMade by `{cmd}` (1 kHz, limits on, default sensing; worst / median over the members)."
+    md += "".join(f"\n\n* {line}" for line in MARGINS + REFUSALS)
     if args.embed:
         embed(args.embed, md.replace(" --embed " + args.embed, ""))
     return 0
