@@ -103,7 +103,7 @@ def test_design_verify_simulates_perturbed_starts_and_says_what_feasible_means(c
     assert "NOT guaranteed" in out and " feasible" not in out
 
 
-def test_the_papers_constants_are_not_guaranteed_and_auto_is(tmp_path, capsys):
+def test_the_papers_constants_fail_and_auto_is_guaranteed_only_where_the_start_is_in_m(tmp_path, capsys):
     ideal = ["--mode", "continuous", "--no-actuator-limits"]  # the only loop where Theorem 2 applies as stated
     out = tmp_path / "p"
     main(["run", *ideal, "--t-final", "0.2", "--no-figures", "--out", str(out)])
@@ -118,8 +118,9 @@ def test_the_papers_constants_are_not_guaranteed_and_auto_is(tmp_path, capsys):
     main(["run", *ideal, "--design", "auto", "--t-final", "0.2", "--no-figures", "--out", str(out)])
     text = capsys.readouterr().out
     s = json.loads((out / "summary.json").read_text())
-    assert s["bound_status"] == "guaranteed" and s["params"]["bound_conditions"]["failing_conditions"] == []
-    assert "guaranteed (every condition holds" in text
+    # every condition holds, but from zero weights V(0) of (57) is far above the V_0 that keeps M inside the tube
+    assert s["bound_status"] == "region-unchecked" and s["params"]["bound_conditions"]["failing_conditions"] == []
+    assert "every condition holds" in text and "(80b) V(0) = " in text and "guaranteed (every" not in text
     out = tmp_path / "d"  # the default run: sampled at 1 kHz behind the limits, where only the rate rule speaks
     main(["run", "--t-final", "0.2", "--no-figures", "--out", str(out)])
     s = json.loads((out / "summary.json").read_text())
@@ -133,7 +134,18 @@ def test_a_sampled_design_is_labelled_rate_rule_only(two_link):
     assert s.bound_status == "rate-rule-only" and "NOT guaranteed at 1000 Hz" in s.report.bound_text
     assert s.digital is not None and s.digital.sample_time == 1e-3
     c = s.at_rate(None)
-    assert c.bound_status == "guaranteed" and c.digital is None and c.constants == s.base.constants
+    assert c.bound_status == "region-unchecked" and c.digital is None and c.constants == s.base.constants
+    # the same constants with the weights starting at the fit's (θ̃(0) = 0): the start lies in M, guaranteed
+    from dataclasses import replace
+
+    from pinadapt.design.setup import bound_status
+
+    at_fit = replace(c.report.fitted, theta_f_sq=0.0, theta_0_sq=0.0)
+    status, text, failing, _ = bound_status(c.constants, dof=2, bound_deg=1.0, fitted=at_fit)
+    assert status == "guaranteed" and failing == () and "(80b) V(0) = 0 <= V_0" in text
+    # a start off the reference by more than the tube allows: not shown in M either
+    status, text, _, _ = bound_status(c.constants, dof=2, bound_deg=1.0, fitted=at_fit, s0=10.0)
+    assert status == "region-unchecked" and "(80b)" in text
     assert s.at_rate(1000).constants == s.constants  # rates' rows = setup at that rate
 
 

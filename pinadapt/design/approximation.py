@@ -221,6 +221,8 @@ class ApproximationFit:
             "ridge_candidates": list(np.atleast_1d(self.ridge).tolist()),
             "ridge_f": self.ridge_f,
             "ridge_mu": self.ridge_mu,
+            "theta_f_sq_sum": float(np.sum(self.theta_f**2)),  # Σ θ_f², for V(0) of (57) from zero weights
+            "theta_0_sq_sum": float(np.sum(self.theta_0**2)),
             "method": "linear least squares with a ridge (ridge_lstsq), the ridge chosen by the largest residual on "
             f"{PSI_DEFAULTS['validation_fraction']:.0%} of the fit samples; psi = max |residual| on held-out samples",
             "region": self.region.describe(),

@@ -114,15 +114,29 @@ class FittedBounds:
         psi_f: ψ_f of (25a), the fit's largest held-out |f_i - f̂_i| over the tube [rad/s²].
         psi_mu: ψ_μ of (25b), the fit's largest held-out |μ - μ̂| over the tube.
         sources: how each was obtained.
+        theta_f_sq, theta_0_sq: Σ θ_f², Σ θ_0² of the fit's weights (the Θ of Assumption 5), for
+            V(0) of (57) when the weights start at zero; None where they were not recorded.
+        tube: the networks' tube half-widths ρ_k, x order [rad, rad/s] (the region Ω); None: unknown.
     """
 
     b_lower: float
     psi_f: float
     psi_mu: float
     sources: dict[str, str] = field(default_factory=dict)
+    theta_f_sq: float | None = None
+    theta_0_sq: float | None = None
+    tube: tuple[float, ...] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"b_lower": self.b_lower, "psi_f": self.psi_f, "psi_mu": self.psi_mu, "sources": dict(self.sources)}
+        return {
+            "b_lower": self.b_lower,
+            "psi_f": self.psi_f,
+            "psi_mu": self.psi_mu,
+            "sources": dict(self.sources),
+            "theta_f_sq_sum": self.theta_f_sq,
+            "theta_0_sq_sum": self.theta_0_sq,
+            "tube_radius_x_order": None if self.tube is None else list(self.tube),
+        }
 
 
 @dataclass(frozen=True)
@@ -225,6 +239,7 @@ def fitted_bounds(
     with their defaults (the same the auto chain uses).
     """
     record = chosen.record or {}
+    tube = None if networks.tube_radius is None else tuple(float(v) for v in np.ravel(networks.tube_radius))
     if "approximation" in record and "bounds" in record:
         a, b = record["approximation"], record["bounds"]
         src = (
@@ -236,6 +251,9 @@ def fitted_bounds(
             float(a["psi_f"]),
             float(a["psi_mu"]),
             {"b_lower": f"workspace estimate, {b['samples']} samples, refined", "psi_f": src, "psi_mu": src},
+            a.get("theta_f_sq_sum"),
+            a.get("theta_0_sq_sum"),
+            tube,
         )
     from pinadapt.design.approximation import OperatingRegion, estimate_psi
     from pinadapt.plant.bounds import robot_b_bounds
@@ -259,6 +277,43 @@ def fitted_bounds(
         float(fit.psi_f),
         float(fit.psi_mu),
         {"b_lower": f"workspace estimate, {bounds.samples} samples, refined", "psi_f": src, "psi_mu": src},
+        float(np.sum(fit.theta_f**2)),
+        float(np.sum(fit.theta_0**2)),
+        tube,
+    )
+
+
+def start_in_set(
+    constants: DesignConstants, *, m: int, fitted: FittedBounds, s0: float = 0.0
+) -> tuple[bool | None, str, dict[str, Any]]:
+    """Theorem 2's premise that the start lies in M (80b), for weights that start at zero.
+
+    V(0) = ½ S_Φ(0)² + Σ θ_f²/(2 k_f) + Σ θ_0²/(2 k_μ) of (57), with θ̃(0) = -Θ the fit's weights
+    (the Θ of Assumption 5 that ψ_f, ψ_μ were measured for) and S_Φ(0) = max(‖S(0)‖ - Φ, 0).
+    V ≤ V_0 keeps ‖S‖ ≤ Φ + √(2 V_0), and from e(0) = 0 that keeps |e_i| ≤ ‖S‖/λ_i and
+    |ė_i| ≤ 2 ‖S‖; so M ⊂ Ω_e (x inside the tube Ω of half-widths ρ where the fits hold) when
+    Φ + √(2 V_0) ≤ S̄ = min_i min(λ_i ρ_q,i, ρ_q̇,i/2), i.e. V_0 = ½ (S̄ - Φ)².
+
+    Returns (holds, text, record); holds is None where the weights or the tube were not recorded.
+    """
+    c = constants
+    if fitted.theta_f_sq is None or fitted.theta_0_sq is None or fitted.tube is None:
+        return None, "the fit's weights or the tube were not recorded: V(0) not checked", {}
+    lam = np.asarray(c.lambda_vector(m), dtype=np.float64)
+    rho = np.asarray(fitted.tube, dtype=np.float64)
+    s_bar = float(np.min(np.minimum(lam * rho[0::2], rho[1::2] / 2.0)))
+    v_max = 0.5 * max(s_bar - c.Phi, 0.0) ** 2
+    s_phi = max(float(s0) - c.Phi, 0.0)
+    v0 = 0.5 * s_phi**2 + fitted.theta_f_sq / (2.0 * c.k_f) + fitted.theta_0_sq / (2.0 * c.k_mu)
+    record = {"V0": v0, "V0_max": v_max, "S_bar": s_bar, "S_Phi_0": s_phi}
+    if v0 <= v_max:
+        return True, f"(80b) V(0) = {v0:.3g} <= V_0 = {v_max:.3g}: the start lies in M", record
+    return (
+        False,
+        f"(80b) V(0) = {v0:.3g} > V_0 = {v_max:.3g} (the largest with M inside the tube, ‖S‖ <= {s_bar:.3g}): "
+        "from zero weights the start is not shown to lie in the theorem's set M, so x may leave the region "
+        "where ψ_f, ψ_μ were fitted",
+        record,
     )
 
 
@@ -270,6 +325,7 @@ def bound_status(
     fitted: FittedBounds,
     rate_hz: float | None = None,
     rate_warnings: Sequence[str] = (),
+    s0: float = 0.0,
 ) -> tuple[str, str, tuple[str, ...], DesignReport]:
     """The label of the bound of ``constants``: (status, text, failing labels, the conditions checked).
 
@@ -278,7 +334,9 @@ def bound_status(
     own b̲ must also lie below the estimate: condition (7)). At a rate, a warning of the
     rate rule ((R1) or (R2)) counts as a failed condition; when every condition holds
     there, the status is ``"rate-rule-only"``: the theorem is for continuous time and the
-    rule is only necessary for the sampled loop.
+    rule is only necessary for the sampled loop. In continuous time ``"guaranteed"`` also needs
+    the start in Theorem 2's set M (:func:`start_in_set`, ``s0`` = ‖S(0)‖); where it is not
+    shown the status is ``"region-unchecked"``, naming (80b).
     """
     honest = constants.replace(b_lower=fitted.b_lower, psi_f=fitted.psi_f, psi_mu=fitted.psi_mu)
     report = check_design(constants=honest, dof=dof, bound_deg=bound_deg)
@@ -307,7 +365,15 @@ def bound_status(
             "`pinadapt design --verify N` simulates)"
         )
         return "rate-rule-only", text, (), report
-    return "guaranteed", "guaranteed (every condition holds with the fitted b̲, ψ_f, ψ_μ)", (), report
+    inside, why, _ = start_in_set(constants, m=dof, fitted=fitted, s0=s0)
+    if not inside:
+        return (
+            "region-unchecked",
+            f"design bound, NOT guaranteed: every condition holds with the fitted b̲, ψ_f, ψ_μ, but {why}",
+            (),
+            report,
+        )
+    return "guaranteed", f"guaranteed (every condition holds with the fitted b̲, ψ_f, ψ_μ; {why})", (), report
 
 
 @dataclass(frozen=True)
@@ -362,12 +428,15 @@ class Setup:
 
     @property
     def bound_status(self) -> str:
-        """``guaranteed`` | ``conditions-fail`` | ``rate-rule-only`` of the constants in use.
+        """``guaranteed`` | ``region-unchecked`` | ``conditions-fail`` | ``rate-rule-only`` of the constants in use.
 
-        With a conditioned design (the law in z behind actuator limits) it is
-        ``rate-rule-only``; otherwise the label of :class:`SetupReport`.
+        With a conditioned design (the law in z behind actuator limits) it is that design's label
+        (:func:`conditioned_label`: ``conditions-fail`` naming a failed rule, else ``rate-rule-only``);
+        otherwise the label of :class:`SetupReport`.
         """
-        return "rate-rule-only" if self.conditioned is not None else self.report.bound_status
+        if self.conditioned is not None:
+            return conditioned_label(self.conditioned, self.margins, self.bound_deg)[0]
+        return self.report.bound_status
 
     @property
     def networks(self) -> Networks:
@@ -672,6 +741,7 @@ def setup(
         InfeasibleDesignError: a condition of the procedure cannot be met (names it).
         DesignConstantError: a setting is out of range.
     """
+    asked = dict(locals())  # the call, to verify the bound a refusal names (_named_bound)
     bound = in_range(bound_deg, "bound_deg", *BOUND_RANGE_DEG, "deg")  # the CLI's --bound range
     rate = None if rate_hz is None else in_range(rate_hz, "rate_hz", *RATE_RANGE_HZ, "Hz")  # the CLI's --rate range
     plant = load_robot(robot, lock=lock, plant=plant, gravity_compensated=gravity_compensated)
@@ -783,7 +853,7 @@ def setup(
             q0=out.q0,
         )
         if "error-loop phase margin" in margins.failing:
-            raise _error_loop_refusal(margins, bound_deg=bound, rate_hz=rate)
+            raise _error_loop_refusal(margins, bound_deg=bound, rate_hz=rate, named=_named_bound(asked, margins, bound))
         if c_ff > 0:  # the learning gain of (54a) is the margin design's
             cd = replace(cd, constants=cd.constants.replace(k_f=margins.k_f))
         out = replace(out, conditioned=cd, sensing=sens, margins=margins, command_filter_s=tau_c, feedforward=c_ff)
@@ -812,14 +882,44 @@ def smallest_bound_deg(margins: LoopMargins, bound_deg: float) -> float:
     The design bound c_i Φ/λ scales as 1/λ at a fixed Φ (:mod:`pinadapt.design.margins`, item 4);
     the 3 % covers the small change of Φ with the bound (the rate rule (R1) sets Φ from the tube).
     """
-    raw = float(bound_deg) * margins.lambda_ / margins.lambda_max * 1.03
-    scale = 10.0 ** (math.floor(math.log10(raw)) - 1)
-    return math.ceil(raw / scale - 1e-9) * scale
+    return _round_up(float(bound_deg) * margins.lambda_ / margins.lambda_max * 1.03)
 
 
-def _error_loop_refusal(margins: LoopMargins, *, bound_deg: float, rate_hz: float) -> BoundNotHeldError:
+_NAMING: list[bool] = []  # non-empty while _named_bound verifies a bound (its inner set-ups do not verify)
+
+
+def _named_bound(asked: dict[str, Any], margins: LoopMargins, bound_deg: float) -> float:
+    """The smallest bound the refusal names, verified: the same call with it passes the rule.
+
+    bound · λ/λ_max is the first guess; λ does not scale exactly as 1/bound (the bound rule of
+    the conditioned design and the rate rule's Φ move with it), so the call is repeated with the
+    bound each refusal names, raised by at least 2 %, until one is designed (at most 8 tries).
+    """
+    b = smallest_bound_deg(margins, bound_deg)
+    if _NAMING:
+        return b
+    _NAMING.append(True)
+    try:
+        for _ in range(8):
+            try:
+                setup(**{**asked, "bound_deg": b})
+                return b
+            except BoundNotHeldError as exc:
+                b = max(exc.smallest_bound_deg, _round_up(1.02 * b))
+        return b
+    finally:
+        _NAMING.clear()
+
+
+def _round_up(value: float) -> float:
+    """``value`` rounded up to two significant digits."""
+    scale = 10.0 ** (math.floor(math.log10(value)) - 1)
+    return float(math.ceil(value / scale - 1e-9) * scale)
+
+
+def _error_loop_refusal(margins: LoopMargins, *, bound_deg: float, rate_hz: float, named: float) -> BoundNotHeldError:
     """The refusal of a design whose error loop lacks its margin, naming the smallest bound it can hold."""
-    b_min = smallest_bound_deg(margins, bound_deg)
+    b_min = named
     s = margins.sensing
     return BoundNotHeldError(
         f"error-loop phase margin PM_e >= {margins.error_target_deg:g} deg (pinadapt.design.margins, rule 4) "
@@ -997,8 +1097,17 @@ def _finish(
                 rules=SETUP_DEFAULTS["rate_rules"],
             )
         )
+    start = rs.q0 if q0 is None else as_array(q0, (plant.m,), "q0")
+    y0 = traj.sample(0.0)
+    S0 = -y0[:, 1] + np.asarray(constants.lambda_vector(plant.m)) * (np.asarray(start) - y0[:, 0])  # at rest
     status, text, failing, checked = bound_status(
-        constants, dof=plant.m, bound_deg=bound, fitted=fitted, rate_hz=rate, rate_warnings=warnings
+        constants,
+        dof=plant.m,
+        bound_deg=bound,
+        fitted=fitted,
+        rate_hz=rate,
+        rate_warnings=warnings,
+        s0=float(np.linalg.norm(S0)),
     )
     record = dict(chosen.record or {})
     if sd is not None:
@@ -1011,7 +1120,6 @@ def _finish(
     t0, t1 = (float(v) for v in w)
     if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1 <= tf):
         raise DesignConstantError("window", [t0, t1], f"0 <= t0 < t1 <= t_final = {tf}")
-    start = rs.q0 if q0 is None else as_array(q0, (plant.m,), "q0")
     return Setup(
         robot=plant,
         trajectory=traj,
