@@ -304,7 +304,8 @@ def start_in_set(
     s_bar = float(np.min(np.minimum(lam * rho[0::2], rho[1::2] / 2.0)))
     v_max = 0.5 * max(s_bar - c.Phi, 0.0) ** 2
     s_phi = max(float(s0) - c.Phi, 0.0)
-    v0 = 0.5 * s_phi**2 + fitted.theta_f_sq / (2.0 * c.k_f) + fitted.theta_0_sq / (2.0 * c.k_mu)
+    k_f = float(np.min(np.atleast_1d(np.asarray(c.k_f, dtype=np.float64))))  # per-output k_f: the smallest
+    v0 = 0.5 * s_phi**2 + fitted.theta_f_sq / (2.0 * k_f) + fitted.theta_0_sq / (2.0 * c.k_mu)
     record = {"V0": v0, "V0_max": v_max, "S_bar": s_bar, "S_Phi_0": s_phi}
     if v0 <= v_max:
         return True, f"(80b) V(0) = {v0:.3g} <= V_0 = {v_max:.3g}: the start lies in M", record
