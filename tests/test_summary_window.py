@@ -42,3 +42,12 @@ def test_window_end_on_a_sample_is_reached() -> None:
     res = _result(3.0, 250.0)
     s = summarize(res, bound_deg=1.0, window=(1.5, 3.0))
     assert s["met"], s["reason"]
+
+
+def test_the_summary_says_whether_the_weights_adapted() -> None:
+    res = _result(1.0, 1000.0)  # weights still at zero at the end: the law ran as its fixed-gain part
+    s = summarize(res, bound_deg=1.0, window=(0.5, 1.0))
+    assert s["weights_adapted"] is False and s["weights_norm_final"] == 0.0
+    moved = SimulationResult(**{**res.__dict__, "weights_final": np.array([0.0, 3.0, 4.0])})
+    s = summarize(moved, bound_deg=1.0, window=(0.5, 1.0))
+    assert s["weights_adapted"] is True and s["weights_norm_final"] == 5.0

@@ -821,6 +821,15 @@ def _print_report(s: dict[str, Any], out: str, *, figures: bool = True) -> None:
         f"  adaptation (S_Φ > 0) last active at t = {last:.3g} s; ρ final {s['rho_final']:.3g}, "
         f"{s['rho_switches_in_window']} switches of ρ in the window ({where})"
     )
+    if "weights_adapted" in s:
+        print(
+            f"  weights: ‖θ‖ = {s['weights_norm_final']:.4g} at the end, from zero: "
+            + (
+                "the weights adapted"
+                if s["weights_adapted"]
+                else "the weights never moved (the law acted as its fixed-gain part throughout)"
+            )
+        )
     if "deadline" in s:
         for line in deadline_lines(s["deadline"]):
             print(line)

@@ -123,6 +123,9 @@ def summarize(
         "rho_switches_in_window": int(np.sum(np.abs(np.diff(rho_w)) > 0.5)),
         "rho_mean_in_window": math.nan if empty else float(np.mean(rho_w)),
         "adaptation_last_active_s": adapt_last,
+        # ‖θ(t_f)‖ of every weight (f̂ and μ̂): zero means the law ran as its fixed-gain part throughout
+        "weights_norm_final": float(np.linalg.norm(result.weights_final)) if result.weights_final.size else 0.0,
+        "weights_adapted": bool(result.weights_final.size and np.any(result.weights_final != 0.0)),
         "mu_hat_window": [float(result.mu_hat[mask].min()), float(result.mu_hat[mask].max())] if mask.any() else None,
         "max_norm_S_window": float(result.norm_S[mask].max()) if mask.any() else None,
         "completed": result.completed,
