@@ -68,7 +68,6 @@ _JOB: dict[str, Any] = {}
 
 def _member(task: tuple[str, int]) -> dict[str, Any]:
     from pinadapt.plant.engines import PlantChoice
-    from pinadapt.plant.perturbation import Payload, Perturbation, StepDisturbance, last_link_mass
     from pinadapt.studies.ensemble import run_setup
 
     column, k = task
@@ -78,19 +77,7 @@ def _member(task: tuple[str, int]) -> dict[str, Any]:
     qdot0 = rng.normal(0.0, 0.05, m)
     period = float(getattr(s.trajectory, "period", 1.0))
     periods = 20 if column == "e" else 10
-    E = np.asarray(s.robot.effort_limit, dtype=np.float64)
-    perturbation = None
-    if column in ("b", "e"):
-        mass = PAYLOAD_KG.get(name)
-        mass = 0.3 * last_link_mass(s.robot) if mass is None else mass
-        mass *= rng.uniform(0.8, 1.2)
-        step = StepDisturbance(2.0 * period, tuple((0.1 * E).tolist())) if column == "e" else None
-        perturbation = Perturbation(
-            payload=Payload(float(mass)),
-            friction_Nms_rad=tuple((0.01 * E).tolist()),
-            coulomb_Nm=tuple((0.02 * E).tolist()),
-            step=step,
-        )
+    perturbation = _perturbation(column, s, name, rng)
     options: dict[str, Any] = {"seed": k, "qdot0": qdot0, "perturbation": perturbation}
     if column == "c":
         options["plant"] = PlantChoice("mujoco", armature=0.1, damping=1.0, friction_loss=0.5)
@@ -113,6 +100,124 @@ def _member(task: tuple[str, int]) -> dict[str, Any]:
         "chatter_over_effort": su.get("chatter_over_effort"),
         "wall_s": time.perf_counter() - started,
     }
+
+
+#: The laws of the comparison rows: the adaptive law's own fixed-gain part (make_controller(learning=False)),
+#: a PD at ω_n = 30 rad/s with the mean inertia's diagonal (K_P = ω² D_ii, K_D = 2ω D_ii), and computed
+#: torque on the nominal model (K_P = ω², K_D = 2ω, ω = 30 rad/s), every one behind the same drive, sensing,
+#: blended start, command filter and member variation as the adaptive law.
+BASELINES = ("fixed-gain part", "PD (ω_n = 30 rad/s)", "computed torque, nominal model (ω_n = 30 rad/s)")
+BASELINE_OMEGA = 30.0
+
+
+def _perturbation(column: str, s: Any, name: str, rng: np.random.Generator) -> Any:
+    """Column (b)/(e)'s perturbed arm for one member (its payload draw), or None."""
+    from pinadapt.plant.perturbation import Payload, Perturbation, StepDisturbance, last_link_mass
+
+    if column not in ("b", "e"):
+        return None
+    period = float(getattr(s.trajectory, "period", 1.0))
+    E = np.asarray(s.robot.effort_limit, dtype=np.float64)
+    mass = PAYLOAD_KG.get(name)
+    mass = 0.3 * last_link_mass(s.robot) if mass is None else mass
+    mass *= rng.uniform(0.8, 1.2)
+    step = StepDisturbance(2.0 * period, tuple((0.1 * E).tolist())) if column == "e" else None
+    return Perturbation(
+        payload=Payload(float(mass)),
+        friction_Nms_rad=tuple((0.01 * E).tolist()),
+        coulomb_Nm=tuple((0.02 * E).tolist()),
+        step=step,
+    )
+
+
+def _baseline_member(task: tuple[str, int, str]) -> dict[str, Any]:
+    """One member of a comparison row: law ``key`` of :data:`BASELINES` on column ``column``'s arm."""
+    from pinadapt.baselines.computed_torque import ComputedTorqueController
+    from pinadapt.baselines.pd import PDController
+    from pinadapt.control.layout import OutputLayout
+    from pinadapt.control.sensing import Sensing
+    from pinadapt.plant.actuators import actuator_model
+    from pinadapt.plant.engines import PlantChoice
+    from pinadapt.sim.closed_loop import simulate_controller
+    from pinadapt.sim.simulate import simulate
+
+    column, k, key = task
+    s, name = _JOB["setup"], _JOB["name"]
+    rng = np.random.default_rng(1000 + k)
+    m = s.robot.m
+    qdot0 = rng.normal(0.0, 0.05, m)
+    pert = _perturbation(column, s, name, rng)
+    period = float(getattr(s.trajectory, "period", 1.0))
+    t_final = 10 * period
+    choice = PlantChoice("mujoco", armature=0.1, damping=1.0, friction_loss=0.5) if column == "c" else PlantChoice()
+    E = np.asarray(s.robot.effort_limit, dtype=np.float64)
+    try:
+        if key == BASELINES[0]:
+            ctrl = s.make_controller(learning=False)
+            res = simulate_controller(
+                ctrl, plant=choice.build(s.robot), t_final=t_final, q0=s.q0, qdot0=qdot0, seed=k, perturbation=pert
+            )
+        else:
+            w = BASELINE_OMEGA
+            if key == BASELINES[1]:
+                D = np.diag(s.robot.mass_matrix(s.q0))
+                ctl: Any = PDController(OutputLayout.manipulator(m), w / 2.0, 2.0 * w * D, gain_note=key)
+            else:
+                ctl = ComputedTorqueController(s.robot, w, gain_note=key)
+            plant = choice.build(s.robot, pert)
+            res = simulate(
+                plant=plant,
+                controller=ctl,
+                trajectory=s.trajectory,
+                t_final=t_final,
+                q0=s.q0,
+                qdot0=qdot0,
+                mode="sampled",
+                rate_hz=1000.0,
+                substeps=4,
+                seed=k,
+                disturbance=None if pert is None else pert.disturbance(m),
+                actuators=actuator_model(E),
+                blend_s=0.8,
+                filter_time=0.005,
+                wrap_digital=True,
+                sensing=Sensing(),
+            )
+    except Exception as exc:  # a failed member is a row, never a crash of the table
+        return {"member": k, "max_abs_error_deg": None, "met": False, "reason": f"{type(exc).__name__}: {exc}"}
+    w0, w1 = t_final - period, t_final
+    mask = (res.t >= w0 - 1e-9) & (res.t <= w1 + 1e-9)
+    err = np.degrees(np.abs(res.q[mask] - res.q_d[mask])).max(axis=0) if mask.any() else np.full(m, np.inf)
+    err = np.where(np.isfinite(err), err, np.inf)
+    reached = bool(res.completed and res.t[-1] >= w1 - 1.5e-3)
+    return {
+        "member": k,
+        "max_abs_error_deg": err.tolist() if reached else [float("inf")] * m,
+        "met": bool(reached and np.all(err <= _JOB["bound"])),
+        "reason": None if reached else "the run stopped before the window's end",
+        "peak_torque_over_effort": (np.abs(res.u).max(axis=0) / E).tolist(),
+    }
+
+
+def comparison_rows(columns: tuple[str, ...], members: int) -> list[str]:
+    """The comparison rows of the arm in ``_JOB`` for ``columns``: each baseline's worst / median, met."""
+    lines = []
+    for col in columns:
+        for key in BASELINES:
+            ctx = multiprocessing.get_context("fork")
+            with ctx.Pool(2) as pool:
+                rows = pool.map(_baseline_member, [(col, k, key) for k in range(members)], chunksize=1)
+            cell = Cell(_JOB["name"], _JOB["bound"], col, rows)
+            met = sum(r["met"] for r in rows)
+            lines.append(
+                f"| {cell.arm} (±{cell.bound:g}°) | ({col}) | {key} | {cell.worst():.4g} / {cell.median():.4g} "
+                f"| {met}/{len(rows)} |"
+            )
+            print(lines[-1], flush=True)
+    return lines
+
+
+COMPARISON_HEADER = "| arm (bound) | column | law | max \\|e\\| worst / median [deg] | met |\n|---|---|---|---|---|"
 
 
 def run_arm(name: str, robot: str, bound: float, columns: tuple[str, ...], members: dict[str, int]) -> list[Cell]:
@@ -192,13 +297,14 @@ BEGIN = "<!-- BEGIN GENERATED: python -m pinadapt.studies.real_loop_table -->"
 END = "<!-- END GENERATED -->"
 
 
-def embed(page: str, markdown: str) -> None:
-    """Replace the text between the BEGIN/END GENERATED markers of ``page`` by ``markdown``."""
+def embed(page: str, markdown: str, *, begin: str = BEGIN) -> None:
+    """Replace the text between the ``begin`` and the next END GENERATED marker of ``page`` by ``markdown``."""
     from pathlib import Path
 
     path = Path(page)
     text = path.read_text()
-    i, j = text.index(BEGIN) + len(BEGIN), text.index(END)
+    i = text.index(begin) + len(begin)
+    j = text.index(END, i)
     path.write_text(text[:i] + "\n" + markdown + "\n" + text[j:])
 
 
@@ -208,7 +314,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--columns", nargs="+", default=list(COLUMNS), choices=COLUMNS)
     p.add_argument("--members", type=int, default=None, help="members per cell (default 20 in (a), 8 elsewhere)")
     p.add_argument("--embed", metavar="PAGE.md", help="also write the table between the page's GENERATED markers")
+    p.add_argument(
+        "--compare",
+        nargs="+",
+        default=None,
+        choices=COLUMNS,
+        help="only the comparison rows (the baselines of BASELINES) for these columns, --members each (default 8)",
+    )
     args = p.parse_args(argv)
+    if args.compare:
+        return _compare_main(args, argv)
     members = dict(DEFAULT_MEMBERS) if args.members is None else dict.fromkeys(COLUMNS, args.members)
     lines = [HEADER]
     print(HEADER, flush=True)
@@ -223,6 +338,26 @@ def main(argv: list[str] | None = None) -> int:
     if args.embed:
         embed(args.embed, md.replace(" --embed " + args.embed, ""))
     return 0
+
+
+def _compare_main(args: Any, argv: list[str] | None) -> int:
+    lines = [COMPARISON_HEADER]
+    print(COMPARISON_HEADER, flush=True)
+    n = 8 if args.members is None else args.members
+    for name, robot, bound in ARMS:
+        if args.arms and name not in args.arms:
+            continue
+        s, used, _ = _design(robot, bound)
+        _JOB.update(setup=s, name=name, robot=robot, bound=used)
+        lines += comparison_rows(tuple(args.compare), n)
+    cmd = "python -m pinadapt.studies.real_loop_table" + (" " + " ".join(argv) if argv else "")
+    md = "\n".join(lines) + f"\n\nMade by `{cmd}`: the members of the table's column, each law on the same arm."
+    if args.embed:
+        embed(args.embed, md.replace(" --embed " + args.embed, ""), begin=COMPARE_BEGIN)
+    return 0
+
+
+COMPARE_BEGIN = "<!-- BEGIN GENERATED: python -m pinadapt.studies.real_loop_table --compare -->"
 
 
 if __name__ == "__main__":
