@@ -129,3 +129,23 @@ def test_default_setups_of_the_shipped_and_other_arms():
     np.testing.assert_allclose(setup.trajectory.sample(0.0)[:, 1], 0.0, atol=1e-12)
     assert setup.design == "auto" and setup.window == (18.0, 20.0) and "home pose for ur5" in setup.notes["home"]
     check_trajectory(setup.trajectory, JointLimits.from_robot(ur5), t_final=4.0, inverse_dynamics=ur5.inverse_dynamics)
+
+
+def test_a_long_run_is_checked_over_one_period_only_where_the_motion_repeats():
+    """Whole-multiple frequencies repeat after one period; 0.5 and 0.7 Hz do not, and are checked to the end."""
+    limits = JointLimits(("a", "b"), [-1, -1], [1, 1], [np.inf, np.inf], np.inf, [1.2, np.inf])
+
+    def coupled(q, qd, qdd):  # a torque that needs both joints at once: only the pair repeats, not each joint
+        return np.array([q[0] + q[1], 0.0])
+
+    # |q_a + q_b| reaches 1.37 at t = 3.09 s, after 1/f_min = 2 s (0.68 before)
+    traj = Sinusoid(np.array([0.5, 0.9]), np.array([0.5, 0.7]), np.array([0.0, 2.0]), 0.0)
+    with pytest.raises(TrajectoryError, match="torque"):
+        check_trajectory(traj, limits, t_final=20.0, inverse_dynamics=coupled)
+    check_trajectory(traj, limits, t_final=2.0, inverse_dynamics=coupled)  # inside the limit up to 2 s
+    # whole multiples: the 20 s check gives the one-period check's peaks
+    rep = Sinusoid(np.array([0.5, 0.9]), np.array([0.5, 1.0]), np.array([0.0, 2.0]), 0.0)
+    wide = JointLimits(("a", "b"), [-1, -1], [1, 1], [np.inf, np.inf], np.inf, [2.0, np.inf])
+    a = check_trajectory(rep, wide, t_final=20.0, inverse_dynamics=coupled)
+    b = check_trajectory(rep, wide, t_final=2.0, inverse_dynamics=coupled)
+    assert np.allclose(a.q_max, b.q_max) and np.allclose(a.torque_peak, b.torque_peak)

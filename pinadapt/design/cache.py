@@ -30,7 +30,7 @@ from typing import Any
 __all__ = ["CACHE_VERSION", "cache_dir", "enabled", "load", "set_enabled", "store"]
 
 #: Bumped when the cached objects change shape.
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 _ENABLED = [True]
 

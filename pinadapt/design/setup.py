@@ -771,12 +771,12 @@ def setup(
     cache_used: list[str] = []
     if key is not None and key not in _DESIGNS:
         hit = design_cache.load(("joint-space design", key))
-        if hit is not None:
+        if hit is not None and len(hit) == 4:  # (chosen, fitted, tube, networks); an older entry is designed again
             _DESIGNS[key] = hit
             cache_used.append("joint-space design")
     if key is not None and key in _DESIGNS:
-        chosen, fitted, tube = _DESIGNS[key]
-        networks = default_networks(traj, mu_kind=mu_kind)
+        # the networks are cached with the design: placing them again is cheap but imports scipy.stats (~1 s)
+        chosen, fitted, tube, networks = _DESIGNS[key]
     else:
         chosen = choose_design(
             robot=plant,
@@ -793,8 +793,8 @@ def setup(
             chosen, robot=plant, trajectory=traj, networks=networks, lambdas=chosen.constants.lambda_vector(plant.m)
         )
         if key is not None:
-            _DESIGNS[key] = (chosen, fitted, tube)
-            design_cache.store(("joint-space design", key), (chosen, fitted, tube))
+            _DESIGNS[key] = (chosen, fitted, tube, networks)
+            design_cache.store(("joint-space design", key), (chosen, fitted, tube, networks))
             while len(_DESIGNS) > _DESIGN_CACHE_SIZE:
                 _DESIGNS.popitem(last=False)
     out = _finish(
@@ -1013,7 +1013,7 @@ _CONDITIONED: OrderedDict[tuple[Any, ...], ConditionedDesign] = OrderedDict()
 
 
 #: Designs already made in this process (steps 1-2 are deterministic): key -> (chosen, fitted, tube).
-_DESIGNS: OrderedDict[tuple[Any, ...], tuple[ChosenDesign, FittedBounds, TubeBounds]] = OrderedDict()
+_DESIGNS: OrderedDict[tuple[Any, ...], tuple[ChosenDesign, FittedBounds, TubeBounds, Networks]] = OrderedDict()
 _DESIGN_CACHE_SIZE = 8
 
 

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pinadapt._validate import as_array, positive
 from pinadapt.errors import DesignConstantError, ShapeError, TrajectoryError
-from pinadapt.trajectories.base import Trajectory, sample_many
+from pinadapt.trajectories.base import Sinusoid, Trajectory, sample_many
 
 if TYPE_CHECKING:
     from pinadapt.plant.robot import RobotModel
@@ -161,6 +161,9 @@ def check_trajectory(
 ) -> TrajectoryCheck:
     """Raise TrajectoryError at the first limit y_d(t) breaks on [0, t_final]; else return the peaks.
 
+    A sinusoid whose frequencies are whole multiples of the lowest is sampled over one period when
+    t_final is longer: it takes no value after it that it did not take in it.
+
     Args:
         trajectory: y_d(t) with order >= 2 (q_d, q̇_d, q̈_d).
         limits: the arm's limits, e.g. :meth:`JointLimits.from_robot`.
@@ -182,7 +185,11 @@ def check_trajectory(
             t_final,
             f"<= {MAX_CHECK_SAMPLES:g} × dt = {MAX_CHECK_SAMPLES * dt:g} s (the check samples every dt)",
         )
-    ts = np.linspace(0.0, t_final, max(2, math.ceil(n) + 1))
+    span = t_final
+    period = _exact_period(trajectory)
+    if period is not None and period < t_final:
+        span = period  # y_d repeats with its period: one period holds every value [0, t_final] takes
+    ts = np.linspace(0.0, span, max(2, math.ceil(span / dt) + 1))
     d = sample_many(trajectory, ts)[:, :, :3]  # (N, m, 3)
     q, qd, qdd = d[:, :, 0], d[:, :, 1], d[:, :, 2]
     for values, label in ((q, "position"), (qd, "velocity"), (qdd, "acceleration")):
@@ -218,6 +225,18 @@ def check_trajectory(
         torque_peak,
         rule,
     )
+
+
+def _exact_period(trajectory: Trajectory) -> float | None:
+    """The period [s] of a sinusoid whose frequencies are whole multiples of the lowest; else None."""
+    if type(trajectory) is not Sinusoid:
+        return None
+    f = np.asarray(trajectory.frequency, dtype=np.float64)
+    pos = f[f > 0]
+    if not pos.size:
+        return None
+    ratio = pos / pos.min()
+    return float(1.0 / pos.min()) if np.allclose(ratio, np.round(ratio), rtol=0, atol=1e-9) else None
 
 
 def _first_violation(
