@@ -232,8 +232,8 @@ def test_run_with_replaced_servos_without_force_ranges_is_refused_before_the_des
     _no_design(monkeypatch)
     argv = ["run", "--robot", str(path), "--plant", "mujoco", "--mjcf-actuators", "replace"]
     err = _cli_error([*argv, "--out", str(tmp_path / "o")], capsys)
-    assert "joint(s) j " in err and "--no-actuator-limits" in err, err
-    assert "forcerange" in err, err
+    assert "joint(s) j " in err and "no finite effort limit" in err, err  # refused when the MJCF is loaded
+    assert "actuatorfrcrange" in err and "forcerange" in err, err
 
 
 def test_run_refuses_a_wrong_length_mujoco_knob_list_before_the_design(tmp_path, monkeypatch, capsys):

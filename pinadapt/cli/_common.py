@@ -246,6 +246,7 @@ def plant_lines(s: dict[str, Any]) -> list[str]:
         f"{_short(r['damping_Nms_rad'])} N·m·s/rad, friction loss {_short(r['friction_loss_Nm'])} N·m; "
         f"removed URDF/MJCF force clips on {len(e['removed_force_clips_Nm'])} joints (pinadapt applies limits)"
     ]
+    lines += [f"  MuJoCo model: {note}" for note in e.get("loading_notes") or []]
     if s.get("model_mismatch"):
         lines.append(f"  {s['model_mismatch']}")
     return lines

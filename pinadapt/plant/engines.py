@@ -4,10 +4,12 @@
 ``--damping``, ``--friction-loss``, ``--integrator`` and ``--mjcf-actuators``
 (and the library's ``plant=``) describe. :func:`load_robot` gives the offline
 model a design is made on: the Pinocchio model of a URDF, or, for a robot
-given only as MJCF (``.xml``), MuJoCo's own model of it with no knob
-(mass matrix and bias forces from the engine). :meth:`PlantChoice.build`
-gives the plant that is simulated. The design never sees the knobs: a MuJoCo
-run with a knob set is a model-mismatch experiment, and
+given only as MJCF (``.xml``), MuJoCo's own model of it with no knob (mass
+matrix, bias forces and forward dynamics from the engine, with the file's own
+armature, damping and friction loss). :meth:`PlantChoice.build` gives the
+plant that is simulated. The design never sees the knobs: a MuJoCo run with a
+knob that changes the design's model (any non-zero knob on a URDF arm, a knob
+that replaces an MJCF's own value) is a model-mismatch experiment, and
 :meth:`PlantChoice.mismatch_note` says so in the output.
 """
 
@@ -92,7 +94,8 @@ class PlantChoice:
         payload = None if perturbation is None else perturbation.payload
         friction = None if perturbation is None else perturbation.friction_Nms_rad
         if friction is not None and any(friction):
-            base = np.broadcast_to(np.asarray(0.0 if damping is None else damping, dtype=np.float64), (robot.m,))
+            own = robot.realism.damping if isinstance(robot, MujocoPlant) else 0.0  # an MJCF's own damping
+            base = np.broadcast_to(np.asarray(own if damping is None else damping, dtype=np.float64), (robot.m,))
             damping = tuple((base + np.asarray(friction, dtype=np.float64)).tolist())
         knobs: dict[str, Any] = {"armature": self.armature, "damping": damping, "friction_loss": self.friction_loss}
         if isinstance(robot, MujocoPlant):
@@ -106,6 +109,16 @@ class PlantChoice:
         if self.kind != "mujoco":
             return None
         realism: Realism = sim_plant.realism
+        own: Realism | None = getattr(sim_plant, "file_realism", None)
+        if own is not None:  # an MJCF arm: the design has the file's own values
+            if realism == own:
+                return None
+            return (
+                f"model-mismatch experiment: the design uses MuJoCo's model of the MJCF with the file's armature "
+                f"{list(own.armature)} kg·m², damping {list(own.damping)} N·m·s/rad, friction loss "
+                f"{list(own.friction_loss)} N·m; the MuJoCo plant has armature {list(realism.armature)} kg·m², "
+                f"damping {list(realism.damping)} N·m·s/rad, friction loss {list(realism.friction_loss)} N·m"
+            )
         if not realism.any:
             return None
         base = "MuJoCo's model of the MJCF" if sim_plant.nominal is None else "the Pinocchio model of the URDF"
@@ -137,7 +150,11 @@ def load_robot(
 ) -> Any:
     """The offline model of a robot: a :class:`~pinadapt.plant.robot.RobotModel` for a name, a URDF path or
     the URDF XML as a string (ROS's ``robot_description``, any string containing ``<robot``), MuJoCo's own
-    model (:class:`MujocoPlant`, no knob) for an MJCF file (which needs ``--plant mujoco``).
+    model (:class:`MujocoPlant`, no knob: the file's armature, damping and friction loss) for an MJCF file
+    (which needs ``--plant mujoco``).
+
+    ``lock``: None = the default locks (gripper/finger joints; for an MJCF also the joints a fixed tendon
+    or a joint equality couples with them), ``()`` = none.
 
     ``gravity_compensated=True``: the arm adds g(q) to the command itself, as Franka's does
     (:class:`~pinadapt.plant.gravity.GravityCompensatedRobot`, exact compensation): the plant, and so
@@ -151,7 +168,7 @@ def load_robot(
         if c.kind != "mujoco":
             raise RobotModelError(f"robot {spec} is an MJCF file: run it with --plant mujoco (library: plant='mujoco')")
         own_gravity = gravity and not gravity_compensated
-        return MujocoPlant.from_mjcf(spec, actuators=c.mjcf_actuators, lock=lock or (), gravity=own_gravity)
+        return MujocoPlant.from_mjcf(spec, actuators=c.mjcf_actuators, lock=lock, gravity=own_gravity)
     from pinadapt.plant.robot import RobotModel
 
     robot = RobotModel.load(spec, lock=lock, gravity=gravity)

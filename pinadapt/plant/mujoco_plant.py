@@ -14,8 +14,13 @@ Loading (:meth:`MujocoPlant.from_robot`, :meth:`MujocoPlant.from_mjcf`):
   fetched); the dynamics come from the ``<inertial>`` elements, as in Pinocchio.
   Joints locked in pinadapt (Panda's fingers) are removed from the MuJoCo
   model at the same position, so both engines hold the same reduced arm.
-* an MJCF file: its 1-dof joints, in MuJoCo's order; its actuators are
-  classified (see below).
+* an MJCF file: its 1-dof joints, in MuJoCo's order, with the file's own
+  armature, damping and friction loss (``<default>`` classes included); its
+  actuators are classified (see below) and give each joint's effort limit (a
+  joint without a finite one is an error); its gripper/finger joints and the
+  joints a fixed tendon couples with them are locked by default (the tendons
+  and equalities that use a locked joint are removed); a mesh whose file is
+  missing is skipped with its geoms.
 
 What pinadapt changes in the MuJoCo model, always recorded in :meth:`describe`:
 
@@ -28,9 +33,10 @@ What pinadapt changes in the MuJoCo model, always recorded in :meth:`describe`:
   MJCF's position/velocity servos (or tendon/site actuators) are refused
   (``actuators="refuse"``, the default) or replaced (``"replace"``).
 * the URDF's ``<dynamics damping friction>`` (which MuJoCo imports and
-  Pinocchio's ABA ignores) is set to the realism knobs (default 0), joint
-  range limits and contacts are disabled, as in the Pinocchio plant; gravity
-  is pinadapt's.
+  Pinocchio's ABA ignores) is set to the realism knobs (default 0); an MJCF's
+  own values are kept unless a knob replaces them (each replaced value is
+  recorded); joint range limits and contacts are disabled, as in the Pinocchio
+  plant; gravity is pinadapt's.
 
 With no realism knob set, M(q) and C(q, q̇)q̇ + g(q) equal Pinocchio's to
 rounding (``tests/test_mujoco.py``). Realism knobs (:class:`Realism`):
@@ -115,6 +121,9 @@ def mujoco_version() -> str | None:
 class Realism:
     """What the MuJoCo arm has that pinadapt's rigid-body model does not, per joint (order of q).
 
+    A plant's :attr:`MujocoPlant.realism` is the values in use: the knobs (0 when not given) for a URDF
+    arm, the MJCF file's own values (or the knobs that replaced them) for an MJCF arm.
+
     Attributes:
         armature: rotor inertia reflected at the joint, added to M(q)'s diagonal, shape (m,) [kg·m²].
         damping: viscous damping τ = -d q̇, shape (m,) [N·m·s/rad].
@@ -176,6 +185,9 @@ class _Changes:
     overridden_urdf_dynamics: dict[str, dict[str, float]] = field(default_factory=dict)
     removed_joints: list[str] = field(default_factory=list)
     removed_equalities: int = 0
+    #: one line per other change: a file value a knob replaced, a tendon or equality removed with a locked
+    #: joint, a mesh skipped because its file is missing, the sensors removed
+    notes: list[str] = field(default_factory=list)
 
 
 class MujocoPlant:
@@ -230,6 +242,9 @@ class MujocoPlant:
         self.collision_model = None if nominal is None else nominal.collision_model
         self._changes = changes
         self._mjcf: dict[str, Any] | None = None
+        #: an MJCF arm: the file's own armature, damping and friction loss per joint (:attr:`realism` is what
+        #: is in use: these, or the knobs that replaced them); None for a URDF arm
+        self.file_realism: Realism | None = None
         names = tuple(joint_names)
         one_dof = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
         joints = {j.name: j for j in spec.joints}
@@ -289,17 +304,7 @@ class MujocoPlant:
             "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
             "euler": mujoco.mjtIntegrator.mjINT_EULER,
         }[integrator]
-        try:
-            self.model = spec.compile()
-        except Exception as exc:  # mujoco raises ValueError with its compiler's message
-            text = str(exc).strip().splitlines()[0]
-            hint = (
-                " (an MJCF's collision meshes are read from its meshdir; they are needed for the inertia of a body "
-                "without <inertial>)"
-                if "opening file" in text
-                else ""
-            )
-            raise RobotModelError(f"MuJoCo cannot compile {source}: {text}{hint}") from None
+        self.model = _compile(spec, source)
         self.data = mujoco.MjData(self.model)
         self._mj = mujoco
         warn = mujoco.mjtWarning
@@ -340,6 +345,14 @@ class MujocoPlant:
             # what the file's actuators deliver at the joint both ways: min(-lo, hi) of its range
             clips = [self._changes.removed_force_clips.get(n, [-np.inf, np.inf]) for n in names]
             self.effort_limit = np.array([max(0.0, min(-lo, hi)) for lo, hi in clips], dtype=np.float64)
+            unbounded = [n for n, e in zip(names, self.effort_limit, strict=True) if not math.isfinite(e)]
+            if unbounded:
+                raise RobotModelError(
+                    f"{source}: joint(s) {', '.join(unbounded)} have no finite effort limit: no actuator on them "
+                    "gives a finite joint torque (a motor's ctrlrange × gain × gear, or a forcerange × gear; a "
+                    "servo's ctrlrange bounds its setpoint, not its force) and the joint has no actuatorfrcrange: "
+                    'give the joint actuatorfrcrange="-N N" [N·m] (or a ctrlrange/forcerange on its actuator)'
+                )
             self.reference_q = reference_q
         self._zero = np.zeros(self.m)
         self._M = np.zeros((self.m, self.m))
@@ -421,7 +434,7 @@ class MujocoPlant:
         path: str | Path,
         *,
         actuators: str = MUJOCO_DEFAULTS["actuators"],
-        lock: Sequence[str] = (),
+        lock: Sequence[str] | None = None,
         gravity: bool = True,
         armature: float | ArrayLike | None = None,
         damping: float | ArrayLike | None = None,
@@ -432,9 +445,13 @@ class MujocoPlant:
         """An arm from an MJCF file (``.xml``): its hinge/slide joints in MuJoCo's order.
 
         Args:
-            path: the MJCF file; meshes are not loaded (collision and visual
-                geometry is not needed: contacts are off), inertias are the
-                bodies' (or from geoms, as MuJoCo computes them).
+            path: the MJCF file. Visual geometry is not loaded; a mesh whose file
+                is missing (resolved from the file's directory and ``meshdir``) is
+                skipped with the geoms that use it, with a note in the changes
+                (contacts are off, so collision geometry is not needed; a body
+                without ``<inertial>`` then has the mass and inertia of its
+                remaining geoms). Inertias are the bodies' (or from geoms, as
+                MuJoCo computes them).
             actuators: ``"refuse"``: an actuator that is not a plain joint
                 torque motor (a position or velocity servo, a tendon or site
                 actuator) is an error; ``"replace"``: every actuator becomes a
@@ -443,15 +460,27 @@ class MujocoPlant:
                 could deliver (gear × gain × ctrl range ∩ force range, summed over
                 its actuators, ∩ the joint's actuatorfrcrange; a servo's force range
                 × gear) is recorded and is the plant's ``effort_limit`` [N·m]:
-                min(-lower, upper) of that range.
+                min(-lower, upper) of that range. A joint left without a finite
+                range is an error (give it ``actuatorfrcrange``).
             lock: joints to remove, at their ``home`` keyframe's value (else 0).
+                None (default): every gripper/finger joint (a name containing
+                ``gripper`` or ``finger``, as for a URDF) and every joint a
+                ``<tendon><fixed>`` or a joint equality couples with one of them;
+                ``()`` keeps every joint. The tendons, equalities, actuators that
+                use a removed joint go with it (each recorded).
             gravity: keep the model's gravity or zero it.
-            armature, damping, friction_loss, integrator, substeps: as :meth:`from_robot`;
-                a knob replaces the MJCF's own value (0 by default: set them to keep the file's).
+            armature, damping, friction_loss: None (default) keeps the file's own value
+                of each joint (its ``<joint>`` attributes and ``<default>`` classes, as
+                MuJoCo compiles them); a value replaces it, and each replaced value is
+                recorded in the changes. Armature and damping enter the dynamics the
+                design is made on (M(q) + armature, f); friction loss is MuJoCo's
+                constraint: the design sees it only through MuJoCo's forward dynamics.
+            integrator, substeps: as :meth:`from_robot`.
 
         Raises:
             RobotModelError: missing/malformed file, a servo with ``actuators="refuse"``,
-                unknown joint to lock, a joint that is not one-degree-of-freedom.
+                unknown joint to lock, a joint that is not one-degree-of-freedom, a joint
+                without a finite effort limit.
         """
         mujoco = require_mujoco()
         if actuators not in ACTUATOR_POLICIES:
@@ -469,8 +498,26 @@ class MujocoPlant:
             spec = mujoco.MjSpec.from_file(str(p))
         except Exception as exc:
             raise RobotModelError(f"MuJoCo cannot read {p}: {str(exc).strip().splitlines()[0]}") from None
-        spec.compiler.discardvisual = True  # visual-only geoms and their meshes are not read
+        spec.compiler.discardvisual = True  # visual-only geoms are not kept
         changes = _Changes()
+        _skip_missing_meshes(mujoco, spec, p, changes)
+        names_all = [j.name for j in spec.joints]
+        lock = _default_mjcf_locks(mujoco, spec) if lock is None else tuple(lock)
+        unknown = [j for j in lock if j not in names_all]
+        if unknown:
+            raise RobotModelError(f"cannot lock unknown joint(s) {', '.join(unknown)}; joints: {', '.join(names_all)}")
+        home = _home_keyframe(mujoco, spec)
+        full = _compile(spec, f"MJCF {p}")  # the file as MuJoCo compiles it: defaults classes resolved
+        values: dict[str, float] = {}
+        physics: dict[str, tuple[float, float, float]] = {}
+        for jn in names_all:
+            if not jn:
+                continue
+            i = mujoco.mj_name2id(full, mujoco.mjtObj.mjOBJ_JOINT, jn)
+            values[jn] = float(home[full.jnt_qposadr[i]]) if home is not None else 0.0
+            d = int(full.jnt_dofadr[i])
+            physics[jn] = (float(full.dof_armature[d]), float(full.dof_damping[d]), float(full.dof_frictionloss[d]))
+        _remove_joints(mujoco, spec, {j: values.get(j, 0.0) for j in lock}, changes)
         servos = []
         reach: dict[str, list[float]] = {}  # per joint: the sum of its actuators' joint-torque ranges
         for a in spec.actuators:
@@ -493,20 +540,11 @@ class MujocoPlant:
                 "actuator by a torque motor on its joint"
             )
         changes.replaced_servos = [f"{a.name or '(unnamed)'} on {a.target}" for a in servos]
-        names_all = [j.name for j in spec.joints]
-        unknown = [j for j in lock if j not in names_all]
-        if unknown:
-            raise RobotModelError(f"cannot lock unknown joint(s) {', '.join(unknown)}; joints: {', '.join(names_all)}")
-        home = _home_keyframe(mujoco, spec)
-        tmp_model = spec.compile() if home is not None or lock else None
-        values: dict[str, float] = {}
-        if tmp_model is not None:
-            for jn in names_all:
-                if not jn:
-                    continue
-                i = mujoco.mj_name2id(tmp_model, mujoco.mjtObj.mjOBJ_JOINT, jn)
-                values[jn] = float(home[tmp_model.jnt_qposadr[i]]) if home is not None else 0.0
-        _remove_joints(mujoco, spec, {j: values.get(j, 0.0) for j in lock}, changes)
+        sensors = list(spec.sensors)
+        for s in sensors:  # pinadapt reads q and q̇ from the state; a sensor may name a replaced actuator
+            spec.delete(s)
+        if sensors:
+            changes.notes.append(f"{len(sensors)} MuJoCo sensor(s) removed (pinadapt reads q and q̇ from the state)")
         for k in list(spec.keys):
             spec.delete(k)  # a keyframe sized for the full model no longer fits
         names = [j.name for j in spec.joints]
@@ -521,7 +559,25 @@ class MujocoPlant:
             ):
                 lower[k], upper[k] = float(j.range[0]), float(j.range[1])
         ref = None if home is None else np.array([values[n] for n in names])
+        file_realism = Realism(
+            tuple(physics[n][0] for n in names),
+            tuple(physics[n][1] for n in names),
+            tuple(physics[n][2] for n in names),
+        )
         realism = Realism.of(len(names), armature=armature, damping=damping, friction_loss=friction_loss)
+        realism = Realism(
+            file_realism.armature if armature is None else realism.armature,
+            file_realism.damping if damping is None else realism.damping,
+            file_realism.friction_loss if friction_loss is None else realism.friction_loss,
+        )
+        for label, unit, was, now in (
+            ("armature", "kg·m²", file_realism.armature, realism.armature),
+            ("damping", "N·m·s/rad", file_realism.damping, realism.damping),
+            ("friction loss", "N·m", file_realism.friction_loss, realism.friction_loss),
+        ):
+            for n, a, b in zip(names, was, now, strict=True):
+                if a != b:
+                    changes.notes.append(f"{label} of joint {n}: file {a:g} -> {b:g} {unit} (knob)")
         plant = cls(
             spec,
             joint_names=names,
@@ -536,6 +592,7 @@ class MujocoPlant:
             reference_q=ref,
             limits=(lower, upper),
         )
+        plant.file_realism = file_realism
         plant._mjcf = {"path": p, "actuators": actuators, "lock": tuple(lock), "gravity": gravity}
         return plant
 
@@ -547,7 +604,9 @@ class MujocoPlant:
         friction_loss: float | ArrayLike | None = None,
         integrator: str = MUJOCO_DEFAULTS["integrator"],
     ) -> MujocoPlant:
-        """The same arm loaded again with these realism knobs and integrator (this one is not changed)."""
+        """The same arm loaded again with these realism knobs and integrator (this one is not changed).
+
+        A knob left None is 0 for a URDF arm and the file's own value for an MJCF arm."""
         knobs: dict[str, Any] = {
             "armature": armature,
             "damping": damping,
@@ -609,12 +668,15 @@ class MujocoPlant:
             "urdf_dynamics_overridden": dict(c.overridden_urdf_dynamics),
             "removed_joints": list(c.removed_joints),
             "removed_equalities": c.removed_equalities,
+            "file_realism": None if self.file_realism is None else self.file_realism.to_dict(),
+            "loading_notes": list(c.notes),
             "payload": self.payload,
         }
 
     def describe(self) -> dict[str, Any]:
-        """Plain-data description for summaries (as :meth:`RobotModel.describe`)."""
-        return describe_arm(self)
+        """Plain-data description for summaries (as :meth:`RobotModel.describe`), with the armature, damping
+        and friction loss in use and what loading changed in the model."""
+        return {**describe_arm(self), "realism": self.realism.to_dict(), "loading_notes": list(self._changes.notes)}
 
     def limit_sources(self) -> list[str]:
         """Where each joint's range comes from (for the workspace of :func:`~pinadapt.plant.bounds.robot_b_bounds`)."""
@@ -735,8 +797,39 @@ def _lock_positions(robot: Any) -> dict[str, float]:
     return out
 
 
+def _tendon_joints(mujoco: Any, spec: Any) -> dict[str, list[str]]:
+    """Tendon name -> the joints in its path (a ``<fixed>`` tendon's; empty for a spatial one without joints)."""
+    out = {}
+    for k, t in enumerate(spec.tendons):
+        joints = [str(getattr(w.target, "name", w.target)) for w in t.path if w.type == mujoco.mjtWrap.mjWRAP_JOINT]
+        out[t.name or f"(tendon {k})"] = joints
+    return out
+
+
+def _default_mjcf_locks(mujoco: Any, spec: Any) -> tuple[str, ...]:
+    """An MJCF's default locks: its gripper/finger joints (as a URDF's) and every joint a fixed tendon or a
+    joint equality couples with a locked one, in the file's joint order."""
+    from pinadapt.plant.robot import GRIPPER_WORDS
+
+    names = [j.name for j in spec.joints if j.name]
+    locked = {n for n in names if any(w in n.lower() for w in GRIPPER_WORDS)}
+    groups = [set(js) for js in _tendon_joints(mujoco, spec).values()]
+    groups += [{e.name1, e.name2} - {""} for e in spec.equalities if e.type == mujoco.mjtEq.mjEQ_JOINT]
+    grown = True
+    while grown:
+        grown = False
+        for g in groups:
+            if g & locked and not g <= locked:
+                locked |= g
+                grown = True
+    return tuple(n for n in names if n in locked)
+
+
 def _remove_joints(mujoco: Any, spec: Any, lock_at: dict[str, float], changes: _Changes) -> None:
-    """Delete joints, fixing their bodies at the given joint values (the body moves as the joint would)."""
+    """Delete joints, fixing their bodies at the given joint values (the body moves as the joint would), with the
+    tendons, equalities and actuators that use them (each tendon and equality recorded)."""
+    # read before a joint a path names is deleted
+    tendons = list(zip(list(spec.tendons), _tendon_joints(mujoco, spec).items(), strict=True)) if lock_at else []
     for jn, val in lock_at.items():
         j = spec.joint(jn)
         body = j.parent
@@ -762,13 +855,28 @@ def _remove_joints(mujoco: Any, spec: Any, lock_at: dict[str, float], changes: _
             raise RobotModelError(f"cannot lock joint {jn!r} of type {j.type.name}: only hinge and slide joints")
         spec.delete(j)
         changes.removed_joints.append(jn)
+    gone_tendons = set()
+    for t, (tn, joints) in tendons:
+        hit = [j for j in joints if j in lock_at]
+        if hit:
+            spec.delete(t)
+            gone_tendons.add(tn)
+            changes.notes.append(f"tendon {tn} (joints {', '.join(joints)}) removed: {', '.join(hit)} locked")
     if lock_at:
         for e in list(spec.equalities):  # e.g. the URDF mimic coupling Panda's fingers
-            if e.type == mujoco.mjtEq.mjEQ_JOINT and (e.name1 in lock_at or e.name2 in lock_at):
+            pair = [n for n in (e.name1, e.name2) if n]
+            joint_eq = e.type == mujoco.mjtEq.mjEQ_JOINT and any(n in lock_at for n in pair)
+            tendon_eq = e.type == mujoco.mjtEq.mjEQ_TENDON and any(n in gone_tendons for n in pair)
+            if joint_eq or tendon_eq:
                 spec.delete(e)
                 changes.removed_equalities += 1
+                what = "joint" if joint_eq else "tendon"
+                label = f" {e.name}" if e.name else ""
+                changes.notes.append(f"equality{label} ({what} {' = '.join(pair)}) removed: {what} removed")
     for a in list(spec.actuators):
-        if a.target in lock_at:
+        if a.target in lock_at or (a.trntype == mujoco.mjtTrn.mjTRN_TENDON and a.target in gone_tendons):
+            if a.target in gone_tendons:
+                changes.notes.append(f"actuator {a.name or '(unnamed)'} on tendon {a.target} removed with it")
             spec.delete(a)
 
 
@@ -819,6 +927,49 @@ def _actuator_clip(mujoco: Any, a: Any) -> tuple[float, float]:
         return 0.0, 0.0
     j = sorted((gear * lo, gear * hi))
     return j[0], j[1]
+
+
+def _compile(spec: Any, source: str) -> Any:
+    """``spec.compile()``, or a one-line :class:`RobotModelError` with MuJoCo's compiler message."""
+    try:
+        return spec.compile()
+    except Exception as exc:  # mujoco raises ValueError with its compiler's message
+        text = str(exc).strip().splitlines()[0]
+        hint = (
+            " (a body whose geoms were skipped, e.g. for a missing mesh file, needs an <inertial>)"
+            if "mass and inertia" in text
+            else ""
+        )
+        raise RobotModelError(f"MuJoCo cannot compile {source}: {text}{hint}") from None
+
+
+def _skip_missing_meshes(mujoco: Any, spec: Any, path: Path, changes: _Changes) -> None:
+    """Delete every mesh asset whose file is missing (from the MJCF's directory and ``meshdir``) and the geoms
+    that use it, with a note each: contacts are off, so the plant needs geometry only for inertia."""
+    meshdir = Path(spec.compiler.meshdir or "")
+    base = meshdir if meshdir.is_absolute() else path.parent / meshdir
+    from_geoms = spec.compiler.inertiafromgeom == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
+    for mesh in list(spec.meshes):
+        if not mesh.file:
+            continue  # vertices given in the file
+        f = Path(mesh.file)
+        where = f if f.is_absolute() else base / f
+        if where.is_file():
+            continue
+        name = mesh.name or f.stem
+        users = [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH and g.meshname == name]
+        labels = [g.name or f"(unnamed, body {g.parent.name})" for g in users]
+        bodies = sorted({g.parent.name for g in users if from_geoms or not g.parent.explicitinertial})
+        for g in users:
+            spec.delete(g)
+        spec.delete(mesh)
+        note = f"mesh {name} missing ({where}): geom(s) {', '.join(labels) or 'none'} skipped"
+        if bodies:
+            note += (
+                f"; body(ies) {', '.join(bodies)} have no <inertial>: their mass and inertia are from their "
+                "remaining geoms"
+            )
+        changes.notes.append(note)
 
 
 def _home_keyframe(mujoco: Any, spec: Any) -> FloatArray | None:
