@@ -186,7 +186,7 @@ def test_a_missing_collision_mesh_is_skipped_with_a_note(tmp_path):
         tmp_path,
         "mesh",
         asset='<asset><mesh name="link0" file="link0.stl"/></asset>',
-        link2_geom='<geom name="link2_shell" type="mesh" mesh="link0"/>',
+        link2_geom='<geom name="link2_shell" mesh="link0"/>',  # type mesh: MuJoCo infers it
     )
     arm = MujocoPlant.from_mjcf(path)
     notes = arm.engine()["loading_notes"]

@@ -270,8 +270,8 @@ class _LockAction(argparse.Action):
 
 LOCK_HELP = (
     "joints to lock at their reference position; default: every gripper/finger joint (a name containing "
-    "'gripper' or 'finger': Panda's panda_finger_joint1/2, Z1's jointGripper; UR5 and two_link have none); "
-    "'--lock none' keeps them all"
+    "'gripper' or 'finger': Panda's panda_finger_joint1/2, Z1's jointGripper; UR5 and two_link have none; an "
+    "MJCF: also every joint a fixed tendon couples with one); '--lock none' keeps them all"
 )
 
 

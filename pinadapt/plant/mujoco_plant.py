@@ -957,7 +957,7 @@ def _skip_missing_meshes(mujoco: Any, spec: Any, path: Path, changes: _Changes) 
         if where.is_file():
             continue
         name = mesh.name or f.stem
-        users = [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH and g.meshname == name]
+        users = [g for g in spec.geoms if g.meshname == name]  # type="mesh" may be left to the compiler
         labels = [g.name or f"(unnamed, body {g.parent.name})" for g in users]
         bodies = sorted({g.parent.name for g in users if from_geoms or not g.parent.explicitinertial})
         for g in users:
