@@ -64,6 +64,17 @@ def test_the_loop_sends_only_torques_the_drive_can_give_and_freezes_adaptation_w
     assert free.weights[0] == 1.0
 
 
+def test_the_rate_limit_shortens_the_step_along_the_command_instead_of_turning_it():
+    """Per-joint clipping of (100, 1) N·m at R T = 1 N·m would send (1, 1): another direction. The drive model
+    sends (1, 0.01), the commanded increment scaled by one factor, every joint within its own rate step."""
+    law = _Law([100.0, 1.0])
+    loop = ActuatedLoop(law, sample_time=1e-3, effort=[500.0, 500.0], rate=[1000.0, 1000.0])
+    tau = loop.step(0.0, np.zeros(4), np.zeros((2, 3)))
+    assert tau.tolist() == pytest.approx([1.0, 0.01])
+    # the compiled controller step (ArmController's) applies the same rule: pinadapt.control._numba_loop.arm_step,
+    # checked equal to this path over closed loops in tests/test_controller_object.py
+
+
 def test_the_loop_maps_state_and_reference_into_z_and_the_torque_back():
     P = np.array([[2.0, 0.5], [0.5, 1.0]])
     law = _Law([1.0, -1.0])

@@ -376,19 +376,22 @@ def arm_step(
         cmd[i] = tauv[i] if alpha_c == 1.0 else tau[i] + alpha_c * (tauv[i] - tau[i])
     any_limited = False
     enforced = arm_c[A_ENFORCED] != 0.0
+    scale = 1.0  # one factor s for every joint's step (ActuatedLoop.apply_limits, item 3 of its module)
+    dcl = tauv  # scratch: τ_v is spent (the command is formed)
+    if enforced:
+        for i in range(m):
+            e = arm_c[o_e + i]
+            ce = cmd[i]
+            ce = max(ce, -e) if not math.isnan(ce) else ce  # clip(c, ±E), as np.clip
+            ce = min(ce, e) if not math.isnan(ce) else ce
+            dcl[i] = ce - tau[i]
+            ad = abs(dcl[i])
+            step = arm_c[o_r + i]
+            if ad > step and step / ad < scale:
+                scale = step / ad
     for i in range(m):
         c = cmd[i]
-        if enforced:  # clip(τ_prev + clip(c - τ_prev, ±R T), ±E), as np.clip: max with the lower, then min
-            step = arm_c[o_r + i]
-            e = arm_c[o_e + i]
-            dc = c - tau[i]
-            dc = max(dc, -step) if not math.isnan(dc) else dc
-            dc = min(dc, step) if not math.isnan(dc) else dc
-            a = tau[i] + dc
-            a = max(a, -e) if not math.isnan(a) else a
-            a = min(a, e) if not math.isnan(a) else a
-        else:
-            a = c
+        a = tau[i] + scale * dcl[i] if enforced else c  # τ_prev + s (clip(c, ±E) - τ_prev)
         tau_out[i] = a
         lim = abs(a - c) > arm_c[o_tol + i]
         limited[i] = lim

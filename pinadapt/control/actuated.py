@@ -17,11 +17,20 @@ side; this module gets the same limits as plain arrays). Per sample:
 2. **Command filter** (optional): a first-order low-pass of time constant
    τ_c on the command, τ_f = τ_{k-1} + α (P v - τ_{k-1}), α = 1 - exp(-T/τ_c),
    with the filter's state the torque last applied (so it cannot wind up).
-3. **What reaches the arm**: τ_k = clip(τ_{k-1} + clip(τ_f - τ_{k-1}, ±R T), ±E).
-   Commands reach the plant in order (with or without ``input_delay``), so this
-   is exactly the torque the drive will apply for this command; the loop sends
-   τ_k (a torque the actuator can give) and tells the gain estimator B̂ the
-   input that was applied, v_a = P⁻¹ τ_k, not the unclipped one.
+3. **What reaches the arm**: τ_k = τ_{k-1} + s (clip(τ_f, ±E) - τ_{k-1}) with one
+   factor s = min(1, min_i R_i T / |clip(τ_f,i, ±E_i) - τ_{k-1,i}|) for every joint
+   (a joint held at its effort limit asks no step, so it does not slow the others): the rate
+   limit shortens the step along the commanded direction instead of clipping each
+   joint's step on its own, which would turn the increment (in z, P⁻¹Δτ, a vector
+   whose joints are coupled through P) towards another direction, one the loop's
+   gain analysis does not cover; scaling it only lowers the loop gain, by s ∈ (0, 1].
+   Measured: examples/planar3.urdf from a start 0.01 rad off diverged in one of four
+   members with per-joint clipping, and met in all four with the common factor
+   (docs/real-loop.md). Each joint's step is still within R_i T, so the drive's own
+   limiter does not act on it. Commands reach the plant in order (with or without
+   ``input_delay``), so this is exactly the torque the drive will apply for this
+   command; the loop sends τ_k (a torque the actuator can give) and tells the gain
+   estimator B̂ the input that was applied, v_a = P⁻¹ τ_k, not the unclipped one.
 4. **Adaptation frozen while a limit acts** (``adaptation="frozen"``, the
    default): if some joint's τ_k differs from τ_f, the weight update of this
    sample ((54a-b) or the law's own) is undone. Saturation then adds no term
@@ -207,7 +216,13 @@ class ActuatedLoop:
         if not self.enforced:
             return np.array(command, dtype=np.float64)
         step = self.rate * self.sample_time
-        return np.clip(previous + np.clip(command - previous, -step, step), -self.effort, self.effort)
+        d = np.clip(command, -self.effort, self.effort) - previous  # towards the command the drive can hold
+        s = 1.0  # the common factor of item 3 (one loop, in the compiled step's order)
+        for i in range(d.size):
+            a = abs(float(d[i]))
+            if a > step[i] and step[i] / a < s:
+                s = step[i] / a
+        return previous + s * d
 
     def _tell_applied(self, v_applied: FloatArray) -> None:
         """Replace the input the wrapped law's gain estimator was told by the one applied (in z)."""
