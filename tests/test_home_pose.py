@@ -71,3 +71,20 @@ def test_a_urdf_arm_whose_limits_midpoint_is_stretched_gets_a_manipulable_home()
     assert _sigma_min(robot, home, "link3", 0.9) > SIGMA_MIN
     assert np.all((home > robot.lower_limit) & (home < robot.upper_limit))
     assert "manipulability" in why and "midpoint of the joint limits is singular" in why
+
+
+def test_a_home_whose_motion_needs_nearly_all_the_effort_is_skipped_and_said():
+    """bravo7's 'standing' state: the default motion about it needs 1.08 of joint 2's 9 N·m limit (gravity)."""
+    from pinadapt.trajectories.limits import JointLimits
+    from pinadapt.trajectories.robot_defaults import HOME_TORQUE_FRACTION, motion_torque_fraction
+
+    robot = RobotModel.load("bravo7_no_ee")
+    limits = JointLimits.from_robot(robot)
+    standing = np.asarray(robot.reference_q, dtype=float)
+    assert motion_torque_fraction(robot, limits, standing) > 1.0
+    _, why = home_pose(robot)
+    assert "'standing'): the default motion about it needs 1.08 of an effort limit" in why
+    # an arm whose motion fits keeps its named home (UR5's ready pose needs 0.23)
+    ur5 = RobotModel.load("ur5")
+    assert motion_torque_fraction(ur5, JointLimits.from_robot(ur5), UR5_READY) < HOME_TORQUE_FRACTION
+    assert np.allclose(home_pose(ur5)[0], UR5_READY)

@@ -33,6 +33,10 @@ operating region for a robot.
        pose holding the arm against gravity with at most half of every effort
        limit (:func:`manipulable_pose`).
 
+    A candidate is skipped where the default motion about it needs more than
+    :data:`HOME_TORQUE_FRACTION` of some joint's effort limit (gravity at a stretched
+    pose can take a small arm's whole effort: bravo7's joint 2).
+
     A named state that puts a revolute joint a whole turn outside its range is
     moved by whole turns into it (the same configuration: Kinova's 'arm_up').
 
@@ -245,6 +249,13 @@ def home_pose(robot: RobotModel) -> tuple[FloatArray, str]:
         if sigma is not None and sigma < HOME_SIGMA_MIN:
             skipped.append(f"{label} is singular (tip Jacobian sigma_min {sigma:.3g} < {HOME_SIGMA_MIN:g})")
             return False
+        need = motion_torque_fraction(robot, limits, q)
+        if need is not None and need > HOME_TORQUE_FRACTION:
+            skipped.append(
+                f"{label}: the default motion about it needs {need:.2f} of an effort limit "
+                f"(> {HOME_TORQUE_FRACTION:g}, nothing left to correct errors with)"
+            )
+            return False
         return True
 
     def said(where: str, q: FloatArray) -> str:
@@ -284,6 +295,32 @@ def home_pose(robot: RobotModel) -> tuple[FloatArray, str]:
     return q, said(
         f"a pose chosen for manipulability near {label} (pinadapt.trajectories.robot_defaults.manipulable_pose)", q
     )
+
+
+#: The largest share of any joint's effort limit the default motion about a home pose may need
+#: (inverse dynamics along one period of :func:`home_sinusoid`); the rest is the controller's.
+HOME_TORQUE_FRACTION = 0.8
+
+
+def motion_torque_fraction(robot: Any, limits: JointLimits, home: FloatArray) -> float | None:
+    """max_i max_t |τ_i(q_d, q̇_d, q̈_d)| / E_i over one period of the default sinusoid about ``home``.
+
+    Joints without a finite, positive effort limit are left out; None where no joint has one, or the
+    robot has no inverse dynamics.
+    """
+    inverse = getattr(robot, "inverse_dynamics", None)
+    effort = np.asarray(limits.effort, dtype=np.float64)
+    rated = np.isfinite(effort) & (effort > 0)  # the joints with an effort limit
+    if inverse is None or not rated.any():
+        return None
+    traj = home_sinusoid(limits, home)
+    ts = np.linspace(0.0, traj.period, 200, endpoint=False)
+    worst = 0.0
+    for t in ts:
+        y = traj.sample(float(t))
+        tau = np.abs(np.asarray(inverse(y[:, 0], y[:, 1], y[:, 2]), dtype=np.float64))
+        worst = max(worst, float(np.max(tau[rated] / effort[rated])))
+    return worst
 
 
 def home_sinusoid(
