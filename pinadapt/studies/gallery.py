@@ -46,7 +46,7 @@ def gallery_arms() -> list[tuple[str, str, str]]:
     """(label, robot spec, plant) of the gallery: the catalogue's arms, one per family, and the two examples."""
     from pinadapt.plant.catalogue import arm_catalogue
 
-    arms = []
+    arms = [("two_link (the paper's arm)", "two_link", "pinocchio")]
     for entry in arm_catalogue(load=False):
         if entry.name.endswith(VARIANT_SUFFIXES) or entry.name.startswith(VARIANT_PREFIXES):
             continue
@@ -92,22 +92,23 @@ def gallery_row(label: str, spec: str, plant: str, *, starts: int, seed: int, ou
     row: dict[str, Any] = {"label": label, "plant": plant, "asked_deg": GALLERY_DEFAULTS["bound_deg"]}
     started, cpu = time.perf_counter(), time.process_time()
     rate = GALLERY_DEFAULTS["rate_hz"]
+    engine: Any = None
+    if plant == "mujoco":
+        from pinadapt.plant.engines import PlantChoice
+
+        engine = PlantChoice("mujoco", mjcf_actuators="replace")
     try:
         try:
-            s = setup(spec, bound_deg=GALLERY_DEFAULTS["bound_deg"], rate_hz=rate)
+            s = setup(spec, bound_deg=GALLERY_DEFAULTS["bound_deg"], rate_hz=rate, plant=engine)
         except BoundNotHeldError as exc:
             row["refusal"] = str(exc)
             row["named_bound_deg"] = exc.smallest_bound_deg
-            s = setup(spec, bound_deg=exc.smallest_bound_deg, rate_hz=rate)
+            s = setup(spec, bound_deg=exc.smallest_bound_deg, rate_hz=rate, plant=engine)
     except PinadaptError as exc:
         return {**row, "error": f"{type(exc).__name__}: {exc}", "setup_s": time.perf_counter() - started}
     row["setup_s"] = time.perf_counter() - started
     row["setup_cpu_s"] = time.process_time() - cpu
-    options: dict[str, Any] = {}
-    if plant == "mujoco":
-        from pinadapt.plant.engines import PlantChoice
-
-        options["plant"] = PlantChoice("mujoco", mjcf_actuators="replace")
+    options: dict[str, Any] = {} if engine is None else {"plant": engine}
     ens = run_ensemble(s, starts=starts, seed=seed, **options)
     first = run_setup(s, seed=seed, **options)
     figure = out / f"{_file_name(label)}.png"
@@ -150,12 +151,25 @@ def _peak_over_effort(ens: Any, effort: Any) -> float | None:
     return float(np.max(peak / E)) if np.all(np.isfinite(E)) else None
 
 
-def gallery(*, starts: int, seed: int, out: Path, page: Path, only: list[str] | None = None) -> list[dict[str, Any]]:
-    """Every arm of :func:`gallery_arms` (or those named in ``only``); writes the figures, gallery.json, the page."""
+def gallery(
+    *, starts: int, seed: int, out: Path, page: Path, only: list[str] | None = None, update: bool = False
+) -> list[dict[str, Any]]:
+    """Every arm of :func:`gallery_arms` (or those named in ``only``); writes the figures, gallery.json, the page.
+
+    ``update``: keep the other arms' rows of the existing gallery.json (same starts and seed), so that a
+    subset can be run again; the page is written from every row, in the gallery's order.
+    """
+    import json
+
     out.mkdir(parents=True, exist_ok=True)
+    kept: dict[str, dict[str, Any]] = {}
+    if update and (out / "gallery.json").is_file():
+        kept = {r["label"]: r for r in json.loads((out / "gallery.json").read_text())}
     rows = []
     for label, spec, plant in gallery_arms():
-        if only and label not in only and Path(spec).name not in only:
+        if only and label not in only and Path(spec).name not in only and spec not in only:
+            if label in kept:
+                rows.append(kept[label])
             continue
         row = gallery_row(label, spec, plant, starts=starts, seed=seed, out=out)
         print(f"  {label}: " + (row.get("error") or _verdict(row)), flush=True)
@@ -171,6 +185,15 @@ def _verdict(r: dict[str, Any]) -> str:
         f"{asked}run at ±{r['bound_deg']:g}°: worst {r['worst_deg']:.3g}°, median {r['median_deg']:.3g}°, "
         f"{r['met']}/{r['ensemble']['starts']} met"
     )
+
+
+def _deg3(v: float | None) -> str:
+    return "diverged" if v is None or not math.isfinite(v) else f"{v:.3g}"
+
+
+def _deg(v: float | None) -> str:
+    """A per-joint error [deg] for the page: a member that diverged has none (its run stopped)."""
+    return "diverged" if v is None or not math.isfinite(v) else f"{v:.3f}"
 
 
 def _page(rows: list[dict[str, Any]], *, starts: int, seed: int, out: Path, page: Path) -> str:
@@ -204,7 +227,7 @@ def _page(rows: list[dict[str, Any]], *, starts: int, seed: int, out: Path, page
         rate = "n/a" if not r["peak_rate_over_limit"] else f"{max(r['peak_rate_over_limit']):.2f}"
         lines.append(
             f"| {r['label']} | {len(r['joints'])}{locked} | {asked} | ±{r['bound_deg']:g}° | {r['rule']}; {db}; "
-            f"{r['bound_status']} | {r['worst_deg']:.3g} / {r['median_deg']:.3g} | {r['met']}/{starts} | {peak} "
+            f"{r['bound_status']} | {_deg3(r['worst_deg'])} / {_deg3(r['median_deg'])} | {r['met']}/{starts} | {peak} "
             f"| {rate} | {r['setup_s']:.1f} |"
         )
     lines += [
@@ -232,8 +255,8 @@ def _page(rows: list[dict[str, Any]], *, starts: int, seed: int, out: Path, page
             lines.append(f"* ±{r['asked_deg']:g}° asked: {r['refusal']}")
         lines += [
             f"* bound: {r['bound_text']}",
-            f"* max |e| per joint [deg], worst: {fmt(f'{v:.3f}' for v in e['worst'])}; median: "
-            f"{fmt(f'{v:.3f}' for v in e['median'])}; {r['met']} of {starts} members meet ±{r['bound_deg']:g}°",
+            f"* max |e| per joint [deg], worst: {fmt(_deg(v) for v in e['worst'])}; median: "
+            f"{fmt(_deg(v) for v in e['median'])}; {r['met']} of {starts} members meet ±{r['bound_deg']:g}°",
             f"* set-up {r['setup_s']:.1f} s wall ({r['setup_cpu_s']:.1f} s CPU), set-up and {starts + 1} runs "
             f"{r['wall_s']:.1f} s wall (2 shared cores)",
             "",
@@ -245,13 +268,21 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m pinadapt.studies.gallery", description=__doc__.splitlines()[0])
     p.add_argument("--starts", type=int, default=GALLERY_DEFAULTS["starts"], help="members per arm (default 8)")
     p.add_argument("--arms", nargs="+", default=None, help="only these arms (labels or file names)")
+    p.add_argument("--update", action="store_true", help="with --arms: keep the other arms' rows of gallery.json")
     p.add_argument("--seed", type=int, default=GALLERY_DEFAULTS["seed"], help="seed of the perturbation")
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "generated" / "gallery", help="figures directory")
     p.add_argument("--page", type=Path, default=ROOT / "docs" / "gallery.md", help="the Markdown page")
     args = p.parse_args(argv)
     if args.starts < 1:
         p.error(f"--starts: expected a whole number >= 1, got {args.starts}")
-    gallery(starts=args.starts, seed=args.seed, out=args.out.resolve(), page=args.page.resolve(), only=args.arms)
+    gallery(
+        starts=args.starts,
+        seed=args.seed,
+        out=args.out.resolve(),
+        page=args.page.resolve(),
+        only=args.arms,
+        update=args.update,
+    )
     print(f"wrote {args.page} and the figures in {args.out}")
     return 0
 
