@@ -226,7 +226,8 @@ def _page(rows: list[dict[str, Any]], *, starts: int, seed: int, out: Path, page
         peak = "n/a" if r["peak_over_effort"] is None else f"{r['peak_over_effort']:.2f}"
         rate = "n/a" if not r["peak_rate_over_limit"] else f"{max(r['peak_rate_over_limit']):.2f}"
         lines.append(
-            f"| {r['label']} | {len(r['joints'])}{locked} | {asked} | ±{r['bound_deg']:g}° | {r['rule']}; {db}; "
+            f"| {r['label']} | {len(r['joints'])}{locked} | {asked} | ±{r['bound_deg']:g}° "
+            f"| bound rule {r['rule']}; {db}; "
             f"{r['bound_status']} | {_deg3(r['worst_deg'])} / {_deg3(r['median_deg'])} | {r['met']}/{starts} | {peak} "
             f"| {rate} | {r['setup_s']:.1f} |"
         )
