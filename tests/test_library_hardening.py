@@ -482,11 +482,17 @@ def _loop(v=(0.0, 0.0), **options):
 
 
 def test_the_rate_limit_holds_for_falling_torques_too():
+    """Falling or rising, no joint steps more than R T; the step keeps the direction of the (effort-clipped)
+    command: one factor for both joints, set by the joint that would step furthest."""
     loop = _loop()  # R T = 1 N·m per sample
-    tau = loop.apply_limits(np.array([-40.0, 0.0]), np.array([4.0, 30.0]))
-    np.testing.assert_allclose(tau, [3.0, 29.0])
-    tau = loop.apply_limits(np.array([40.0, 45.0]), np.array([-4.0, 30.0]))
-    np.testing.assert_allclose(tau, [-3.0, 31.0])
+    prev = np.array([4.0, 30.0])
+    tau = loop.apply_limits(np.array([-40.0, 0.0]), prev)  # towards (-5, 0): steps (-9, -30) scaled by 1/30
+    np.testing.assert_allclose(tau, [3.7, 29.0])
+    assert np.all(np.abs(tau - prev) <= 1.0 + 1e-12)
+    prev = np.array([-4.0, 30.0])
+    tau = loop.apply_limits(np.array([40.0, 45.0]), prev)  # towards (5, 45): steps (9, 15) scaled by 1/15
+    np.testing.assert_allclose(tau, [-3.4, 31.0])
+    assert np.all(np.abs(tau - prev) <= 1.0 + 1e-12)
 
 
 def test_each_joint_is_clipped_at_its_own_effort_limit():

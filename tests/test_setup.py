@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import multiprocessing
 import re
 from pathlib import Path
 
@@ -11,6 +10,7 @@ import numpy as np
 import pytest
 
 from pinadapt.cli import main
+from pinadapt.studies.ensemble import fork_map
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -68,8 +68,7 @@ def test_the_docs_example_meets_one_degree_at_1khz_on_every_arm(tmp_path):
     """
     urdf = planar_urdf_path(tmp_path)
     robots = ["two_link", "ur5", urdf]
-    with multiprocessing.get_context("fork").Pool(2) as pool:
-        results = dict(pool.map(_example_worst_of_starts, [(r, 1) for r in robots], chunksize=1))
+    results = dict(fork_map(_example_worst_of_starts, [(r, 1) for r in robots]))
     worst = {r: max(max(run) for run in results[r]) for r in robots}
     missed = {r: round(w, 3) for r, w in worst.items() if not w <= 1.0}
     assert not missed, f"worst max |e|: {worst}"

@@ -24,9 +24,9 @@ side; this module gets the same limits as plain arrays). Per sample:
    joint's step on its own, which would turn the increment (in z, P⁻¹Δτ, a vector
    whose joints are coupled through P) towards another direction, one the loop's
    gain analysis does not cover; scaling it only lowers the loop gain, by s ∈ (0, 1].
-   Measured: examples/planar3.urdf from a start 0.01 rad off diverged in one of four
-   members with per-joint clipping, and met in all four with the common factor
-   (docs/real-loop.md). Each joint's step is still within R_i T, so the drive's own
+   Measured: with per-joint clipping ``pinadapt run --robot examples/planar3.urdf
+   --starts 2`` diverged in its first member (a start 0.01 rad off); with the common
+   factor the gallery (docs/gallery.md) has it within ±1° in all 8 members. Each joint's step is still within R_i T, so the drive's own
    limiter does not act on it. Commands reach the plant in order (with or without
    ``input_delay``), so this is exactly the torque the drive will apply for this
    command; the loop sends τ_k (a torque the actuator can give) and tells the gain

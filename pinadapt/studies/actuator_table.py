@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing as mp
 import sys
 import time
 from dataclasses import dataclass, field
@@ -44,6 +43,7 @@ from pinadapt.plant.actuators import DEFAULT_RATE_PER_EFFORT, actuator_model
 from pinadapt.plant.robot import RobotModel
 from pinadapt.sim.simulate import simulate
 from pinadapt.sim.torque import torque_metrics
+from pinadapt.studies.ensemble import fork_map
 from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 from pinadapt.trajectories.robot_defaults import RobotSetup, default_setup
 
@@ -383,11 +383,7 @@ def actuator_table(
             for law in laws
             for s in range(min(int(starts), TABLE_DEFAULTS["perturbed_starts"]) if v == "perturbed" else int(starts))
         ]
-        if processes > 1:
-            with mp.get_context("fork").Pool(processes) as pool:
-                results = pool.map(_worker, jobs)
-        else:
-            results = [_worker(j) for j in jobs]
+        results = fork_map(_worker, jobs, processes)
         for v in variants:
             for law in laws:
                 runs = [r[4] for r in results if r[1] == law and r[2] == v]

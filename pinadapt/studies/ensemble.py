@@ -259,6 +259,24 @@ def map_starts(
     return collect
 
 
+def fork_map(fn: Any, tasks: list[Any], processes: int = 2) -> list[Any]:
+    """``[fn(t) for t in tasks]`` in a fork pool of ``processes`` workers, in order.
+
+    The pool is closed and joined, never terminated: ``with Pool() as p`` terminates it on exit,
+    and terminating can leave a worker waiting forever on the task queue's lock, hanging the
+    caller (measured: the test suite once hung there for minutes).
+    """
+    n = min(int(processes), len(tasks), os.cpu_count() or 1)
+    if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return [fn(t) for t in tasks]
+    pool = multiprocessing.get_context("fork").Pool(n)
+    try:
+        return list(pool.map(fn, tasks, chunksize=1))
+    finally:
+        pool.close()
+        pool.join()
+
+
 def run_ensemble(
     s: Setup,
     *,

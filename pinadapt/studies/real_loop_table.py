@@ -24,13 +24,14 @@ The blended start erases the initial state's offset; what it cannot erase is wha
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import sys
 import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from pinadapt.studies.ensemble import fork_map
 
 #: payload [kg] of column (b) per arm (None: 30 % of the last link's mass).
 PAYLOAD_KG: dict[str, float | None] = {"two_link": 0.6, "ur5": 1.7, "panda": 1.0, "z1": 0.7, "planar3": None}
@@ -204,9 +205,7 @@ def comparison_rows(columns: tuple[str, ...], members: int) -> list[str]:
     lines = []
     for col in columns:
         for key in BASELINES:
-            ctx = multiprocessing.get_context("fork")
-            with ctx.Pool(2) as pool:
-                rows = pool.map(_baseline_member, [(col, k, key) for k in range(members)], chunksize=1)
+            rows = fork_map(_baseline_member, [(col, k, key) for k in range(members)])
             cell = Cell(_JOB["name"], _JOB["bound"], col, rows)
             met = sum(r["met"] for r in rows)
             lines.append(
@@ -239,9 +238,7 @@ def run_arm(name: str, robot: str, bound: float, columns: tuple[str, ...], membe
     cells = []
     for col in columns:
         n = members[col]
-        ctx = multiprocessing.get_context("fork")
-        with ctx.Pool(2) as pool:
-            rows = pool.map(_member, [(col, k) for k in range(n)], chunksize=1)
+        rows = fork_map(_member, [(col, k) for k in range(n)])
         cells.append(Cell(name, bounds[col], col, rows, asked=bound))
         print(_cell_line(cells[-1]), flush=True)
     return cells
@@ -322,6 +319,7 @@ def main(argv: list[str] | None = None) -> int:
         help="only the comparison rows (the baselines of BASELINES) for these columns, --members each (default 8)",
     )
     args = p.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv  # the command as given, for the page
     if args.compare:
         return _compare_main(args, argv)
     members = dict(DEFAULT_MEMBERS) if args.members is None else dict.fromkeys(COLUMNS, args.members)
