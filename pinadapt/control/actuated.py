@@ -26,11 +26,12 @@ side; this module gets the same limits as plain arrays). Per sample:
    gain analysis does not cover; scaling it only lowers the loop gain, by s ∈ (0, 1].
    Measured: with per-joint clipping ``pinadapt run --robot examples/planar3.urdf
    --starts 2`` diverged in its first member (a start 0.01 rad off); with the common
-   factor the gallery (docs/gallery.md) has it within ±1° in all 8 members. Each joint's step is still within R_i T, so the drive's own
-   limiter does not act on it. Commands reach the plant in order (with or without
-   ``input_delay``), so this is exactly the torque the drive will apply for this
-   command; the loop sends τ_k (a torque the actuator can give) and tells the gain
-   estimator B̂ the input that was applied, v_a = P⁻¹ τ_k, not the unclipped one.
+   factor the gallery (docs/gallery.md) has it within ±1° in all 8 members. Each
+   joint's step is still within R_i T, so the drive's own limiter does not act on it.
+   Commands reach the plant in order (with or without ``input_delay``), so this is
+   exactly the torque the drive will apply for this command; the loop sends τ_k (a
+   torque the actuator can give) and tells the gain estimator B̂ the input that was
+   applied, v_a = P⁻¹ τ_k, not the unclipped one.
 4. **Adaptation frozen while a limit acts** (``adaptation="frozen"``, the
    default): if some joint's τ_k differs from τ_f, the weight update of this
    sample ((54a-b) or the law's own) is undone. Saturation then adds no term
