@@ -771,7 +771,7 @@ def setup(
     cache_used: list[str] = []
     if key is not None and key not in _DESIGNS:
         hit = design_cache.load(("joint-space design", key))
-        if hit is not None and len(hit) == 4:  # (chosen, fitted, tube, networks); an older entry is designed again
+        if hit is not None:
             _DESIGNS[key] = hit
             cache_used.append("joint-space design")
     if key is not None and key in _DESIGNS:
