@@ -270,7 +270,8 @@ def ce_demonstration(
             res = loop.run(robot, ctl, trajectory, weights0=w0)
             results[(key, s)] = res
             label = "(50) CE" if key == "ce" else "(51) robust adaptive"
-            row = _row(key, label, "nominal", res, bound_deg, window, loop.input_limit, constants.mu_sign)
+            limit = math.inf if loop.input_limit is None else loop.input_limit
+            row = _row(key, label, "nominal", res, bound_deg, window, limit, constants.mu_sign)
             rows.append({"mu0_over_b_lower": s, "mu_hat_0": float(res.mu_hat[0]), **row})
     return rows, results
 

@@ -44,13 +44,13 @@ class LoopSettings:
         mode: ``"continuous"`` (solve_ivp, ``pinadapt run``'s settings) or ``"sampled"``.
         rate_hz: sampled mode: the loop rate [Hz].
         t_final: duration [s].
-        input_limit: |u_i| that ends a run as blown up [N·m].
+        input_limit: |u_i| that ends a run as blown up [N·m]; None: none ends it.
     """
 
     mode: str
     rate_hz: float
     t_final: float
-    input_limit: float
+    input_limit: float | None
     actuators: ActuatorModel | None = None
     blend_s: float | None = None
     filter_time: float = 0.0
@@ -65,8 +65,12 @@ class LoopSettings:
         weights0: ArrayLike | None = None,
         scale: ArrayLike | None = None,
         arm_controller: Any = None,
+        q0: ArrayLike | None = None,
+        qdot0: ArrayLike | None = None,
+        seed: int | None = None,
     ) -> SimulationResult:
-        """One closed-loop run from rest at q = 0, with ``pinadapt run``'s solver settings (RUN_DEFAULTS).
+        """One closed-loop run, from rest at q = 0 unless ``q0``/``qdot0`` [rad, rad/s] are given, with
+        ``pinadapt run``'s solver settings (RUN_DEFAULTS); ``seed`` is the sensor noise's.
 
         In sampled mode every law runs behind the same actuator model, blended start and
         command filter; ``scale`` (P of a law designed in z = P q) only for such a law.
@@ -77,6 +81,9 @@ class LoopSettings:
             controller=controller,
             trajectory=trajectory,
             t_final=self.t_final,
+            q0=q0,
+            qdot0=qdot0,
+            seed=seed,
             mode=self.mode,
             rate_hz=self.rate_hz,
             substeps=RUN_DEFAULTS["substeps"],

@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pinadapt.design.setup import Setup
-from pinadapt.errors import DesignConstantError, PinadaptError
+from pinadapt.design.setup import Setup, setup
+from pinadapt.errors import BoundNotHeldError, DesignConstantError, PinadaptError
 from pinadapt.studies.experiment import TrackingRun, run_tracking
 from pinadapt.trajectories.blend import DEFAULT_BLEND_S
 
@@ -257,6 +257,15 @@ def map_starts(
             pool.join()
 
     return collect
+
+
+def setup_or_named_bound(robot: Any, *, bound_deg: float, **options: Any) -> tuple[Setup, BoundNotHeldError | None]:
+    """``pinadapt.setup(robot, bound_deg=..., **options)``, or, where the design refuses that bound
+    (:class:`~pinadapt.errors.BoundNotHeldError`), the set-up at the smallest bound it names, with the refusal."""
+    try:
+        return setup(robot, bound_deg=bound_deg, **options), None
+    except BoundNotHeldError as exc:
+        return setup(robot, bound_deg=exc.smallest_bound_deg, **options), exc
 
 
 def fork_map(fn: Any, tasks: list[Any], processes: int = 2) -> list[Any]:

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from pinadapt._atomic import atomic_write_text, json_text
-from pinadapt.errors import BoundNotHeldError, PinadaptError
+from pinadapt.errors import PinadaptError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -86,8 +86,7 @@ def _file_name(label: str) -> str:
 
 def gallery_row(label: str, spec: str, plant: str, *, starts: int, seed: int, out: Path) -> dict[str, Any]:
     """One arm: set-up (and the named bound where ±1° is refused), ensemble, figure; a failed design is a row."""
-    from pinadapt.design.setup import setup
-    from pinadapt.studies.ensemble import run_ensemble, run_setup
+    from pinadapt.studies.ensemble import run_ensemble, run_setup, setup_or_named_bound
 
     row: dict[str, Any] = {"label": label, "plant": plant, "asked_deg": GALLERY_DEFAULTS["bound_deg"]}
     started, cpu = time.perf_counter(), time.process_time()
@@ -98,12 +97,10 @@ def gallery_row(label: str, spec: str, plant: str, *, starts: int, seed: int, ou
 
         engine = PlantChoice("mujoco", mjcf_actuators="replace")
     try:
-        try:
-            s = setup(spec, bound_deg=GALLERY_DEFAULTS["bound_deg"], rate_hz=rate, plant=engine)
-        except BoundNotHeldError as exc:
-            row["refusal"] = str(exc)
-            row["named_bound_deg"] = exc.smallest_bound_deg
-            s = setup(spec, bound_deg=exc.smallest_bound_deg, rate_hz=rate, plant=engine)
+        s, refusal = setup_or_named_bound(spec, bound_deg=GALLERY_DEFAULTS["bound_deg"], rate_hz=rate, plant=engine)
+        if refusal is not None:
+            row["refusal"] = str(refusal)
+            row["named_bound_deg"] = refusal.smallest_bound_deg
     except PinadaptError as exc:
         return {**row, "error": f"{type(exc).__name__}: {exc}", "setup_s": time.perf_counter() - started}
     row["setup_s"] = time.perf_counter() - started

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from pinadapt.studies.ensemble import fork_map
+from pinadapt.studies.ensemble import fork_map, setup_or_named_bound
 
 #: payload [kg] of column (b) per arm (None: 30 % of the last link's mass).
 PAYLOAD_KG: dict[str, float | None] = {"two_link": 0.6, "ur5": 1.7, "panda": 1.0, "z1": 0.7, "planar3": None}
@@ -136,11 +136,10 @@ def _baseline_member(task: tuple[str, int, str]) -> dict[str, Any]:
     from pinadapt.baselines.computed_torque import ComputedTorqueController
     from pinadapt.baselines.pd import PDController
     from pinadapt.control.layout import OutputLayout
-    from pinadapt.control.sensing import Sensing
     from pinadapt.plant.actuators import actuator_model
     from pinadapt.plant.engines import PlantChoice
     from pinadapt.sim.closed_loop import simulate_controller
-    from pinadapt.sim.simulate import simulate
+    from pinadapt.studies.compare_runs import LoopSettings
 
     column, k, key = task
     s, name = _JOB["setup"], _JOB["name"]
@@ -165,24 +164,15 @@ def _baseline_member(task: tuple[str, int, str]) -> dict[str, Any]:
                 ctl: Any = PDController(OutputLayout.manipulator(m), w / 2.0, 2.0 * w * D, gain_note=key)
             else:
                 ctl = ComputedTorqueController(s.robot, w, gain_note=key)
-            plant = choice.build(s.robot, pert)
-            res = simulate(
-                plant=plant,
-                controller=ctl,
-                trajectory=s.trajectory,
-                t_final=t_final,
+            loop = LoopSettings("sampled", 1000.0, t_final, None, actuator_model(E), 0.8, 0.005)
+            res = loop.run(
+                choice.build(s.robot, pert),
+                ctl,
+                s.trajectory,
+                disturbance=None if pert is None else pert.disturbance(m),
                 q0=s.q0,
                 qdot0=qdot0,
-                mode="sampled",
-                rate_hz=1000.0,
-                substeps=4,
                 seed=k,
-                disturbance=None if pert is None else pert.disturbance(m),
-                actuators=actuator_model(E),
-                blend_s=0.8,
-                filter_time=0.005,
-                wrap_digital=True,
-                sensing=Sensing(),
             )
     except Exception as exc:  # a failed member is a row, never a crash of the table
         return {"member": k, "max_abs_error_deg": None, "met": False, "reason": f"{type(exc).__name__}: {exc}"}
@@ -251,14 +241,11 @@ MARGINS: list[str] = []
 
 def _design(robot: str, bound: float, **kw: Any) -> tuple[Any, float, str]:
     """The setup for ``bound``, or, where the design refuses it, for the smallest bound it names."""
-    import pinadapt
-    from pinadapt.errors import BoundNotHeldError
-
-    try:
-        return pinadapt.setup(robot, bound_deg=bound, rate_hz=1000, **kw), bound, ""
-    except BoundNotHeldError as exc:
-        b = exc.smallest_bound_deg
-        return pinadapt.setup(robot, bound_deg=b, rate_hz=1000, **kw), b, f"refused, smallest bound ±{b:g}° ({exc})"
+    s, refusal = setup_or_named_bound(robot, bound_deg=bound, rate_hz=1000, **kw)
+    if refusal is None:
+        return s, bound, ""
+    b = refusal.smallest_bound_deg
+    return s, b, f"refused, smallest bound ±{b:g}° ({refusal})"
 
 
 def _cell_line(c: Cell) -> str:
